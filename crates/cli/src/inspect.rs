@@ -1,0 +1,193 @@
+//! `warpgraph validate`, `nodes` and `info`.
+
+use std::path::Path;
+
+use warpgraph_graph::{NodeKind, ParamKind, SizeRule, param::format_number};
+use warpgraph_runtime::project_root;
+
+use crate::CommonArgs;
+use crate::error::CliError;
+use crate::session;
+
+pub fn validate(common: &CommonArgs, graph: &Path) -> Result<(), CliError> {
+    let library = session::library(common);
+    let loaded = session::load_graph(&library, graph, &[], &[])?;
+    println!(
+        "{}: valid ({} nodes, {} edges, {} inputs, {} outputs, {} exposed parameters)",
+        graph.display(),
+        loaded.graph.nodes.len(),
+        loaded.graph.edges.len(),
+        loaded.graph.inputs.len(),
+        loaded.graph.outputs.len(),
+        loaded.graph.parameters.len()
+    );
+    Ok(())
+}
+
+pub fn nodes(common: &CommonArgs, only: Option<&str>) -> Result<(), CliError> {
+    let library = session::library(common);
+    let catalog = library.catalog();
+    if let Some(name) = only {
+        let kind = catalog.get(name).ok_or_else(|| {
+            let why: Vec<String> = library
+                .errors_for(name)
+                .iter()
+                .map(|e| e.to_string())
+                .collect();
+            CliError::usage(format!("there is no node kind `{name}`")).with_details(why)
+        })?;
+        print_kind(kind);
+        return Ok(());
+    }
+    let mut categories: Vec<&str> = catalog.iter().map(|k| k.category.as_str()).collect();
+    categories.sort();
+    categories.dedup();
+    for category in categories {
+        println!(
+            "{}",
+            if category.is_empty() {
+                "Other"
+            } else {
+                category
+            }
+        );
+        for kind in catalog.iter().filter(|k| k.category == category) {
+            println!("  {:20} {}", kind.name, first_sentence(&kind.description));
+        }
+        println!();
+    }
+    println!("`warpgraph nodes KIND` shows a kind's ports and parameters.");
+    for e in library.errors() {
+        eprintln!("warning: refused: {e}");
+    }
+    for (name, old, new) in library.overrides() {
+        eprintln!(
+            "note: node kind `{name}` from {} replaces {}",
+            new.display(),
+            old.display()
+        );
+    }
+    Ok(())
+}
+
+fn first_sentence(text: &str) -> &str {
+    match text.find(". ") {
+        Some(i) => &text[..=i],
+        None => text,
+    }
+}
+
+fn print_kind(kind: &NodeKind) {
+    println!(
+        "{} ({})",
+        kind.name,
+        if kind.category.is_empty() {
+            "Other"
+        } else {
+            &kind.category
+        }
+    );
+    if !kind.description.is_empty() {
+        println!("  {}", kind.description);
+    }
+    println!("  defined in {}", kind.origin.display());
+    if !kind.inputs.is_empty() {
+        println!("inputs:");
+        for p in &kind.inputs {
+            let optional = if p.optional { ", optional" } else { "" };
+            println!("  {:16} {}{optional}  {}", p.name, p.ty, p.description);
+        }
+    }
+    if !kind.outputs.is_empty() {
+        println!("outputs:");
+        for p in &kind.outputs {
+            let size = match &p.size {
+                Some(SizeRule::Like(other)) => format!("size of `{other}`"),
+                Some(SizeRule::Scaled { like, factor }) => format!("size of `{like}` x {factor:?}"),
+                Some(SizeRule::Fixed { width, height }) => format!("{width:?} x {height:?}"),
+                None => "size of the file".to_string(),
+            };
+            println!("  {:16} {} ({size})  {}", p.name, p.ty, p.description);
+        }
+    }
+    if !kind.params.is_empty() {
+        println!("parameters:");
+        for p in &kind.params {
+            println!(
+                "  {:16} {}  {}",
+                p.name,
+                describe_param(&p.value),
+                p.description
+            );
+        }
+    }
+}
+
+fn describe_param(kind: &ParamKind) -> String {
+    let range = |min: &Option<f64>, max: &Option<f64>| match (min, max) {
+        (Some(a), Some(b)) => format!(" in [{}, {}]", format_number(*a), format_number(*b)),
+        (Some(a), None) => format!(" >= {}", format_number(*a)),
+        (None, Some(b)) => format!(" <= {}", format_number(*b)),
+        (None, None) => String::new(),
+    };
+    let default = kind.default_value();
+    match kind {
+        ParamKind::Float { min, max, .. }
+        | ParamKind::Vec2 { min, max, .. }
+        | ParamKind::Vec4 { min, max, .. } => {
+            format!("{}{} = {default}", kind.type_name(), range(min, max))
+        }
+        ParamKind::Int { min, max, .. } => {
+            let r = range(&min.map(|v| v as f64), &max.map(|v| v as f64)).replace(".0", "");
+            format!("int{r} = {default}")
+        }
+        ParamKind::Enum { choices, .. } => format!("one of {} = {default}", choices.join("|")),
+        _ => format!("{} = {default}", kind.type_name()),
+    }
+}
+
+pub fn info(common: &CommonArgs) -> Result<(), CliError> {
+    let library = session::library(common);
+    println!("project: {}", project_root().display());
+    println!(
+        "node kinds: {} loaded from {}",
+        library.catalog().len(),
+        library
+            .paths()
+            .node_dirs
+            .iter()
+            .map(|d| d.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    for e in library.errors() {
+        println!("  refused: {e}");
+    }
+    let gpu = session::gpu(common)?;
+    println!("adapters found (best first):");
+    for c in &gpu.candidates {
+        let mark = if c.name == gpu.chosen.name && c.backend == gpu.chosen.backend {
+            "*"
+        } else {
+            " "
+        };
+        println!("  {mark} {c}");
+    }
+    println!("using: {}", gpu.chosen);
+    println!("  because: {}", gpu.reason);
+    println!(
+        "  per-node GPU timing: {}",
+        if gpu.timestamps {
+            "yes (timestamp queries)"
+        } else {
+            "no (the adapter has no timestamp queries)"
+        }
+    );
+    let limits = gpu.device.limits();
+    println!(
+        "  largest texture: {} pixels a side",
+        limits.max_texture_dimension_2d
+    );
+    println!("override with --backend / WGPU_BACKEND and --adapter / WGPU_ADAPTER_NAME");
+    Ok(())
+}

@@ -1,0 +1,89 @@
+//! `warpgraph`: runs node graphs from files on the GPU, headless.
+
+mod bench;
+mod error;
+mod inspect;
+mod run;
+mod session;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "warpgraph",
+    version,
+    about = "Run warpgraph node graphs on the GPU"
+)]
+struct Cli {
+    #[command(flatten)]
+    common: CommonArgs,
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Options every command takes.
+#[derive(Args, Clone, Debug, Default)]
+pub struct CommonArgs {
+    /// An extra folder of node kinds (manifests and their WGSL); may be repeated. Kinds
+    /// there replace the project's kinds of the same name.
+    #[arg(long = "nodes", value_name = "DIR", global = true)]
+    pub node_dirs: Vec<PathBuf>,
+    /// GPU backends to consider: vulkan, gl, metal, dx12 (comma-separated). Overrides
+    /// WGPU_BACKEND.
+    #[arg(long, value_name = "LIST", global = true)]
+    pub backend: Option<String>,
+    /// Use the adapter whose name contains this text. Overrides WGPU_ADAPTER_NAME.
+    #[arg(long, value_name = "NAME", global = true)]
+    pub adapter: Option<String>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Evaluate a graph and write its outputs.
+    Run(run::RunArgs),
+    /// Check a graph without running it; every problem is reported.
+    Validate {
+        /// The graph file.
+        graph: PathBuf,
+    },
+    /// List the node kinds: ports, parameters, descriptions.
+    Nodes {
+        /// Show only this kind.
+        kind: Option<String>,
+    },
+    /// Show the GPU adapters found and which one is used, and why.
+    Info,
+    /// Time full evaluations and parameter updates of a graph.
+    Bench(bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run::run(&cli.common, &args),
+        Command::Validate { graph } => inspect::validate(&cli.common, &graph),
+        Command::Nodes { kind } => inspect::nodes(&cli.common, kind.as_deref()),
+        Command::Info => inspect::info(&cli.common),
+        Command::Bench(args) => bench::bench(&cli.common, &args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            error.print();
+            ExitCode::from(error.code)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    #[test]
+    fn the_command_line_definition_is_consistent() {
+        super::Cli::command().debug_assert();
+    }
+}

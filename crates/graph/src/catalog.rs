@@ -1,0 +1,107 @@
+//! The set of node kinds a graph may use, read from manifest folders.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use crate::kind::{ManifestError, NodeKind};
+
+/// Node kinds by name.
+#[derive(Clone, Debug, Default)]
+pub struct Catalog {
+    kinds: BTreeMap<String, Arc<NodeKind>>,
+}
+
+/// What reading manifest folders produced besides the kinds themselves.
+#[derive(Debug, Default)]
+pub struct CatalogReport {
+    /// Manifests that could not be used; their kinds are absent from the catalog.
+    pub errors: Vec<ManifestError>,
+    /// Kinds defined in a later folder that replace one of the same name from an earlier one.
+    pub overrides: Vec<(String, PathBuf, PathBuf)>,
+}
+
+impl Catalog {
+    pub fn new() -> Self {
+        Catalog::default()
+    }
+
+    /// Adds or replaces a kind; returns the one it replaced.
+    pub fn insert(&mut self, kind: NodeKind) -> Option<Arc<NodeKind>> {
+        self.kinds.insert(kind.name.clone(), Arc::new(kind))
+    }
+
+    pub fn remove(&mut self, name: &str) -> Option<Arc<NodeKind>> {
+        self.kinds.remove(name)
+    }
+
+    pub fn get(&self, name: &str) -> Option<&Arc<NodeKind>> {
+        self.kinds.get(name)
+    }
+
+    /// Kinds in name order.
+    pub fn iter(&self) -> impl Iterator<Item = &Arc<NodeKind>> {
+        self.kinds.values()
+    }
+
+    pub fn len(&self) -> usize {
+        self.kinds.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.kinds.is_empty()
+    }
+
+    /// Reads every `*.ron` manifest of the given folders (not recursively), in order; a kind
+    /// from a later folder replaces one of the same name from an earlier folder.
+    pub fn read_dirs(dirs: &[PathBuf]) -> (Catalog, CatalogReport) {
+        let mut catalog = Catalog::new();
+        let mut report = CatalogReport::default();
+        for dir in dirs {
+            for path in manifest_files(dir, &mut report.errors) {
+                let text = match std::fs::read_to_string(&path) {
+                    Ok(t) => t,
+                    Err(e) => {
+                        report.errors.push(ManifestError {
+                            file: path.clone(),
+                            message: e.to_string(),
+                        });
+                        continue;
+                    }
+                };
+                match NodeKind::from_ron(&text, &path) {
+                    Ok(kind) => {
+                        let name = kind.name.clone();
+                        if let Some(old) = catalog.insert(kind) {
+                            report
+                                .overrides
+                                .push((name, old.origin.clone(), path.clone()));
+                        }
+                    }
+                    Err(e) => report.errors.push(e),
+                }
+            }
+        }
+        (catalog, report)
+    }
+}
+
+/// The manifest files of a folder, sorted by name so that loading is deterministic.
+pub fn manifest_files(dir: &Path, errors: &mut Vec<ManifestError>) -> Vec<PathBuf> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) => {
+            errors.push(ManifestError {
+                file: dir.to_path_buf(),
+                message: format!("cannot read the node folder: {e}"),
+            });
+            return Vec::new();
+        }
+    };
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "ron"))
+        .collect();
+    files.sort();
+    files
+}

@@ -1,0 +1,324 @@
+//! The graph document: what a `.ron` graph file holds, loaded and saved deterministically.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use crate::param::Literal;
+use crate::ron_util::{self, TextError};
+
+/// The only graph file version this build reads and writes.
+pub const GRAPH_VERSION: u32 = 1;
+
+/// A node graph as stored in a file. Node order, edge order and every list keep the order
+/// they were written in; parameters are sorted by name. So saving a loaded file gives the
+/// same bytes back, and any edit changes only the lines it touches.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Graph {
+    pub version: u32,
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub description: String,
+    #[serde(default)]
+    pub nodes: Vec<Node>,
+    #[serde(default)]
+    pub edges: Vec<Edge>,
+    /// Named image inputs, each bound to an image-input node whose `path` it sets.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inputs: Vec<GraphInput>,
+    /// Named outputs: ports a caller asks for by name.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub outputs: Vec<GraphOutput>,
+    /// Parameters set by name without knowing which node holds them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub parameters: Vec<ExposedParam>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Node {
+    pub id: String,
+    pub kind: String,
+    /// Where the editor draws the node.
+    #[serde(default)]
+    pub position: (f32, f32),
+    /// Values that differ from (or restate) the kind's defaults.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub params: BTreeMap<String, Literal>,
+}
+
+/// A connection from an output port to an input port.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Edge {
+    pub from: PortRef,
+    pub to: PortRef,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraphInput {
+    pub name: String,
+    /// An image-input node; the input sets its `path`.
+    pub node: String,
+    /// An optional input may stay unbound: the node then feeds nothing, and the inputs it is
+    /// connected to behave as unconnected.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub optional: bool,
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub description: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraphOutput {
+    pub name: String,
+    pub port: PortRef,
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub description: String,
+}
+
+/// A parameter exposed under a graph-level name. Setting it sets every target; the targets
+/// must share one type.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExposedParam {
+    pub name: String,
+    pub targets: Vec<ParamRef>,
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub description: String,
+}
+
+/// `node.port`, the way graph files and command lines name a port.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct PortRef {
+    pub node: String,
+    pub port: String,
+}
+
+/// `node.param`, the way graph files and command lines name a node's parameter.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ParamRef {
+    pub node: String,
+    pub param: String,
+}
+
+/// Node ids, port and parameter names: letters, digits, `_` and `-`.
+pub fn is_valid_id(id: &str) -> bool {
+    !id.is_empty()
+        && id
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+}
+
+fn split_dotted(text: &str) -> Option<(String, String)> {
+    let (a, b) = text.split_once('.')?;
+    (is_valid_id(a) && is_valid_id(b)).then(|| (a.to_string(), b.to_string()))
+}
+
+impl PortRef {
+    pub fn new(node: impl Into<String>, port: impl Into<String>) -> Self {
+        PortRef {
+            node: node.into(),
+            port: port.into(),
+        }
+    }
+}
+
+impl ParamRef {
+    pub fn new(node: impl Into<String>, param: impl Into<String>) -> Self {
+        ParamRef {
+            node: node.into(),
+            param: param.into(),
+        }
+    }
+}
+
+impl FromStr for PortRef {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        split_dotted(s)
+            .map(|(node, port)| PortRef { node, port })
+            .ok_or_else(|| format!("`{s}` is not of the form `node.port`"))
+    }
+}
+
+impl FromStr for ParamRef {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        split_dotted(s)
+            .map(|(node, param)| ParamRef { node, param })
+            .ok_or_else(|| format!("`{s}` is not of the form `node.parameter`"))
+    }
+}
+
+impl fmt::Display for PortRef {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}.{}", self.node, self.port)
+    }
+}
+
+impl fmt::Display for ParamRef {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}.{}", self.node, self.param)
+    }
+}
+
+macro_rules! serde_as_string {
+    ($ty:ty) => {
+        impl Serialize for $ty {
+            fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.collect_str(self)
+            }
+        }
+        impl<'de> Deserialize<'de> for $ty {
+            fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                let text = String::deserialize(d)?;
+                text.parse().map_err(serde::de::Error::custom)
+            }
+        }
+    };
+}
+serde_as_string!(PortRef);
+serde_as_string!(ParamRef);
+
+/// Why a graph file could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum GraphFileError {
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: {source}", path.display())]
+    Syntax {
+        path: PathBuf,
+        #[source]
+        source: TextError,
+    },
+    #[error("{}: graph file version {found} is not supported (this build reads version {GRAPH_VERSION})", path.display())]
+    Version { path: PathBuf, found: u32 },
+    #[error("{}: cannot serialise the graph: {message}", path.display())]
+    Serialize { path: PathBuf, message: String },
+}
+
+/// Only the version, read leniently first so that a file from another version gets a clear
+/// message rather than an error about a field this version does not know.
+#[derive(Deserialize)]
+struct VersionProbe {
+    version: Option<u32>,
+}
+
+impl Graph {
+    pub fn new() -> Self {
+        Graph {
+            version: GRAPH_VERSION,
+            description: String::new(),
+            nodes: Vec::new(),
+            edges: Vec::new(),
+            inputs: Vec::new(),
+            outputs: Vec::new(),
+            parameters: Vec::new(),
+        }
+    }
+
+    /// Parses a graph from RON text; `path` only labels errors.
+    pub fn from_ron(text: &str, path: &Path) -> Result<Graph, GraphFileError> {
+        let syntax = |source| GraphFileError::Syntax {
+            path: path.to_path_buf(),
+            source,
+        };
+        if let Ok(VersionProbe {
+            version: Some(found),
+        }) = ron_util::from_str::<VersionProbe>(text)
+            && found != GRAPH_VERSION
+        {
+            return Err(GraphFileError::Version {
+                path: path.to_path_buf(),
+                found,
+            });
+        }
+        ron_util::from_str(text).map_err(syntax)
+    }
+
+    pub fn to_ron(&self) -> Result<String, ron::Error> {
+        ron_util::to_string(self)
+    }
+
+    pub fn load(path: &Path) -> Result<Graph, GraphFileError> {
+        let text = std::fs::read_to_string(path).map_err(|source| GraphFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Graph::from_ron(&text, path)
+    }
+
+    /// Writes the graph atomically: to a temporary file beside `path`, then renamed over it,
+    /// so a crash never leaves half a graph behind.
+    pub fn save(&self, path: &Path) -> Result<(), GraphFileError> {
+        let text = self.to_ron().map_err(|e| GraphFileError::Serialize {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        crate::atomic_write(path, text.as_bytes()).map_err(|source| GraphFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    pub fn node(&self, id: &str) -> Option<&Node> {
+        self.nodes.iter().find(|n| n.id == id)
+    }
+
+    pub fn node_mut(&mut self, id: &str) -> Option<&mut Node> {
+        self.nodes.iter_mut().find(|n| n.id == id)
+    }
+
+    /// The edge feeding an input port, if any (the first, should a broken file have two).
+    pub fn edge_into(&self, to: &PortRef) -> Option<&Edge> {
+        self.edges.iter().find(|e| &e.to == to)
+    }
+
+    pub fn output(&self, name: &str) -> Option<&GraphOutput> {
+        self.outputs.iter().find(|o| o.name == name)
+    }
+
+    pub fn input(&self, name: &str) -> Option<&GraphInput> {
+        self.inputs.iter().find(|i| i.name == name)
+    }
+
+    pub fn exposed(&self, name: &str) -> Option<&ExposedParam> {
+        self.parameters.iter().find(|p| p.name == name)
+    }
+
+    /// Sets a parameter literal on a node. Type and range are checked by validation.
+    pub fn set_param(&mut self, target: &ParamRef, value: Literal) -> Result<(), String> {
+        let node = self
+            .node_mut(&target.node)
+            .ok_or_else(|| format!("there is no node `{}`", target.node))?;
+        node.params.insert(target.param.clone(), value);
+        Ok(())
+    }
+
+    /// Removes a node with every edge, input, output and exposed target that refers to it.
+    pub fn remove_node(&mut self, id: &str) {
+        self.nodes.retain(|n| n.id != id);
+        self.edges.retain(|e| e.from.node != id && e.to.node != id);
+        self.inputs.retain(|i| i.node != id);
+        self.outputs.retain(|o| o.port.node != id);
+        for p in &mut self.parameters {
+            p.targets.retain(|t| t.node != id);
+        }
+        self.parameters.retain(|p| !p.targets.is_empty());
+    }
+}
+
+impl Default for Graph {
+    fn default() -> Self {
+        Graph::new()
+    }
+}

@@ -1,0 +1,358 @@
+//! Node kinds: the manifests in `nodes/` that declare a node's typed ports, parameters,
+//! internal textures and compute passes. The WGSL itself is checked against a manifest by the
+//! runtime's shader library; this module checks that a manifest agrees with itself.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::param::{ParamKind, ParamSpec};
+use crate::ron_util::{self, TextError};
+use crate::types::PortType;
+
+/// A node kind, as read from a manifest.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NodeKind {
+    /// The name graph files use in `kind: "..."`.
+    pub name: String,
+    #[serde(default)]
+    pub category: String,
+    #[serde(default)]
+    pub description: String,
+    #[serde(default)]
+    pub inputs: Vec<InputPort>,
+    #[serde(default)]
+    pub outputs: Vec<TextureSpec>,
+    #[serde(default)]
+    pub params: Vec<ParamSpec>,
+    /// Textures a node uses between its passes; they come from the runtime's pool and go
+    /// back to it as soon as the node has been recorded.
+    #[serde(default)]
+    pub temporaries: Vec<TextureSpec>,
+    #[serde(default)]
+    pub passes: Vec<PassSpec>,
+    /// Set for the few kinds the runtime implements in Rust (file input and output).
+    #[serde(default)]
+    pub host: Option<HostKind>,
+    /// The manifest file this kind was read from.
+    #[serde(skip)]
+    pub origin: PathBuf,
+    /// Changes whenever the manifest or any shader it uses changes, so that nodes of this
+    /// kind re-run after a reload.
+    #[serde(skip)]
+    pub revision: u64,
+}
+
+/// Node kinds implemented by the runtime itself rather than by WGSL passes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+pub enum HostKind {
+    /// Decodes an image file (parameter `path`) into its output port.
+    ImageInput,
+    /// Writes its input port to an image file (parameter `path`).
+    ImageOutput,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputPort {
+    pub name: String,
+    #[serde(rename = "type")]
+    pub ty: PortType,
+    /// An optional input may be left unconnected; the shader then reads `default` everywhere.
+    #[serde(default)]
+    pub optional: bool,
+    #[serde(default)]
+    pub default: [f64; 4],
+    #[serde(default)]
+    pub description: String,
+}
+
+/// An output port or an internal temporary: a texture of a port type, its size and mip levels.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TextureSpec {
+    pub name: String,
+    #[serde(rename = "type")]
+    pub ty: PortType,
+    /// Required for shader nodes; host nodes decide the size themselves.
+    #[serde(default)]
+    pub size: Option<SizeRule>,
+    #[serde(default)]
+    pub levels: Levels,
+    #[serde(default)]
+    pub description: String,
+}
+
+/// How big an output or temporary is.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+pub enum SizeRule {
+    /// The size of another texture of this node (an input, or an earlier output/temporary).
+    Like(String),
+    /// Another texture's size times a factor, rounded, at least 1.
+    Scaled { like: String, factor: Num },
+    /// A size of its own, in pixels.
+    Fixed { width: Num, height: Num },
+}
+
+/// A number fixed in the manifest or read from a numeric parameter.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+pub enum Num {
+    Const(f64),
+    Param(String),
+}
+
+/// Mip levels of a texture. Level 0 is full size; each next level halves, rounding down.
+#[derive(Clone, Debug, PartialEq, Default, Deserialize)]
+pub enum Levels {
+    #[default]
+    Single,
+    /// This many levels (clamped to the full chain).
+    Count(Num),
+    /// Every level down to 1x1.
+    Full,
+}
+
+/// One compute pass. The WGSL entry point's globals are matched to this node's textures by
+/// name: a variable binds the texture of the same name unless `bind` maps it to another.
+/// A `var<uniform> params` receives the node's parameters, a `var<uniform> pass_info` the
+/// pass's iteration and level.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PassSpec {
+    /// WGSL file, relative to the manifest's folder or to a shader root.
+    pub shader: String,
+    #[serde(default = "default_entry")]
+    pub entry: String,
+    /// WGSL variable name -> texture name.
+    #[serde(default)]
+    pub bind: BTreeMap<String, String>,
+    /// Values for the shader's `override` constants.
+    #[serde(default)]
+    pub constants: BTreeMap<String, f64>,
+    /// Run the pass this many times (at least once).
+    #[serde(default)]
+    pub repeat: Option<Num>,
+    /// For repeated passes: (read variable, write variable). Each iteration reads what the
+    /// previous one wrote; the first reads the variable's own texture and the last writes
+    /// the write variable's texture.
+    #[serde(default)]
+    pub ping_pong: Option<(String, String)>,
+    /// Build a pyramid: run once per level `l` >= 1 of this texture, with its read binding
+    /// on level `l - 1` and its write binding on level `l`.
+    #[serde(default)]
+    pub mip_chain: Option<String>,
+}
+
+fn default_entry() -> String {
+    "main".to_string()
+}
+
+/// Where a manifest is wrong.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{}: {message}", file.display())]
+pub struct ManifestError {
+    pub file: PathBuf,
+    pub message: String,
+}
+
+impl NodeKind {
+    /// Parses and checks a manifest.
+    pub fn from_ron(text: &str, origin: &Path) -> Result<NodeKind, ManifestError> {
+        let mut kind: NodeKind =
+            ron_util::from_str(text).map_err(|e: TextError| ManifestError {
+                file: origin.to_path_buf(),
+                message: e.to_string(),
+            })?;
+        kind.origin = origin.to_path_buf();
+        let problems = kind.check();
+        if problems.is_empty() {
+            Ok(kind)
+        } else {
+            Err(ManifestError {
+                file: origin.to_path_buf(),
+                message: format!("node kind `{}`: {}", kind.name, problems.join("; ")),
+            })
+        }
+    }
+
+    pub fn input(&self, name: &str) -> Option<&InputPort> {
+        self.inputs.iter().find(|p| p.name == name)
+    }
+
+    pub fn output(&self, name: &str) -> Option<&TextureSpec> {
+        self.outputs.iter().find(|p| p.name == name)
+    }
+
+    pub fn param(&self, name: &str) -> Option<&ParamSpec> {
+        self.params.iter().find(|p| p.name == name)
+    }
+
+    pub fn temporary(&self, name: &str) -> Option<&TextureSpec> {
+        self.temporaries.iter().find(|p| p.name == name)
+    }
+
+    /// The type of any texture of this node (input, output or temporary) by name.
+    pub fn texture_type(&self, name: &str) -> Option<PortType> {
+        self.input(name)
+            .map(|p| p.ty)
+            .or_else(|| self.output(name).map(|p| p.ty))
+            .or_else(|| self.temporary(name).map(|p| p.ty))
+    }
+
+    /// Everything wrong with the manifest on its own, without looking at shaders.
+    pub fn check(&self) -> Vec<String> {
+        let mut problems = Vec::new();
+        if !crate::graph::is_valid_id(&self.name) {
+            problems.push(format!(
+                "the kind name `{}` may use only letters, digits, `_` and `-`",
+                self.name
+            ));
+        }
+        let mut seen = BTreeSet::new();
+        let names = self
+            .inputs
+            .iter()
+            .map(|p| p.name.as_str())
+            .chain(self.outputs.iter().map(|p| p.name.as_str()))
+            .chain(self.temporaries.iter().map(|p| p.name.as_str()));
+        for name in names {
+            if !seen.insert(name) {
+                problems.push(format!("the texture name `{name}` is used twice"));
+            }
+            if !crate::graph::is_valid_id(name) {
+                problems.push(format!(
+                    "the port name `{name}` may use only letters, digits, `_` and `-`"
+                ));
+            }
+        }
+        let mut param_names = BTreeSet::new();
+        for p in &self.params {
+            if !param_names.insert(p.name.as_str()) {
+                problems.push(format!("the parameter `{}` is declared twice", p.name));
+            }
+            if let Err(e) = p.value.check(&p.value.default_value()) {
+                problems.push(format!(
+                    "the default of parameter `{}` is invalid: {e}",
+                    p.name
+                ));
+            }
+        }
+        for input in &self.inputs {
+            if input.ty == PortType::Any && self.host.is_none() {
+                problems.push(format!(
+                    "input `{}`: only host nodes may take `Any`",
+                    input.name
+                ));
+            }
+        }
+        let check_num = |num: &Num, what: &str, problems: &mut Vec<String>| {
+            if let Num::Param(name) = num {
+                match self.param(name).map(|p| &p.value) {
+                    Some(ParamKind::Float { .. } | ParamKind::Int { .. }) => {}
+                    Some(other) => problems.push(format!(
+                        "{what} reads parameter `{name}`, which is {} rather than a number",
+                        other.type_name()
+                    )),
+                    None => problems.push(format!("{what} reads the unknown parameter `{name}`")),
+                }
+            }
+        };
+        // Size rules may refer to inputs and to textures declared before them.
+        let mut known: BTreeSet<&str> = self.inputs.iter().map(|p| p.name.as_str()).collect();
+        for tex in self.outputs.iter().chain(&self.temporaries) {
+            if tex.ty == PortType::Any {
+                problems.push(format!(
+                    "`{}`: outputs and temporaries need a concrete type",
+                    tex.name
+                ));
+            }
+            match (&tex.size, self.host) {
+                (None, None) => problems.push(format!("`{}` needs a `size`", tex.name)),
+                (Some(SizeRule::Like(other)), _) | (Some(SizeRule::Scaled { like: other, .. }), _)
+                    if !known.contains(other.as_str()) =>
+                {
+                    problems.push(format!(
+                        "`{}` takes its size from `{other}`, which is not an input or an earlier texture",
+                        tex.name
+                    ))
+                }
+                _ => {}
+            }
+            match &tex.size {
+                Some(SizeRule::Scaled { factor, .. }) => check_num(
+                    factor,
+                    &format!("the size of `{}`", tex.name),
+                    &mut problems,
+                ),
+                Some(SizeRule::Fixed { width, height }) => {
+                    check_num(
+                        width,
+                        &format!("the width of `{}`", tex.name),
+                        &mut problems,
+                    );
+                    check_num(
+                        height,
+                        &format!("the height of `{}`", tex.name),
+                        &mut problems,
+                    );
+                }
+                _ => {}
+            }
+            if let Levels::Count(n) = &tex.levels {
+                check_num(n, &format!("the levels of `{}`", tex.name), &mut problems);
+            }
+            known.insert(tex.name.as_str());
+        }
+        match self.host {
+            Some(_) if !self.passes.is_empty() => {
+                problems.push("host nodes have no passes".to_string())
+            }
+            None if self.passes.is_empty() => {
+                problems.push("a shader node needs at least one pass".to_string())
+            }
+            _ => {}
+        }
+        if self.host.is_none() && self.outputs.is_empty() {
+            problems.push("a shader node needs at least one output".to_string());
+        }
+        for (i, pass) in self.passes.iter().enumerate() {
+            let what = format!("pass {} (`{}`)", i + 1, pass.entry);
+            for resource in pass.bind.values() {
+                if self.texture_type(resource).is_none() {
+                    problems.push(format!("{what} binds the unknown texture `{resource}`"));
+                }
+            }
+            if let Some(n) = &pass.repeat {
+                check_num(n, &format!("the repeat count of {what}"), &mut problems);
+            }
+            if pass.ping_pong.is_some() && pass.repeat.is_none() {
+                problems.push(format!("{what} has `ping_pong` but no `repeat`"));
+            }
+            if let Some(chain) = &pass.mip_chain {
+                let levels = self
+                    .outputs
+                    .iter()
+                    .chain(&self.temporaries)
+                    .find(|t| &t.name == chain)
+                    .map(|t| &t.levels);
+                match levels {
+                    None => problems.push(format!(
+                        "{what} builds the pyramid of `{chain}`, which is not an output or temporary"
+                    )),
+                    Some(Levels::Single) => problems.push(format!(
+                        "{what} builds the pyramid of `{chain}`, which has a single level"
+                    )),
+                    Some(_) => {}
+                }
+                if pass.ping_pong.is_some() {
+                    problems.push(format!(
+                        "{what}: `mip_chain` and `ping_pong` cannot be combined"
+                    ));
+                }
+            }
+        }
+        problems
+    }
+}

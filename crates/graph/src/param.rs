@@ -1,0 +1,433 @@
+//! Typed node parameters: their declarations in node manifests, their literal form in graph
+//! files, and the typed values the runtime uses.
+
+use std::fmt;
+
+use serde::de::{self, SeqAccess, Visitor};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+/// A parameter as a node manifest declares it.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParamSpec {
+    pub name: String,
+    pub value: ParamKind,
+    #[serde(default)]
+    pub description: String,
+}
+
+/// The type of a parameter, with its default and its allowed range.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum ParamKind {
+    Float {
+        default: f64,
+        #[serde(default)]
+        min: Option<f64>,
+        #[serde(default)]
+        max: Option<f64>,
+    },
+    Int {
+        default: i64,
+        #[serde(default)]
+        min: Option<i64>,
+        #[serde(default)]
+        max: Option<i64>,
+    },
+    Bool {
+        default: bool,
+    },
+    /// One of a fixed list of names; shaders receive the index as `u32`.
+    Enum {
+        default: String,
+        choices: Vec<String>,
+    },
+    Vec2 {
+        default: [f64; 2],
+        #[serde(default)]
+        min: Option<f64>,
+        #[serde(default)]
+        max: Option<f64>,
+    },
+    Vec4 {
+        default: [f64; 4],
+        #[serde(default)]
+        min: Option<f64>,
+        #[serde(default)]
+        max: Option<f64>,
+    },
+    /// Linear RGBA.
+    Color {
+        default: [f64; 4],
+    },
+    /// A file path, resolved against the graph file's folder. Never reaches a shader.
+    Path {
+        #[serde(default)]
+        default: String,
+    },
+}
+
+impl ParamKind {
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            ParamKind::Float { .. } => "float",
+            ParamKind::Int { .. } => "int",
+            ParamKind::Bool { .. } => "bool",
+            ParamKind::Enum { .. } => "enum",
+            ParamKind::Vec2 { .. } => "vec2",
+            ParamKind::Vec4 { .. } => "vec4",
+            ParamKind::Color { .. } => "colour",
+            ParamKind::Path { .. } => "path",
+        }
+    }
+
+    pub fn default_value(&self) -> ParamValue {
+        match self {
+            ParamKind::Float { default, .. } => ParamValue::Float(*default),
+            ParamKind::Int { default, .. } => ParamValue::Int(*default),
+            ParamKind::Bool { default } => ParamValue::Bool(*default),
+            ParamKind::Enum { default, .. } => ParamValue::Enum(default.clone()),
+            ParamKind::Vec2 { default, .. } => ParamValue::Vec2(*default),
+            ParamKind::Vec4 { default, .. } => ParamValue::Vec4(*default),
+            ParamKind::Color { default } => ParamValue::Color(*default),
+            ParamKind::Path { default } => ParamValue::Path(default.clone()),
+        }
+    }
+
+    /// Checks a typed value against this declaration's type and range.
+    pub fn check(&self, value: &ParamValue) -> Result<(), ParamError> {
+        let range_f = |v: f64, min: &Option<f64>, max: &Option<f64>| -> Result<(), ParamError> {
+            if !v.is_finite() {
+                return Err(ParamError::NotFinite);
+            }
+            if min.is_some_and(|m| v < m) || max.is_some_and(|m| v > m) {
+                return Err(ParamError::OutOfRange {
+                    value: format_number(v),
+                    range: describe_range(min.map(format_number), max.map(format_number)),
+                });
+            }
+            Ok(())
+        };
+        match (self, value) {
+            (ParamKind::Float { min, max, .. }, ParamValue::Float(v)) => range_f(*v, min, max),
+            (ParamKind::Int { min, max, .. }, ParamValue::Int(v)) => {
+                if min.is_some_and(|m| *v < m) || max.is_some_and(|m| *v > m) {
+                    return Err(ParamError::OutOfRange {
+                        value: v.to_string(),
+                        range: describe_range(
+                            min.map(|m| m.to_string()),
+                            max.map(|m| m.to_string()),
+                        ),
+                    });
+                }
+                Ok(())
+            }
+            (ParamKind::Bool { .. }, ParamValue::Bool(_)) => Ok(()),
+            (ParamKind::Enum { choices, .. }, ParamValue::Enum(v)) => {
+                if choices.iter().any(|c| c == v) {
+                    Ok(())
+                } else {
+                    Err(ParamError::UnknownChoice {
+                        value: v.clone(),
+                        choices: choices.clone(),
+                    })
+                }
+            }
+            (ParamKind::Vec2 { min, max, .. }, ParamValue::Vec2(v)) => {
+                v.iter().try_for_each(|c| range_f(*c, min, max))
+            }
+            (ParamKind::Vec4 { min, max, .. }, ParamValue::Vec4(v)) => {
+                v.iter().try_for_each(|c| range_f(*c, min, max))
+            }
+            (ParamKind::Color { .. }, ParamValue::Color(v)) => {
+                v.iter().try_for_each(|c| range_f(*c, &None, &None))
+            }
+            (ParamKind::Path { .. }, ParamValue::Path(_)) => Ok(()),
+            _ => Err(ParamError::WrongType {
+                expected: self.type_name(),
+                found: value.type_name().to_string(),
+            }),
+        }
+    }
+
+    /// Interprets a literal from a graph file as a value of this type, then checks the range.
+    pub fn coerce(&self, literal: &Literal) -> Result<ParamValue, ParamError> {
+        let wrong = || ParamError::WrongType {
+            expected: self.type_name(),
+            found: literal.describe(),
+        };
+        let value = match (self, literal) {
+            (ParamKind::Float { .. }, Literal::Float(v)) => ParamValue::Float(*v),
+            (ParamKind::Float { .. }, Literal::Int(v)) => ParamValue::Float(*v as f64),
+            (ParamKind::Int { .. }, Literal::Int(v)) => ParamValue::Int(*v),
+            (ParamKind::Bool { .. }, Literal::Bool(v)) => ParamValue::Bool(*v),
+            (ParamKind::Enum { .. }, Literal::Str(v)) => ParamValue::Enum(v.clone()),
+            (ParamKind::Path { .. }, Literal::Str(v)) => ParamValue::Path(v.clone()),
+            (ParamKind::Vec2 { .. }, Literal::List(v)) if v.len() == 2 => {
+                ParamValue::Vec2([v[0], v[1]])
+            }
+            (ParamKind::Vec4 { .. }, Literal::List(v)) if v.len() == 4 => {
+                ParamValue::Vec4([v[0], v[1], v[2], v[3]])
+            }
+            (ParamKind::Color { .. }, Literal::List(v)) if v.len() == 4 => {
+                ParamValue::Color([v[0], v[1], v[2], v[3]])
+            }
+            (ParamKind::Color { .. }, Literal::List(v)) if v.len() == 3 => {
+                ParamValue::Color([v[0], v[1], v[2], 1.0])
+            }
+            _ => return Err(wrong()),
+        };
+        self.check(&value)?;
+        Ok(value)
+    }
+
+    /// Parses a value typed on a command line (`--set sigma=2.5`, `--set tint=1,0.5,0`).
+    pub fn parse_text(&self, text: &str) -> Result<ParamValue, ParamError> {
+        let text = text.trim();
+        let bad = || ParamError::Unparsable {
+            expected: self.type_name(),
+            text: text.to_string(),
+        };
+        let floats = |n: usize| -> Result<Vec<f64>, ParamError> {
+            let parts: Vec<f64> = text
+                .split(',')
+                .map(|p| p.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| bad())?;
+            if parts.len() == n {
+                Ok(parts)
+            } else {
+                Err(bad())
+            }
+        };
+        let literal = match self {
+            ParamKind::Float { .. } => Literal::Float(text.parse().map_err(|_| bad())?),
+            ParamKind::Int { .. } => Literal::Int(text.parse().map_err(|_| bad())?),
+            ParamKind::Bool { .. } => Literal::Bool(match text {
+                "true" | "1" | "yes" | "on" => true,
+                "false" | "0" | "no" | "off" => false,
+                _ => return Err(bad()),
+            }),
+            ParamKind::Enum { .. } | ParamKind::Path { .. } => Literal::Str(text.to_string()),
+            ParamKind::Vec2 { .. } => Literal::List(floats(2)?),
+            ParamKind::Vec4 { .. } => Literal::List(floats(4)?),
+            ParamKind::Color { .. } => {
+                if let Some(hex) = text.strip_prefix('#') {
+                    Literal::List(parse_hex_colour(hex).ok_or_else(bad)?.to_vec())
+                } else {
+                    let parts = floats(4).or_else(|_| floats(3))?;
+                    Literal::List(parts)
+                }
+            }
+        };
+        self.coerce(&literal)
+    }
+}
+
+/// `#rrggbb` or `#rrggbbaa`, sRGB-encoded as colour pickers show them, decoded to linear.
+fn parse_hex_colour(hex: &str) -> Option<[f64; 4]> {
+    if !(hex.len() == 6 || hex.len() == 8) || !hex.is_ascii() {
+        return None;
+    }
+    let byte = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).ok();
+    let srgb_to_linear = |c: f64| {
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let r = srgb_to_linear(byte(0)? as f64 / 255.0);
+    let g = srgb_to_linear(byte(2)? as f64 / 255.0);
+    let b = srgb_to_linear(byte(4)? as f64 / 255.0);
+    let a = if hex.len() == 8 {
+        byte(6)? as f64 / 255.0
+    } else {
+        1.0
+    };
+    Some([r, g, b, a])
+}
+
+fn describe_range(min: Option<String>, max: Option<String>) -> String {
+    match (min, max) {
+        (Some(a), Some(b)) => format!("[{a}, {b}]"),
+        (Some(a), None) => format!(">= {a}"),
+        (None, Some(b)) => format!("<= {b}"),
+        (None, None) => "any finite value".to_string(),
+    }
+}
+
+/// Formats a float the way graph files write it: always with a decimal point.
+pub fn format_number(v: f64) -> String {
+    if v.is_finite() && v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{v:.1}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// Why a parameter value was refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    #[error("expected a {expected} value, found {found}")]
+    WrongType {
+        expected: &'static str,
+        found: String,
+    },
+    #[error("value {value} is outside the allowed range {range}")]
+    OutOfRange { value: String, range: String },
+    #[error("`{value}` is not one of: {}", choices.join(", "))]
+    UnknownChoice { value: String, choices: Vec<String> },
+    #[error("value is not a finite number")]
+    NotFinite,
+    #[error("cannot read `{text}` as a {expected} value")]
+    Unparsable {
+        expected: &'static str,
+        text: String,
+    },
+}
+
+/// A typed parameter value.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamValue {
+    Float(f64),
+    Int(i64),
+    Bool(bool),
+    Enum(String),
+    Vec2([f64; 2]),
+    Vec4([f64; 4]),
+    Color([f64; 4]),
+    Path(String),
+}
+
+impl ParamValue {
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            ParamValue::Float(_) => "float",
+            ParamValue::Int(_) => "int",
+            ParamValue::Bool(_) => "bool",
+            ParamValue::Enum(_) => "enum",
+            ParamValue::Vec2(_) => "vec2",
+            ParamValue::Vec4(_) => "vec4",
+            ParamValue::Color(_) => "colour",
+            ParamValue::Path(_) => "path",
+        }
+    }
+
+    /// The literal a graph file stores for this value.
+    pub fn to_literal(&self) -> Literal {
+        match self {
+            ParamValue::Float(v) => Literal::Float(*v),
+            ParamValue::Int(v) => Literal::Int(*v),
+            ParamValue::Bool(v) => Literal::Bool(*v),
+            ParamValue::Enum(v) | ParamValue::Path(v) => Literal::Str(v.clone()),
+            ParamValue::Vec2(v) => Literal::List(v.to_vec()),
+            ParamValue::Vec4(v) | ParamValue::Color(v) => Literal::List(v.to_vec()),
+        }
+    }
+
+    pub fn as_f64(&self) -> Option<f64> {
+        match self {
+            ParamValue::Float(v) => Some(*v),
+            ParamValue::Int(v) => Some(*v as f64),
+            _ => None,
+        }
+    }
+}
+
+impl fmt::Display for ParamValue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.to_literal())
+    }
+}
+
+/// A parameter value as written in a graph file, before its type is known. Graph files
+/// write plain RON values (`2.5`, `3`, `true`, `"linear"`, `[1.0, 0.5]`) so that a person can
+/// edit them; the node's manifest decides what they mean.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Literal {
+    Int(i64),
+    Float(f64),
+    Bool(bool),
+    Str(String),
+    List(Vec<f64>),
+}
+
+impl Literal {
+    pub fn describe(&self) -> String {
+        match self {
+            Literal::Int(v) => format!("integer {v}"),
+            Literal::Float(v) => format!("number {}", format_number(*v)),
+            Literal::Bool(v) => format!("boolean {v}"),
+            Literal::Str(v) => format!("string \"{v}\""),
+            Literal::List(v) => format!("list of {} numbers", v.len()),
+        }
+    }
+}
+
+impl fmt::Display for Literal {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Literal::Int(v) => write!(f, "{v}"),
+            Literal::Float(v) => write!(f, "{}", format_number(*v)),
+            Literal::Bool(v) => write!(f, "{v}"),
+            Literal::Str(v) => write!(f, "\"{v}\""),
+            Literal::List(v) => {
+                let parts: Vec<String> = v.iter().map(|c| format_number(*c)).collect();
+                write!(f, "[{}]", parts.join(", "))
+            }
+        }
+    }
+}
+
+impl Serialize for Literal {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Literal::Int(v) => serializer.serialize_i64(*v),
+            Literal::Float(v) => serializer.serialize_f64(*v),
+            Literal::Bool(v) => serializer.serialize_bool(*v),
+            Literal::Str(v) => serializer.serialize_str(v),
+            Literal::List(v) => v.serialize(serializer),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Literal {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct LiteralVisitor;
+
+        impl<'de> Visitor<'de> for LiteralVisitor {
+            type Value = Literal;
+
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number, a boolean, a string or a list of numbers")
+            }
+            fn visit_bool<E: de::Error>(self, v: bool) -> Result<Literal, E> {
+                Ok(Literal::Bool(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Literal, E> {
+                Ok(Literal::Int(v))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Literal, E> {
+                i64::try_from(v)
+                    .map(Literal::Int)
+                    .map_err(|_| E::custom("integer too large"))
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Literal, E> {
+                Ok(Literal::Float(v))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Literal, E> {
+                Ok(Literal::Str(v.to_string()))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Literal, A::Error> {
+                let mut values = Vec::new();
+                while let Some(v) = seq.next_element::<f64>()? {
+                    values.push(v);
+                }
+                Ok(Literal::List(values))
+            }
+        }
+
+        deserializer.deserialize_any(LiteralVisitor)
+    }
+}

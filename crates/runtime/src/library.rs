@@ -1,0 +1,584 @@
+//! The node library: node kinds read from manifest folders, each pass's WGSL parsed,
+//! validated and checked against its manifest. A kind whose shaders do not match its
+//! manifest is refused with the file, line and port at fault; the others stay usable.
+
+use std::collections::hash_map::DefaultHasher;
+use std::collections::{BTreeMap, HashMap};
+use std::hash::{Hash, Hasher};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use warpgraph_graph::catalog::manifest_files;
+use warpgraph_graph::{Catalog, ManifestError, NodeKind, Num, ParamKind, PortType, StorageFormat};
+
+use crate::shader::{
+    self, GlobalKind, ParsedShader, ShaderError, ShaderSource, UniformLayout, UniformType,
+};
+
+/// Where node kinds and shaders are looked up.
+#[derive(Clone, Debug, Default)]
+pub struct LibraryPaths {
+    /// Folders of `*.ron` manifests, in order; a later folder may replace a kind.
+    pub node_dirs: Vec<PathBuf>,
+    /// Folders searched for a pass's shader and for `#include`s, after the manifest's own
+    /// folder and its sibling `shaders/`.
+    pub shader_roots: Vec<PathBuf>,
+}
+
+impl LibraryPaths {
+    /// The project's own `nodes/` and `shaders/` under `root`.
+    pub fn project(root: &Path) -> Self {
+        LibraryPaths {
+            node_dirs: vec![root.join("nodes")],
+            shader_roots: vec![root.join("shaders")],
+        }
+    }
+
+    /// Adds a user's folder of node kinds (manifests, with their WGSL beside them or in a
+    /// sibling `shaders/`).
+    pub fn add_node_dir(&mut self, dir: PathBuf) {
+        self.node_dirs.push(dir);
+    }
+}
+
+/// The members a `pass_info` uniform may declare, all `u32`.
+pub const PASS_INFO_FIELDS: [&str; 5] = ["iteration", "iterations", "level", "levels", "connected"];
+
+/// What a binding of a pass is bound to.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BindingRole {
+    /// A texture read with `textureLoad` (an input, output or temporary of the node).
+    Read { texture: String },
+    /// A storage texture written by the pass (an output or temporary).
+    Write { texture: String },
+    /// The node's parameters.
+    Params(UniformLayout),
+    /// The pass's iteration, level and connected-inputs mask.
+    PassInfo(UniformLayout),
+}
+
+#[derive(Clone, Debug)]
+pub struct PassBinding {
+    pub binding: u32,
+    pub var: String,
+    pub role: BindingRole,
+}
+
+/// A pass ready to be turned into a pipeline.
+#[derive(Clone, Debug)]
+pub struct PassProgram {
+    /// Labels the wgpu objects: `kind/pass-index:entry`.
+    pub label: String,
+    pub source: Arc<ShaderSource>,
+    pub entry: String,
+    pub workgroup_size: [u32; 3],
+    pub bindings: Vec<PassBinding>,
+    pub constants: Vec<(String, f64)>,
+    pub repeat: Option<Num>,
+    /// Indices into `bindings` of the read and write bindings that alternate.
+    pub ping_pong: Option<(usize, usize)>,
+    pub mip_chain: Option<String>,
+}
+
+#[derive(Clone, Debug)]
+pub struct KindProgram {
+    pub passes: Vec<PassProgram>,
+}
+
+/// Why a manifest or its shaders were refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum LibraryError {
+    #[error("{0}")]
+    Manifest(ManifestError),
+    #[error("{error} (node kind `{kind}`)")]
+    Shader { kind: String, error: ShaderError },
+}
+
+impl LibraryError {
+    pub fn kind(&self) -> Option<&str> {
+        match self {
+            LibraryError::Manifest(_) => None,
+            LibraryError::Shader { kind, .. } => Some(kind),
+        }
+    }
+}
+
+/// Node kinds with their compiled-for-use passes.
+#[derive(Clone, Debug, Default)]
+pub struct NodeLibrary {
+    catalog: Catalog,
+    programs: HashMap<String, Arc<KindProgram>>,
+    errors: Vec<LibraryError>,
+    overrides: Vec<(String, PathBuf, PathBuf)>,
+    paths: LibraryPaths,
+}
+
+impl NodeLibrary {
+    /// Reads every manifest and shader. Never fails as a whole: refused kinds are listed in
+    /// [`NodeLibrary::errors`] and absent from the catalog.
+    pub fn load(paths: &LibraryPaths) -> NodeLibrary {
+        let mut library = NodeLibrary {
+            paths: paths.clone(),
+            ..NodeLibrary::default()
+        };
+        let mut shaders: HashMap<PathBuf, Result<Arc<ParsedShader>, ShaderError>> = HashMap::new();
+        for dir in &paths.node_dirs {
+            let mut manifest_errors = Vec::new();
+            for file in manifest_files(dir, &mut manifest_errors) {
+                let loaded = std::fs::read_to_string(&file)
+                    .map_err(|e| ManifestError {
+                        file: file.clone(),
+                        message: e.to_string(),
+                    })
+                    .and_then(|text| NodeKind::from_ron(&text, &file).map(|k| (k, text)));
+                let (mut kind, text) = match loaded {
+                    Ok(k) => k,
+                    Err(e) => {
+                        library.errors.push(LibraryError::Manifest(e));
+                        continue;
+                    }
+                };
+                match build_program(&kind, paths, &mut shaders) {
+                    Ok((program, shader_texts)) => {
+                        let mut h = DefaultHasher::new();
+                        text.hash(&mut h);
+                        shader_texts.hash(&mut h);
+                        kind.revision = h.finish();
+                        let name = kind.name.clone();
+                        if let Some(old) = library.catalog.insert(kind) {
+                            library.overrides.push((
+                                name.clone(),
+                                old.origin.clone(),
+                                file.clone(),
+                            ));
+                        }
+                        library.programs.insert(name, Arc::new(program));
+                    }
+                    Err(errors) => library.errors.extend(errors.into_iter().map(|error| {
+                        LibraryError::Shader {
+                            kind: kind.name.clone(),
+                            error,
+                        }
+                    })),
+                }
+            }
+            library
+                .errors
+                .extend(manifest_errors.into_iter().map(LibraryError::Manifest));
+        }
+        library
+    }
+
+    pub fn catalog(&self) -> &Catalog {
+        &self.catalog
+    }
+
+    pub fn kind(&self, name: &str) -> Option<&Arc<NodeKind>> {
+        self.catalog.get(name)
+    }
+
+    pub fn program(&self, kind: &str) -> Option<&Arc<KindProgram>> {
+        self.programs.get(kind)
+    }
+
+    /// Manifests and shaders that were refused.
+    pub fn errors(&self) -> &[LibraryError] {
+        &self.errors
+    }
+
+    /// Why the kind `name` was refused, if it was.
+    pub fn errors_for(&self, name: &str) -> Vec<&LibraryError> {
+        self.errors
+            .iter()
+            .filter(|e| match e {
+                LibraryError::Shader { kind, .. } => kind == name,
+                LibraryError::Manifest(m) => m.message.contains(&format!("`{name}`")),
+            })
+            .collect()
+    }
+
+    /// Kinds replaced by a later folder: (name, replaced manifest, replacing manifest).
+    pub fn overrides(&self) -> &[(String, PathBuf, PathBuf)] {
+        &self.overrides
+    }
+
+    pub fn paths(&self) -> &LibraryPaths {
+        &self.paths
+    }
+}
+
+/// Where a pass's shader file is: beside the manifest, in a sibling `shaders/`, or in a root.
+fn find_shader(name: &str, manifest: &Path, paths: &LibraryPaths) -> Option<PathBuf> {
+    let dir = manifest.parent().unwrap_or(Path::new("."));
+    [dir.join(name), dir.join("..").join("shaders").join(name)]
+        .into_iter()
+        .chain(paths.shader_roots.iter().map(|r| r.join(name)))
+        .find(|p| p.is_file())
+}
+
+/// The shader include roots for a manifest: its own folder's `shaders/` sibling, then the
+/// configured roots.
+fn include_roots(manifest: &Path, paths: &LibraryPaths) -> Vec<PathBuf> {
+    let dir = manifest.parent().unwrap_or(Path::new("."));
+    let mut roots = vec![dir.to_path_buf(), dir.join("..").join("shaders")];
+    roots.extend(paths.shader_roots.iter().cloned());
+    roots
+}
+
+fn naga_format(format: StorageFormat) -> naga::StorageFormat {
+    match format {
+        StorageFormat::R32Float => naga::StorageFormat::R32Float,
+        StorageFormat::Rg32Float => naga::StorageFormat::Rg32Float,
+        StorageFormat::Rgba32Float => naga::StorageFormat::Rgba32Float,
+    }
+}
+
+fn format_name(format: naga::StorageFormat) -> String {
+    format!("{format:?}").to_ascii_lowercase()
+}
+
+/// Whether a uniform member of type `ty` can hold parameter `kind`.
+fn uniform_fits(kind: &ParamKind, ty: UniformType) -> bool {
+    match kind {
+        ParamKind::Float { .. } => ty == UniformType::F32,
+        ParamKind::Int { min, .. } => {
+            ty == UniformType::I32 || (ty == UniformType::U32 && min.is_some_and(|m| m >= 0))
+        }
+        ParamKind::Bool { .. } | ParamKind::Enum { .. } => ty == UniformType::U32,
+        ParamKind::Vec2 { .. } => ty == UniformType::Vec2F32,
+        ParamKind::Vec4 { .. } | ParamKind::Color { .. } => ty == UniformType::Vec4F32,
+        ParamKind::Path { .. } => false,
+    }
+}
+
+fn wgsl_type_for(kind: &ParamKind) -> &'static str {
+    match kind {
+        ParamKind::Float { .. } => "f32",
+        ParamKind::Int { .. } => "i32",
+        ParamKind::Bool { .. } | ParamKind::Enum { .. } => "u32",
+        ParamKind::Vec2 { .. } => "vec2<f32>",
+        ParamKind::Vec4 { .. } | ParamKind::Color { .. } => "vec4<f32>",
+        ParamKind::Path { .. } => "(none: paths do not reach shaders)",
+    }
+}
+
+type ShaderCache = HashMap<PathBuf, Result<Arc<ParsedShader>, ShaderError>>;
+
+/// Checks every pass of a kind against its shaders; returns the program and the shader
+/// texts (for the revision), or every problem found.
+fn build_program(
+    kind: &NodeKind,
+    paths: &LibraryPaths,
+    cache: &mut ShaderCache,
+) -> Result<(KindProgram, Vec<String>), Vec<ShaderError>> {
+    let mut errors = Vec::new();
+    let mut passes = Vec::new();
+    let mut texts = Vec::new();
+    let mut written: Vec<String> = Vec::new();
+    let manifest_error = |message: String| ShaderError {
+        file: kind.origin.clone(),
+        line: 0,
+        column: 0,
+        message,
+    };
+    for (index, pass) in kind.passes.iter().enumerate() {
+        let what = format!("pass {} (`{}`)", index + 1, pass.entry);
+        let Some(path) = find_shader(&pass.shader, &kind.origin, paths) else {
+            errors.push(manifest_error(format!(
+                "{what}: cannot find the shader `{}` beside the manifest or in a shader folder",
+                pass.shader
+            )));
+            continue;
+        };
+        let parsed = cache
+            .entry(path.clone())
+            .or_insert_with(|| {
+                ShaderSource::load(&path, &include_roots(&kind.origin, paths))
+                    .and_then(shader::parse)
+                    .map(Arc::new)
+            })
+            .clone();
+        let parsed = match parsed {
+            Ok(p) => p,
+            Err(e) => {
+                errors.push(e);
+                continue;
+            }
+        };
+        texts.push(parsed.source.text.clone());
+        let source = &parsed.source;
+        let Some(reflection) = parsed.reflect(&pass.entry) else {
+            let entries: Vec<String> = parsed
+                .module
+                .entry_points
+                .iter()
+                .filter(|e| e.stage == naga::ShaderStage::Compute)
+                .map(|e| format!("`{}`", e.name))
+                .collect();
+            errors.push(ShaderError {
+                file: path.clone(),
+                line: 0,
+                column: 0,
+                message: format!(
+                    "{what}: no compute entry point `{}` (found: {})",
+                    pass.entry,
+                    if entries.is_empty() {
+                        "none".to_string()
+                    } else {
+                        entries.join(", ")
+                    }
+                ),
+            });
+            continue;
+        };
+        let overrides = parsed.override_names();
+        for name in pass.constants.keys() {
+            if !overrides.contains(name) {
+                errors.push(manifest_error(format!(
+                    "{what}: the constant `{name}` is not an `override` of {}",
+                    path.display()
+                )));
+            }
+        }
+        let mut bindings = Vec::new();
+        for global in &reflection.globals {
+            let at = |message: String| source.error_at(global.span, format!("{what}: {message}"));
+            if global.group != 0 {
+                errors.push(at(format!(
+                    "binding `{}` is in group {}; node shaders use group 0 only",
+                    global.name, global.group
+                )));
+                continue;
+            }
+            let texture = pass.bind.get(&global.name).unwrap_or(&global.name).clone();
+            let role = match &global.kind {
+                GlobalKind::Uniform(layout) if global.name == "params" => {
+                    for m in &layout.members {
+                        match kind.param(&m.name) {
+                            None => errors.push(at(format!(
+                                "`params.{}` is not a parameter of node kind `{}`",
+                                m.name, kind.name
+                            ))),
+                            Some(spec) if !m.ty.is_some_and(|t| uniform_fits(&spec.value, t)) => {
+                                errors.push(at(format!(
+                                    "`params.{}` is {} but parameter `{}` is {} and needs {}",
+                                    m.name,
+                                    m.type_text,
+                                    m.name,
+                                    spec.value.type_name(),
+                                    wgsl_type_for(&spec.value)
+                                )))
+                            }
+                            Some(_) => {}
+                        }
+                    }
+                    BindingRole::Params(layout.clone())
+                }
+                GlobalKind::Uniform(layout) if global.name == "pass_info" => {
+                    for m in &layout.members {
+                        if !PASS_INFO_FIELDS.contains(&m.name.as_str())
+                            || m.ty != Some(UniformType::U32)
+                        {
+                            errors.push(at(format!(
+                                "`pass_info.{}: {}` is not one of the u32 fields {}",
+                                m.name,
+                                m.type_text,
+                                PASS_INFO_FIELDS.join(", ")
+                            )));
+                        }
+                    }
+                    BindingRole::PassInfo(layout.clone())
+                }
+                GlobalKind::Uniform(_) => {
+                    errors.push(at(format!(
+                        "uniform `{}` must be named `params` (parameters) or `pass_info`",
+                        global.name
+                    )));
+                    continue;
+                }
+                GlobalKind::SampledTexture => match kind.texture_type(&texture) {
+                    Some(_) => BindingRole::Read { texture },
+                    None => {
+                        errors.push(at(unknown_texture(kind, &global.name, &texture)));
+                        continue;
+                    }
+                },
+                GlobalKind::StorageTexture { format, write_only } => {
+                    let target = kind.output(&texture).or_else(|| kind.temporary(&texture));
+                    match target {
+                        None if kind.input(&texture).is_some() => errors.push(at(format!(
+                            "binding `{}` writes `{texture}`, which is an input port; passes write outputs and temporaries",
+                            global.name
+                        ))),
+                        None => errors.push(at(unknown_texture(kind, &global.name, &texture))),
+                        Some(spec) => {
+                            let expected = spec.ty.storage_format().map(naga_format);
+                            if Some(*format) != expected {
+                                errors.push(at(format!(
+                                    "binding `{}` is a {} storage texture but `{texture}` is a {} port stored as {}",
+                                    global.name,
+                                    format_name(*format),
+                                    spec.ty,
+                                    expected.map(format_name).unwrap_or_default()
+                                )));
+                            }
+                            if !write_only {
+                                errors.push(at(format!(
+                                    "storage texture `{}` must be `write`-only; read textures as texture_2d<f32>",
+                                    global.name
+                                )));
+                            }
+                        }
+                    }
+                    written.push(texture.clone());
+                    BindingRole::Write { texture }
+                }
+                GlobalKind::Unsupported(what_type) => {
+                    errors.push(at(format!(
+                        "binding `{}` has an unsupported type {what_type}; use texture_2d<f32>, texture_storage_2d<FORMAT, write> or a `params`/`pass_info` uniform",
+                        global.name
+                    )));
+                    continue;
+                }
+            };
+            bindings.push(PassBinding {
+                binding: global.binding,
+                var: global.name.clone(),
+                role,
+            });
+        }
+        for var in pass.bind.keys() {
+            if !reflection.globals.iter().any(|g| &g.name == var) {
+                errors.push(manifest_error(format!(
+                    "{what}: `bind` maps `{var}`, which entry point `{}` of {} does not use",
+                    pass.entry,
+                    path.display()
+                )));
+            }
+        }
+        if !bindings
+            .iter()
+            .any(|b| matches!(b.role, BindingRole::Write { .. }))
+        {
+            errors.push(manifest_error(format!(
+                "{what}: entry point `{}` writes no storage texture",
+                pass.entry
+            )));
+        }
+        let ping_pong = match &pass.ping_pong {
+            None => None,
+            Some((read_var, write_var)) => {
+                let find = |var: &str| bindings.iter().position(|b| b.var == var);
+                match (find(read_var), find(write_var)) {
+                    (Some(r), Some(w)) => match (&bindings[r].role, &bindings[w].role) {
+                        (BindingRole::Read { texture: a }, BindingRole::Write { texture: b })
+                            if a != b && kind.texture_type(a) == kind.texture_type(b) =>
+                        {
+                            Some((r, w))
+                        }
+                        _ => {
+                            errors.push(manifest_error(format!(
+                                "{what}: `ping_pong` needs a read and a write binding of two different textures of one type, got `{read_var}` and `{write_var}`"
+                            )));
+                            None
+                        }
+                    },
+                    _ => {
+                        errors.push(manifest_error(format!(
+                            "{what}: `ping_pong` names `{read_var}` and `{write_var}`, which entry point `{}` does not both use",
+                            pass.entry
+                        )));
+                        None
+                    }
+                }
+            }
+        };
+        if let Some(chain) = &pass.mip_chain {
+            let reads = bindings
+                .iter()
+                .any(|b| matches!(&b.role, BindingRole::Read { texture } if texture == chain));
+            let writes = bindings
+                .iter()
+                .any(|b| matches!(&b.role, BindingRole::Write { texture } if texture == chain));
+            if !(reads && writes) {
+                errors.push(manifest_error(format!(
+                    "{what}: `mip_chain: \"{chain}\"` needs the pass to both read and write `{chain}`"
+                )));
+            }
+        }
+        passes.push(PassProgram {
+            label: format!("{}/{}:{}", kind.name, index + 1, pass.entry),
+            source: Arc::new(parsed.source.clone()),
+            entry: pass.entry.clone(),
+            workgroup_size: reflection.workgroup_size,
+            bindings,
+            constants: pass
+                .constants
+                .iter()
+                .map(|(k, v)| (k.clone(), *v))
+                .collect(),
+            repeat: pass.repeat.clone(),
+            ping_pong,
+            mip_chain: pass.mip_chain.clone(),
+        });
+    }
+    for output in &kind.outputs {
+        if kind.host.is_none() && !written.contains(&output.name) {
+            errors.push(manifest_error(format!(
+                "output `{}` is never written by any pass",
+                output.name
+            )));
+        }
+    }
+    if errors.is_empty() {
+        Ok((KindProgram { passes }, texts))
+    } else {
+        Err(errors)
+    }
+}
+
+fn unknown_texture(kind: &NodeKind, var: &str, texture: &str) -> String {
+    let names: Vec<String> = kind
+        .inputs
+        .iter()
+        .map(|p| format!("`{}`", p.name))
+        .chain(kind.outputs.iter().map(|p| format!("`{}`", p.name)))
+        .chain(kind.temporaries.iter().map(|p| format!("`{}`", p.name)))
+        .collect();
+    let via = if var == texture {
+        String::new()
+    } else {
+        format!(" (bound to `{texture}`)")
+    };
+    format!(
+        "binding `{var}`{via} names no port or temporary of node kind `{}` (it has {})",
+        kind.name,
+        names.join(", ")
+    )
+}
+
+/// Port types by storage format, for messages.
+pub fn types_stored_as(format: StorageFormat) -> Vec<PortType> {
+    PortType::ALL
+        .into_iter()
+        .filter(|t| t.storage_format() == Some(format))
+        .collect()
+}
+
+/// Parameter values resolved for a node: defaults filled in, literals coerced.
+pub fn resolve_params(
+    kind: &NodeKind,
+    node: &warpgraph_graph::Node,
+) -> BTreeMap<String, warpgraph_graph::ParamValue> {
+    kind.params
+        .iter()
+        .map(|spec| {
+            let value = node
+                .params
+                .get(&spec.name)
+                .and_then(|l| spec.value.coerce(l).ok())
+                .unwrap_or_else(|| spec.value.default_value());
+            (spec.name.clone(), value)
+        })
+        .collect()
+}

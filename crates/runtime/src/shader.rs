@@ -1,0 +1,405 @@
+//! WGSL sources: `#include` resolution with a map back to the original files and lines,
+//! parsing and validation with naga, and reflection of an entry point's bindings.
+
+use std::collections::BTreeSet;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use naga::common::wgsl::TypeContext;
+use naga::valid::{Capabilities, ValidationFlags, Validator};
+
+/// A WGSL error located in the file where the offending line was written.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub struct ShaderError {
+    pub file: PathBuf,
+    /// 1-based; 0 when the error has no position.
+    pub line: u32,
+    pub column: u32,
+    pub message: String,
+}
+
+impl fmt::Display for ShaderError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.line > 0 {
+            write!(
+                f,
+                "{}:{}:{}: {}",
+                self.file.display(),
+                self.line,
+                self.column,
+                self.message
+            )
+        } else {
+            write!(f, "{}: {}", self.file.display(), self.message)
+        }
+    }
+}
+
+/// Lines `first_line..first_line + lines` of the combined text come from `file`, starting
+/// at its line `file_line`.
+#[derive(Clone, Debug)]
+struct Segment {
+    first_line: u32,
+    lines: u32,
+    file: PathBuf,
+    file_line: u32,
+}
+
+/// A shader with its includes spliced in.
+#[derive(Clone, Debug)]
+pub struct ShaderSource {
+    /// The file that was asked for.
+    pub path: PathBuf,
+    /// The combined WGSL text.
+    pub text: String,
+    /// Every file that went into `text`, the main one first.
+    pub files: Vec<PathBuf>,
+    segments: Vec<Segment>,
+}
+
+const INCLUDE: &str = "#include";
+
+impl ShaderSource {
+    /// Reads `path` and splices in every `#include "file.wgsl"` line, each file once. An
+    /// include is looked up beside the including file, then in each of `roots`.
+    pub fn load(path: &Path, roots: &[PathBuf]) -> Result<ShaderSource, ShaderError> {
+        let mut source = ShaderSource {
+            path: path.to_path_buf(),
+            text: String::new(),
+            files: Vec::new(),
+            segments: Vec::new(),
+        };
+        let mut seen = BTreeSet::new();
+        source.splice(path, roots, &mut seen)?;
+        Ok(source)
+    }
+
+    fn splice(
+        &mut self,
+        path: &Path,
+        roots: &[PathBuf],
+        seen: &mut BTreeSet<PathBuf>,
+    ) -> Result<(), ShaderError> {
+        let canonical = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+        if !seen.insert(canonical) {
+            return Ok(());
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| ShaderError {
+            file: path.to_path_buf(),
+            line: 0,
+            column: 0,
+            message: format!("cannot read the shader: {e}"),
+        })?;
+        self.files.push(path.to_path_buf());
+        let mut pending_start: Option<u32> = None;
+        for (i, line) in text.lines().enumerate() {
+            let file_line = i as u32 + 1;
+            let trimmed = line.trim_start();
+            if let Some(rest) = trimmed.strip_prefix(INCLUDE) {
+                let name = rest.trim().trim_matches('"');
+                if rest.trim().len() < 2
+                    || !rest.trim().starts_with('"')
+                    || !rest.trim().ends_with('"')
+                {
+                    return Err(ShaderError {
+                        file: path.to_path_buf(),
+                        line: file_line,
+                        column: 1,
+                        message: "expected `#include \"file.wgsl\"`".to_string(),
+                    });
+                }
+                let found = resolve_include(name, path, roots).ok_or_else(|| ShaderError {
+                    file: path.to_path_buf(),
+                    line: file_line,
+                    column: (line.len() - trimmed.len()) as u32 + 1,
+                    message: format!("cannot find the included file `{name}`"),
+                })?;
+                pending_start = None;
+                self.splice(&found, roots, seen)?;
+                // Keep line numbers honest: the include line itself becomes a blank line.
+                self.push_line(path, file_line, "", &mut pending_start);
+                continue;
+            }
+            self.push_line(path, file_line, line, &mut pending_start);
+        }
+        Ok(())
+    }
+
+    fn push_line(&mut self, file: &Path, file_line: u32, line: &str, pending: &mut Option<u32>) {
+        let combined_line = self.text.matches('\n').count() as u32 + 1;
+        self.text.push_str(line);
+        self.text.push('\n');
+        match (pending.as_ref(), self.segments.last_mut()) {
+            (Some(_), Some(last)) if last.file == file => last.lines += 1,
+            _ => {
+                self.segments.push(Segment {
+                    first_line: combined_line,
+                    lines: 1,
+                    file: file.to_path_buf(),
+                    file_line,
+                });
+                *pending = Some(combined_line);
+            }
+        }
+    }
+
+    /// The original file and line of a line of the combined text.
+    pub fn locate(&self, combined_line: u32) -> (PathBuf, u32) {
+        for seg in &self.segments {
+            if combined_line >= seg.first_line && combined_line < seg.first_line + seg.lines {
+                return (
+                    seg.file.clone(),
+                    seg.file_line + (combined_line - seg.first_line),
+                );
+            }
+        }
+        (self.path.clone(), combined_line)
+    }
+
+    /// An error at a span of the combined text, located in its original file.
+    pub fn error_at(&self, span: naga::Span, message: impl Into<String>) -> ShaderError {
+        if span.is_defined() {
+            let loc = span.location(&self.text);
+            let (file, line) = self.locate(loc.line_number);
+            ShaderError {
+                file,
+                line,
+                column: loc.line_position,
+                message: message.into(),
+            }
+        } else {
+            ShaderError {
+                file: self.path.clone(),
+                line: 0,
+                column: 0,
+                message: message.into(),
+            }
+        }
+    }
+}
+
+fn resolve_include(name: &str, from: &Path, roots: &[PathBuf]) -> Option<PathBuf> {
+    let beside = from.parent().map(|d| d.join(name));
+    beside
+        .into_iter()
+        .chain(roots.iter().map(|r| r.join(name)))
+        .find(|p| p.is_file())
+}
+
+/// A parsed and validated shader.
+pub struct ParsedShader {
+    pub source: ShaderSource,
+    pub module: naga::Module,
+    pub info: naga::valid::ModuleInfo,
+}
+
+/// Parses and validates WGSL with naga; errors point into the original files.
+pub fn parse(source: ShaderSource) -> Result<ParsedShader, ShaderError> {
+    let module = naga::front::wgsl::parse_str(&source.text).map_err(|e| {
+        let span = e.labels().next().map(|(s, _)| s).unwrap_or_default();
+        let mut message = e.message().to_string();
+        if let Some((_, label)) = e.labels().next()
+            && !label.is_empty()
+        {
+            message = format!("{message} ({label})");
+        }
+        source.error_at(span, message)
+    })?;
+    let mut validator = Validator::new(ValidationFlags::all(), Capabilities::default());
+    let info = validator.validate(&module).map_err(|e| {
+        let span = e.spans().next().map(|(s, _)| *s).unwrap_or_default();
+        let mut message = e.as_inner().to_string();
+        let mut source_err: Option<&dyn std::error::Error> =
+            std::error::Error::source(e.as_inner());
+        while let Some(inner) = source_err {
+            message = format!("{message}: {inner}");
+            source_err = inner.source();
+        }
+        source.error_at(span, message)
+    })?;
+    Ok(ParsedShader {
+        source,
+        module,
+        info,
+    })
+}
+
+/// The scalar and vector types a uniform member may have.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UniformType {
+    F32,
+    I32,
+    U32,
+    Vec2F32,
+    Vec4F32,
+}
+
+impl fmt::Display for UniformType {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            UniformType::F32 => "f32",
+            UniformType::I32 => "i32",
+            UniformType::U32 => "u32",
+            UniformType::Vec2F32 => "vec2<f32>",
+            UniformType::Vec4F32 => "vec4<f32>",
+        })
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct UniformMember {
+    pub name: String,
+    pub offset: u32,
+    /// `None` for a type no parameter can fill; the library reports it.
+    pub ty: Option<UniformType>,
+    pub type_text: String,
+}
+
+/// Layout of a uniform struct, as naga computed it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UniformLayout {
+    pub size: u32,
+    pub members: Vec<UniformMember>,
+}
+
+/// What a global variable used by an entry point is.
+#[derive(Clone, Debug, PartialEq)]
+pub enum GlobalKind {
+    /// `texture_2d<f32>`.
+    SampledTexture,
+    /// `texture_storage_2d<FORMAT, write>`.
+    StorageTexture {
+        format: naga::StorageFormat,
+        write_only: bool,
+    },
+    Uniform(UniformLayout),
+    /// Anything else (samplers, buffers, arrays...), described for the error message.
+    Unsupported(String),
+}
+
+#[derive(Clone, Debug)]
+pub struct ReflectedGlobal {
+    pub name: String,
+    pub group: u32,
+    pub binding: u32,
+    pub kind: GlobalKind,
+    pub span: naga::Span,
+}
+
+/// The interface of one compute entry point.
+#[derive(Clone, Debug)]
+pub struct EntryReflection {
+    pub workgroup_size: [u32; 3],
+    pub globals: Vec<ReflectedGlobal>,
+}
+
+impl ParsedShader {
+    pub fn override_names(&self) -> Vec<String> {
+        self.module
+            .overrides
+            .iter()
+            .filter_map(|(_, o)| o.name.clone())
+            .collect()
+    }
+
+    /// The bindings used by compute entry point `entry`, or `None` if there is none.
+    pub fn reflect(&self, entry: &str) -> Option<EntryReflection> {
+        let (index, ep) = self
+            .module
+            .entry_points
+            .iter()
+            .enumerate()
+            .find(|(_, ep)| ep.name == entry && ep.stage == naga::ShaderStage::Compute)?;
+        let uses = self.info.get_entry_point(index);
+        let mut layouter = naga::proc::Layouter::default();
+        // Layout failures surface as a validation error first; a failure here leaves sizes at 0.
+        let _ = layouter.update(self.module.to_ctx());
+        let mut globals = Vec::new();
+        for (handle, var) in self.module.global_variables.iter() {
+            if uses[handle].is_empty() {
+                continue;
+            }
+            let Some(binding) = &var.binding else {
+                continue;
+            };
+            let ty = &self.module.types[var.ty];
+            let kind = match (&var.space, &ty.inner) {
+                (
+                    naga::AddressSpace::Handle,
+                    naga::TypeInner::Image {
+                        dim: naga::ImageDimension::D2,
+                        arrayed: false,
+                        class:
+                            naga::ImageClass::Sampled {
+                                kind: naga::ScalarKind::Float,
+                                multi: false,
+                            },
+                    },
+                ) => GlobalKind::SampledTexture,
+                (
+                    naga::AddressSpace::Handle,
+                    naga::TypeInner::Image {
+                        dim: naga::ImageDimension::D2,
+                        arrayed: false,
+                        class: naga::ImageClass::Storage { format, access },
+                    },
+                ) => GlobalKind::StorageTexture {
+                    format: *format,
+                    write_only: *access == naga::StorageAccess::STORE,
+                },
+                (naga::AddressSpace::Uniform, naga::TypeInner::Struct { members, span }) => {
+                    GlobalKind::Uniform(UniformLayout {
+                        size: *span,
+                        members: members
+                            .iter()
+                            .map(|m| {
+                                let inner = &self.module.types[m.ty].inner;
+                                UniformMember {
+                                    name: m.name.clone().unwrap_or_default(),
+                                    offset: m.offset,
+                                    ty: uniform_type(inner),
+                                    type_text: self.module.to_ctx().type_to_string(m.ty),
+                                }
+                            })
+                            .collect(),
+                    })
+                }
+                (space, _) => GlobalKind::Unsupported(format!(
+                    "{} in address space {:?}",
+                    self.module.to_ctx().type_to_string(var.ty),
+                    space
+                )),
+            };
+            globals.push(ReflectedGlobal {
+                name: var.name.clone().unwrap_or_default(),
+                group: binding.group,
+                binding: binding.binding,
+                kind,
+                span: self.module.global_variables.get_span(handle),
+            });
+        }
+        globals.sort_by_key(|g| (g.group, g.binding));
+        Some(EntryReflection {
+            workgroup_size: ep.workgroup_size,
+            globals,
+        })
+    }
+}
+
+fn uniform_type(inner: &naga::TypeInner) -> Option<UniformType> {
+    use naga::{Scalar, TypeInner, VectorSize};
+    match inner {
+        TypeInner::Scalar(Scalar::F32) => Some(UniformType::F32),
+        TypeInner::Scalar(Scalar::I32) => Some(UniformType::I32),
+        TypeInner::Scalar(Scalar::U32) => Some(UniformType::U32),
+        TypeInner::Vector {
+            size: VectorSize::Bi,
+            scalar: Scalar::F32,
+        } => Some(UniformType::Vec2F32),
+        TypeInner::Vector {
+            size: VectorSize::Quad,
+            scalar: Scalar::F32,
+        } => Some(UniformType::Vec4F32),
+        _ => None,
+    }
+}

@@ -1,0 +1,34 @@
+// Texel access shared by node shaders.
+//
+// Every texture in warpgraph is 32-bit float, which WebGPU does not filter without an
+// optional feature, so shaders fetch with textureLoad and interpolate themselves.
+// Continuous coordinates are in pixels with pixel (i, j) centred at (i + 0.5, j + 0.5).
+// Reads outside the texture clamp to the nearest edge texel.
+
+fn load_clamped(t: texture_2d<f32>, p: vec2<i32>) -> vec4<f32> {
+    let last = vec2<i32>(textureDimensions(t)) - vec2<i32>(1);
+    return textureLoad(t, clamp(p, vec2<i32>(0), last), 0);
+}
+
+fn load_clamped_level(t: texture_2d<f32>, p: vec2<i32>, level: i32) -> vec4<f32> {
+    let last = vec2<i32>(textureDimensions(t, level)) - vec2<i32>(1);
+    return textureLoad(t, clamp(p, vec2<i32>(0), last), level);
+}
+
+// Bilinear interpolation at a continuous position `pos` (pixels, centres at +0.5).
+fn sample_bilinear(t: texture_2d<f32>, pos: vec2<f32>) -> vec4<f32> {
+    let q = pos - vec2<f32>(0.5);
+    let base = floor(q);
+    let f = q - base;
+    let i = vec2<i32>(base);
+    let a = load_clamped(t, i);
+    let b = load_clamped(t, i + vec2<i32>(1, 0));
+    let c = load_clamped(t, i + vec2<i32>(0, 1));
+    let d = load_clamped(t, i + vec2<i32>(1, 1));
+    return mix(mix(a, b, f.x), mix(c, d, f.x), f.y);
+}
+
+// An invocation id is inside a storage texture of `size` texels.
+fn inside(id: vec3<u32>, size: vec2<u32>) -> bool {
+    return id.x < size.x && id.y < size.y;
+}
