@@ -95,6 +95,21 @@ fn backend_rank(b: wgpu::Backend) -> u32 {
     }
 }
 
+fn enumerate(backends: wgpu::Backends) -> (wgpu::Instance, Vec<wgpu::Adapter>) {
+    let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
+    descriptor.backends = backends;
+    // wgpu-core validates every call regardless; backend validation layers only on request.
+    descriptor.flags = wgpu::InstanceFlags::empty().with_env();
+    descriptor.backend_options = wgpu::BackendOptions::from_env_or_default();
+    let instance = wgpu::Instance::new(descriptor);
+    let adapters = if backends.is_empty() {
+        Vec::new()
+    } else {
+        pollster::block_on(instance.enumerate_adapters(backends))
+    };
+    (instance, adapters)
+}
+
 fn summary(info: &wgpu::AdapterInfo) -> AdapterSummary {
     AdapterSummary {
         name: info.name.clone(),
@@ -119,20 +134,13 @@ impl GpuContext {
             .as_deref()
             .map(wgpu::Backends::from_comma_list)
             .unwrap_or(wgpu::Backends::all());
-        let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
-        descriptor.backends = backends;
-        // wgpu-core validates every call regardless; backend validation layers only on request.
-        descriptor.flags = wgpu::InstanceFlags::empty().with_env();
-        descriptor.backend_options = wgpu::BackendOptions::from_env_or_default();
-        let instance = wgpu::Instance::new(descriptor);
-
-        // Native APIs first; GL is only probed when they offer nothing (or when asked for),
-        // since it ranks below them anyway and its probing is slow and noisy on headless
-        // machines.
+        // Native APIs first; GL is only tried when they offer nothing (or when it is the only
+        // backend asked for), since it ranks below them anyway and bringing up EGL is slow
+        // and noisy on headless machines.
         let native = backends & !wgpu::Backends::GL;
-        let mut adapters = pollster::block_on(instance.enumerate_adapters(native));
+        let (mut instance, mut adapters) = enumerate(native);
         if adapters.is_empty() && backends.contains(wgpu::Backends::GL) {
-            adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::GL));
+            (instance, adapters) = enumerate(wgpu::Backends::GL);
         }
         adapters.sort_by_key(|a| {
             let info = a.get_info();

@@ -8,6 +8,7 @@ pub mod image_io;
 pub mod library;
 pub mod pool;
 pub mod shader;
+pub mod testing;
 
 pub use engine::{Engine, EngineError, NodeRun, Report, Request};
 pub use gpu::{AdapterRequest, GpuContext, GpuError};

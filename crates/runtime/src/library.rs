@@ -522,7 +522,9 @@ fn build_program(
             mip_chain: pass.mip_chain.clone(),
         });
     }
-    for output in &kind.outputs {
+    // Only meaningful when every pass could be read: a broken shader already has its error.
+    let all_passes_read = passes.len() == kind.passes.len();
+    for output in kind.outputs.iter().filter(|_| all_passes_read) {
         if kind.host.is_none() && !written.contains(&output.name) {
             errors.push(manifest_error(format!(
                 "output `{}` is never written by any pass",

@@ -1,0 +1,229 @@
+//! The scheduler on a real device: what runs after each kind of change, asserted on the
+//! engine's report, and that results follow.
+
+use std::path::Path;
+
+use warpgraph_graph::{Graph, ParamRef, ParamValue, PortRef, RunReason};
+use warpgraph_runtime::testing::project_engine;
+use warpgraph_runtime::{Engine, ImageData, Request};
+
+/// `photo -> a -> b -> c -> mix.a`, `photo -> mix.b`, and a side branch `photo -> side`.
+const GRAPH: &str = r#"(
+    version: 1,
+    nodes: [
+        (id: "photo", kind: "image_input"),
+        (id: "a", kind: "gaussian_blur", params: {"sigma": 1.0}),
+        (id: "b", kind: "gaussian_blur", params: {"sigma": 1.5}),
+        (id: "c", kind: "gaussian_blur", params: {"sigma": 1.0}),
+        (id: "mix", kind: "mix", params: {"amount": 0.5}),
+        (id: "side", kind: "luminance"),
+    ],
+    edges: [
+        (from: "photo.image", to: "a.input"),
+        (from: "a.output", to: "b.input"),
+        (from: "b.output", to: "c.input"),
+        (from: "c.output", to: "mix.a"),
+        (from: "photo.image", to: "mix.b"),
+        (from: "photo.image", to: "side.input"),
+    ],
+    outputs: [(name: "result", port: "mix.output"), (name: "side", port: "side.output")],
+    parameters: [(name: "middle_sigma", targets: ["b.sigma"])],
+)"#;
+
+fn pattern(width: u32, height: u32, phase: f32) -> ImageData {
+    ImageData::from_fn(width, height, 4, |x, y| {
+        let v = ((x as f32 * 0.7 + phase).sin() * (y as f32 * 0.4).cos()) * 0.5 + 0.5;
+        [v, 1.0 - v, 0.25, 1.0]
+    })
+}
+
+fn engine() -> Engine {
+    let mut engine = project_engine();
+    let graph = Graph::from_ron(GRAPH, Path::new("scheduler.ron")).unwrap();
+    engine.set_graph(graph, Path::new("."));
+    engine.set_image("photo", pattern(40, 30, 0.0));
+    engine
+}
+
+fn port(text: &str) -> PortRef {
+    text.parse().unwrap()
+}
+
+fn read(ports: &[&str]) -> Request {
+    Request {
+        read: ports.iter().map(|p| port(p)).collect(),
+        ..Request::default()
+    }
+}
+
+#[test]
+fn the_first_evaluation_runs_what_the_output_needs_in_order() {
+    let mut engine = engine();
+    let report = engine.evaluate(&read(&["mix.output"])).unwrap();
+    assert_eq!(report.ran_ids(), vec!["photo", "a", "b", "c", "mix"]);
+    assert!(
+        report
+            .ran
+            .iter()
+            .all(|r| r.reason == RunReason::NotComputed)
+    );
+    assert_eq!(
+        report.ran[1].dispatches, 2,
+        "a separable blur is two passes"
+    );
+}
+
+#[test]
+fn a_second_evaluation_with_nothing_changed_runs_nothing() {
+    let mut engine = engine();
+    let first = engine.evaluate(&read(&["mix.output"])).unwrap();
+    let second = engine.evaluate(&read(&["mix.output"])).unwrap();
+    assert!(second.ran.is_empty(), "ran {:?}", second.ran_ids());
+    // The cached output is still there and unchanged.
+    assert_eq!(
+        first.images[&port("mix.output")],
+        second.images[&port("mix.output")]
+    );
+}
+
+#[test]
+fn changing_a_middle_parameter_reruns_that_node_and_its_downstream_only() {
+    let mut engine = engine();
+    let before = engine.evaluate(&read(&["mix.output"])).unwrap();
+    engine
+        .set_param(&ParamRef::new("b", "sigma"), ParamValue::Float(3.0))
+        .unwrap();
+    let after = engine.evaluate(&read(&["mix.output"])).unwrap();
+    assert_eq!(after.ran_ids(), vec!["b", "c", "mix"]);
+    assert_eq!(after.ran[0].reason, RunReason::SettingsChanged);
+    assert_ne!(
+        before.images[&port("mix.output")],
+        after.images[&port("mix.output")]
+    );
+}
+
+#[test]
+fn an_exposed_parameter_reaches_its_node() {
+    let mut engine = engine();
+    engine.evaluate(&read(&["mix.output"])).unwrap();
+    engine.set_param_text("middle_sigma", "2.5").unwrap();
+    let report = engine.evaluate(&read(&["mix.output"])).unwrap();
+    assert_eq!(report.ran_ids(), vec!["b", "c", "mix"]);
+}
+
+#[test]
+fn requesting_one_output_does_not_run_an_unrelated_branch() {
+    let mut engine = engine();
+    let report = engine.evaluate(&read(&["side.output"])).unwrap();
+    assert_eq!(report.ran_ids(), vec!["photo", "side"]);
+    let report = engine.evaluate(&read(&["mix.output"])).unwrap();
+    assert_eq!(report.ran_ids(), vec!["a", "b", "c", "mix"]);
+}
+
+#[test]
+fn a_new_input_image_reruns_everything_downstream_of_it() {
+    let mut engine = engine();
+    engine
+        .evaluate(&read(&["mix.output", "side.output"]))
+        .unwrap();
+    engine.set_image("photo", pattern(40, 30, 1.0));
+    let report = engine.evaluate(&read(&["mix.output"])).unwrap();
+    assert_eq!(report.ran_ids(), vec!["photo", "a", "b", "c", "mix"]);
+}
+
+#[test]
+fn a_rewired_edge_reruns_its_consumer() {
+    let mut engine = engine();
+    engine.evaluate(&read(&["mix.output"])).unwrap();
+    let edge = engine
+        .graph_mut()
+        .edges
+        .iter_mut()
+        .find(|e| e.to == port("mix.a"))
+        .unwrap();
+    edge.from = port("a.output");
+    let report = engine.evaluate(&read(&["mix.output"])).unwrap();
+    assert_eq!(report.ran_ids(), vec!["mix"]);
+}
+
+#[test]
+fn an_intermediate_port_can_be_read_back() {
+    let mut engine = engine();
+    let report = engine
+        .evaluate(&read(&["b.output", "side.output"]))
+        .unwrap();
+    let b = &report.images[&port("b.output")];
+    assert_eq!((b.width, b.height, b.channels), (40, 30, 4));
+    let side = &report.images[&port("side.output")];
+    assert_eq!(side.channels, 1);
+    assert_eq!(report.ran_ids(), vec!["photo", "a", "b", "side"]);
+}
+
+#[test]
+fn temporaries_are_reused_and_removed_nodes_return_their_textures() {
+    let mut engine = engine();
+    engine.evaluate(&read(&["mix.output"])).unwrap();
+    let stats = engine.pool_stats();
+    // Three blurs each need one temporary of the same size: the second and third reuse the
+    // first's.
+    assert!(stats.reused >= 2, "{stats:?}");
+    let free_before = stats.free;
+    engine.graph_mut().remove_node("side");
+    engine.graph_mut().remove_node("mix");
+    engine.evaluate(&read(&["c.output"])).unwrap();
+    assert!(
+        engine.pool_stats().free > free_before,
+        "{:?}",
+        engine.pool_stats()
+    );
+}
+
+#[test]
+fn gpu_times_are_reported_where_the_adapter_has_timestamps() {
+    let mut engine = engine();
+    let report = engine.evaluate(&read(&["mix.output"])).unwrap();
+    let gpu_nodes: Vec<_> = report.ran.iter().filter(|r| r.dispatches > 0).collect();
+    assert_eq!(gpu_nodes.len(), 4);
+    if engine.gpu().timestamps {
+        assert!(
+            gpu_nodes
+                .iter()
+                .all(|r| r.gpu_ms.is_some_and(|ms| ms >= 0.0)),
+            "{:?}",
+            report.ran
+        );
+    } else {
+        assert!(gpu_nodes.iter().all(|r| r.gpu_ms.is_none()));
+    }
+}
+
+#[test]
+fn an_invalid_graph_is_refused_before_any_gpu_work() {
+    let mut engine = engine();
+    engine
+        .graph_mut()
+        .set_param(
+            &ParamRef::new("a", "sigma"),
+            warpgraph_graph::Literal::Float(-4.0),
+        )
+        .unwrap();
+    let err = engine.evaluate(&read(&["mix.output"])).unwrap_err();
+    assert!(
+        err.to_string().contains("node `a`, parameter `sigma`"),
+        "{err}"
+    );
+}
+
+#[test]
+fn an_unbound_required_input_is_a_clear_error() {
+    let mut engine = project_engine();
+    engine.set_graph(
+        Graph::from_ron(GRAPH, Path::new("g.ron")).unwrap(),
+        Path::new("."),
+    );
+    let err = engine.evaluate(&read(&["mix.output"])).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "node `photo`: no image is bound (set its `path`)"
+    );
+}

@@ -1,0 +1,230 @@
+//! Image input and output nodes against files: PNG, JPEG, TIFF at 8 and 16 bits decoded
+//! from sRGB to linear, EXR kept raw, outputs written atomically, inputs never overwritten.
+
+use std::path::{Path, PathBuf};
+
+use image::{ImageBuffer, Rgb, Rgba};
+use warpgraph_graph::{Graph, PortRef, PortType};
+use warpgraph_runtime::image_io::{self, Encoding, SaveOptions, srgb_to_linear};
+use warpgraph_runtime::testing::project_engine;
+use warpgraph_runtime::{EngineError, ImageData, Request};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "warpgraph-image-files-{}-{name}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Loads `path` through an image-input node on the GPU and reads it back.
+fn load_on_gpu(path: &Path, kind: &str, port: &str) -> ImageData {
+    let text = format!(
+        r#"(version: 1, nodes: [(id: "in", kind: "{kind}", params: {{"path": "{}"}})])"#,
+        path.display()
+    );
+    let mut engine = project_engine();
+    engine.set_graph(
+        Graph::from_ron(&text, Path::new("t.ron")).unwrap(),
+        Path::new("."),
+    );
+    let port: PortRef = format!("in.{port}").parse().unwrap();
+    let mut report = engine
+        .evaluate(&Request {
+            read: vec![port.clone()],
+            ..Request::default()
+        })
+        .unwrap();
+    report.images.remove(&port).unwrap()
+}
+
+#[test]
+fn eight_bit_png_and_tiff_are_decoded_from_srgb_to_linear() {
+    let dir = scratch("png8");
+    let img: ImageBuffer<Rgb<u8>, _> =
+        ImageBuffer::from_fn(5, 3, |x, y| Rgb([(x * 60) as u8, (y * 100) as u8, 255]));
+    for name in ["a.png", "a.tif"] {
+        let path = dir.join(name);
+        img.save(&path).unwrap();
+        let gpu = load_on_gpu(&path, "image_input", "image");
+        assert_eq!((gpu.width, gpu.height, gpu.channels), (5, 3, 4));
+        let p = gpu.get(2, 1);
+        assert!(
+            (p[0] - srgb_to_linear(120.0 / 255.0)).abs() < 1e-6,
+            "{name}: {p:?}"
+        );
+        assert!(
+            (p[1] - srgb_to_linear(100.0 / 255.0)).abs() < 1e-6,
+            "{name}: {p:?}"
+        );
+        assert_eq!(p[2], 1.0);
+        assert_eq!(p[3], 1.0, "no alpha channel reads as opaque");
+    }
+}
+
+#[test]
+fn sixteen_bit_png_keeps_its_precision_and_alpha() {
+    let dir = scratch("png16");
+    let path = dir.join("a.png");
+    let img: ImageBuffer<Rgba<u16>, _> = ImageBuffer::from_fn(4, 4, |x, y| {
+        Rgba([(x * 10000 + 1) as u16, 65535, 0, (y * 20000) as u16])
+    });
+    img.save(&path).unwrap();
+    let gpu = load_on_gpu(&path, "image_input", "image");
+    let p = gpu.get(3, 2);
+    assert!(
+        (p[0] - srgb_to_linear(30001.0 / 65535.0)).abs() < 1e-6,
+        "{p:?}"
+    );
+    assert!(
+        (p[3] - 40000.0 / 65535.0).abs() < 1e-6,
+        "alpha stays linear: {p:?}"
+    );
+}
+
+#[test]
+fn jpeg_decodes_to_linear_colour() {
+    let dir = scratch("jpeg");
+    let path = dir.join("a.jpg");
+    let img: ImageBuffer<Rgb<u8>, _> = ImageBuffer::from_fn(16, 16, |_, _| Rgb([128, 128, 128]));
+    img.save(&path).unwrap();
+    let gpu = load_on_gpu(&path, "image_input", "image");
+    // JPEG is lossy; a flat grey survives within a code value or two.
+    assert!(
+        (gpu.get(8, 8)[0] - srgb_to_linear(128.0 / 255.0)).abs() < 0.01,
+        "{:?}",
+        gpu.get(8, 8)
+    );
+}
+
+#[test]
+fn masks_are_read_linearly_as_one_channel() {
+    let dir = scratch("mask");
+    let path = dir.join("m.png");
+    let img: ImageBuffer<image::Luma<u8>, _> =
+        ImageBuffer::from_fn(3, 2, |x, _| image::Luma([(x * 100) as u8]));
+    img.save(&path).unwrap();
+    let gpu = load_on_gpu(&path, "mask_input", "mask");
+    assert_eq!(gpu.channels, 1);
+    assert!(
+        (gpu.get(2, 0)[0] - 200.0 / 255.0).abs() < 1e-6,
+        "{:?}",
+        gpu.get(2, 0)
+    );
+}
+
+#[test]
+fn exr_round_trips_raw_float_values() {
+    let dir = scratch("exr");
+    let path = dir.join("a.exr");
+    let data = ImageData::from_fn(6, 4, 4, |x, y| {
+        [x as f32 * 3.5 - 4.0, y as f32 * 100.0, 1e-4, 2.0]
+    });
+    image_io::save_image(&path, &data, PortType::Color, SaveOptions::default()).unwrap();
+    let back = image_io::load_image(&path, PortType::Color, Encoding::Srgb).unwrap();
+    assert_eq!(back, data, "EXR is linear and lossless");
+    let gpu = load_on_gpu(&path, "image_input", "image");
+    assert_eq!(gpu, data);
+}
+
+#[test]
+fn png_output_encodes_srgb_at_8_and_16_bits() {
+    let dir = scratch("out");
+    let data = ImageData::from_fn(3, 1, 4, |x, _| [x as f32 * 0.25, 0.5, 1.5, 1.0]);
+    for bits in [8u8, 16] {
+        let path = dir.join(format!("o{bits}.png"));
+        image_io::save_image(&path, &data, PortType::Color, SaveOptions { bits }).unwrap();
+        let back = image_io::load_image(&path, PortType::Color, Encoding::Srgb).unwrap();
+        let tolerance = if bits == 8 { 0.01 } else { 1e-4 };
+        for x in 0..3 {
+            let (want, got) = (data.get(x, 0), back.get(x, 0));
+            assert!(
+                (want[0] - got[0]).abs() < tolerance,
+                "{bits} bits: {want:?} vs {got:?}"
+            );
+            assert!((got[2] - 1.0).abs() < 1e-6, "values above 1 clamp: {got:?}");
+        }
+    }
+}
+
+#[test]
+fn an_image_output_node_writes_its_file_and_refuses_to_overwrite_an_input() {
+    let dir = scratch("sink");
+    let input = dir.join("in.png");
+    let img: ImageBuffer<Rgb<u8>, _> =
+        ImageBuffer::from_fn(8, 8, |x, _| Rgb([(x * 30) as u8, 0, 0]));
+    img.save(&input).unwrap();
+    let graph = |out: &str| {
+        format!(
+            r#"(version: 1,
+                nodes: [(id: "in", kind: "image_input", params: {{"path": "in.png"}}),
+                        (id: "blur", kind: "gaussian_blur"),
+                        (id: "save", kind: "image_output", params: {{"path": "{out}", "bits": "16"}})],
+                edges: [(from: "in.image", to: "blur.input"), (from: "blur.output", to: "save.image")])"#
+        )
+    };
+    let mut engine = project_engine();
+    engine.set_graph(
+        Graph::from_ron(&graph("out.png"), Path::new("g.ron")).unwrap(),
+        &dir,
+    );
+    let report = engine
+        .evaluate(&Request {
+            sinks: true,
+            ..Request::default()
+        })
+        .unwrap();
+    assert_eq!(report.written, vec![dir.join("out.png")]);
+    let written = image::open(dir.join("out.png")).unwrap();
+    assert_eq!(written.color(), image::ColorType::Rgba16);
+
+    let before = std::fs::read(&input).unwrap();
+    engine.set_graph(
+        Graph::from_ron(&graph("in.png"), Path::new("g.ron")).unwrap(),
+        &dir,
+    );
+    let err = engine
+        .evaluate(&Request {
+            sinks: true,
+            ..Request::default()
+        })
+        .unwrap_err();
+    assert!(
+        matches!(err, EngineError::WouldOverwriteInput { .. }),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(&input).unwrap(),
+        before,
+        "the input is untouched"
+    );
+}
+
+#[test]
+fn a_missing_or_corrupt_file_is_an_error_naming_node_and_file() {
+    let dir = scratch("bad");
+    let path = dir.join("broken.png");
+    std::fs::write(&path, b"not a png at all").unwrap();
+    for file in [path.clone(), dir.join("absent.png")] {
+        let text = format!(
+            r#"(version: 1, nodes: [(id: "photo", kind: "image_input", params: {{"path": "{}"}})])"#,
+            file.display()
+        );
+        let mut engine = project_engine();
+        engine.set_graph(
+            Graph::from_ron(&text, Path::new("t.ron")).unwrap(),
+            Path::new("."),
+        );
+        let err = engine
+            .evaluate(&Request {
+                read: vec!["photo.image".parse().unwrap()],
+                ..Request::default()
+            })
+            .unwrap_err();
+        let message = err.to_string();
+        assert!(message.starts_with("node `photo`:"), "{message}");
+        assert!(message.contains(&file.display().to_string()), "{message}");
+    }
+}

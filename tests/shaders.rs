@@ -1,0 +1,62 @@
+//! Every WGSL file in the repository parses and validates with naga, includes resolved, and
+//! every node manifest in nodes/ loads with its shaders matching it.
+
+use std::path::{Path, PathBuf};
+
+use warpgraph_runtime::shader::{ShaderSource, parse};
+use warpgraph_runtime::{LibraryPaths, NodeLibrary, project_root};
+
+fn wgsl_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let name = entry.file_name();
+        if path.is_dir() {
+            if name != "target" && name != ".git" {
+                wgsl_files(&path, out);
+            }
+        } else if path.extension().is_some_and(|e| e == "wgsl") {
+            out.push(path);
+        }
+    }
+}
+
+#[test]
+fn every_wgsl_file_in_the_repository_validates() {
+    let root = project_root();
+    let mut files = Vec::new();
+    wgsl_files(&root, &mut files);
+    assert!(files.len() >= 8, "found only {files:?}");
+    let roots = vec![root.join("shaders")];
+    let mut failures = Vec::new();
+    for file in &files {
+        if let Err(e) = ShaderSource::load(file, &roots).and_then(parse) {
+            failures.push(e.to_string());
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "invalid shaders:\n{}",
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn every_node_manifest_loads_and_matches_its_shaders() {
+    let library = NodeLibrary::load(&LibraryPaths::project(&project_root()));
+    let errors: Vec<String> = library.errors().iter().map(|e| e.to_string()).collect();
+    assert!(errors.is_empty(), "refused:\n{}", errors.join("\n"));
+    let manifests = std::fs::read_dir(project_root().join("nodes"))
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "ron")
+        })
+        .count();
+    assert_eq!(library.catalog().len(), manifests);
+}
