@@ -60,29 +60,9 @@ enum Command {
     Bench(bench::BenchArgs),
 }
 
-/// Mesa's Vulkan drivers probe for a Wayland display and print an "error:" line to stderr
-/// when `XDG_RUNTIME_DIR` is unset, as on headless servers and in CI. warpgraph never opens a
-/// window from the CLI, so it points the variable at a private folder of its own instead.
-#[cfg(unix)]
-fn quiet_wayland_probe() {
-    use std::os::unix::fs::PermissionsExt;
-    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
-        return;
-    }
-    let dir = std::env::temp_dir().join("warpgraph-runtime-dir");
-    if std::fs::create_dir_all(&dir).is_ok()
-        && std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).is_ok()
-    {
-        // SAFETY: called first thing in main, before any other thread exists.
-        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
-    }
-}
-
-#[cfg(not(unix))]
-fn quiet_wayland_probe() {}
-
 fn main() -> ExitCode {
-    quiet_wayland_probe();
+    // SAFETY: first thing in main, before any other thread exists.
+    unsafe { warpgraph_runtime::gpu::quiet_headless_wayland_probe() };
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run::run(&cli.common, &args),

@@ -196,17 +196,17 @@ fn check_targets(
         .collect();
     let mut seen: Vec<PathBuf> = Vec::new();
     for t in targets {
-        if !image_io::is_supported_output(&t.path) {
-            return Err(CliError::usage(format!(
-                "output `{}`: {} has an unsupported file type (use .png, .jpg, .tif or .exr)",
-                t.name,
-                t.path.display()
-            )));
-        }
         let canonical = canonical_or_self(&t.path);
         if protected.contains(&canonical) {
             return Err(CliError::usage(format!(
                 "output `{}`: refusing to overwrite {}, which this run reads",
+                t.name,
+                t.path.display()
+            )));
+        }
+        if !image_io::is_supported_output(&t.path) {
+            return Err(CliError::usage(format!(
+                "output `{}`: {} has an unsupported file type (use .png, .jpg, .tif or .exr)",
                 t.name,
                 t.path.display()
             )));

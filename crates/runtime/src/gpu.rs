@@ -4,6 +4,30 @@
 use std::fmt;
 use std::sync::Arc;
 
+/// Mesa's Vulkan drivers probe for a Wayland display and print an "error:" line to stderr
+/// when `XDG_RUNTIME_DIR` is unset, as on headless servers and in CI. Headless programs call
+/// this first to point the variable at a private folder instead; it does nothing when the
+/// variable is set.
+///
+/// # Safety
+/// It sets an environment variable: call it before any other thread exists.
+pub unsafe fn quiet_headless_wayland_probe() {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+            return;
+        }
+        let dir = std::env::temp_dir().join("warpgraph-runtime-dir");
+        if std::fs::create_dir_all(&dir).is_ok()
+            && std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).is_ok()
+        {
+            // SAFETY: the caller guarantees no other thread runs.
+            unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+        }
+    }
+}
+
 /// What the user asked for, beside the environment (`WGPU_BACKEND`, `WGPU_ADAPTER_NAME`).
 /// Flags win over the environment.
 #[derive(Clone, Debug, Default)]

@@ -1,0 +1,308 @@
+//! The `warpgraph` binary as a user runs it: exit codes, messages that name what is wrong,
+//! outputs written whole, inputs never overwritten, no panics.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn warpgraph() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_warpgraph"))
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("warpgraph-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Exit code and no panic, whatever happened.
+fn assert_exit(o: &Output, code: i32) {
+    assert_eq!(o.status.code(), Some(code), "stdout:\n{}\nstderr:\n{}", stdout(o), stderr(o));
+    assert!(!stderr(o).contains("panicked"), "{}", stderr(o));
+    assert!(!stderr(o).contains("RUST_BACKTRACE"), "{}", stderr(o));
+}
+
+/// A copy of graphs/blur.ron reading the bundled sample, in its own folder.
+fn blur_graph(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(repo().join("graphs/blur.ron"))
+        .unwrap()
+        .replace("../samples/coffee.png", &repo().join("samples/coffee.png").display().to_string());
+    let path = dir.join("blur.ron");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn validate_accepts_every_shipped_graph() {
+    for entry in std::fs::read_dir(repo().join("graphs")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "ron") {
+            let o = warpgraph().arg("validate").arg(&path).output().unwrap();
+            assert_exit(&o, 0);
+            assert!(stdout(&o).contains("valid"), "{}", stdout(&o));
+        }
+    }
+}
+
+#[test]
+fn validate_reports_every_problem_with_node_and_port_and_exits_2() {
+    let dir = scratch("invalid");
+    let path = dir.join("bad.ron");
+    std::fs::write(
+        &path,
+        r#"(version: 1,
+            nodes: [(id: "photo", kind: "image_input"), (id: "l", kind: "luminance"),
+                    (id: "b", kind: "gaussian_blur", params: {"sigma": -2.0}), (id: "x", kind: "sharpen")],
+            edges: [(from: "photo.image", to: "l.input"), (from: "l.output", to: "b.input")])"#,
+    )
+    .unwrap();
+    let o = warpgraph().arg("validate").arg(&path).output().unwrap();
+    assert_exit(&o, 2);
+    let err = stderr(&o);
+    assert!(err.contains("bad.ron is not a valid graph"), "{err}");
+    assert!(err.contains("node `x`: unknown node kind `sharpen`"), "{err}");
+    assert!(err.contains("node `b`, parameter `sigma`"), "{err}");
+    assert!(err.contains("node `b`, port `input`: type mismatch"), "{err}");
+}
+
+#[test]
+fn malformed_ron_is_reported_with_line_and_column() {
+    let dir = scratch("malformed");
+    let path = dir.join("broken.ron");
+    std::fs::write(&path, "(\n  version: 1,\n  nodes: [\n    (id: \"a\", kind: \"luminance\"\n  ],\n)\n").unwrap();
+    let o = warpgraph().arg("validate").arg(&path).output().unwrap();
+    assert_exit(&o, 2);
+    assert!(stderr(&o).contains("broken.ron: line 5, column"), "{}", stderr(&o));
+}
+
+#[test]
+fn run_writes_requested_outputs_and_intermediate_ports() {
+    let dir = scratch("run");
+    let graph = blur_graph(&dir);
+    let o = warpgraph()
+        .arg("run")
+        .arg(&graph)
+        .args(["--set", "sigma=1.5", "--stats"])
+        .arg("--output")
+        .arg(format!("blurred={}", dir.join("b.png").display()))
+        .arg("--output")
+        .arg(format!("luma.output={}", dir.join("l.exr").display()))
+        .output()
+        .unwrap();
+    assert_exit(&o, 0);
+    let out = stdout(&o);
+    assert!(out.contains("ran 3 of 3 nodes"), "{out}");
+    assert!(out.contains("gaussian_blur"), "{out}");
+    let b = image::open(dir.join("b.png")).unwrap();
+    assert_eq!((b.width(), b.height()), (600, 400));
+    let l = image::open(dir.join("l.exr")).unwrap();
+    assert_eq!(l.color(), image::ColorType::Rgba32F, "EXR keeps float values");
+}
+
+#[test]
+fn run_without_outputs_writes_every_graph_output_to_the_output_folder() {
+    let dir = scratch("default-out");
+    let graph = blur_graph(&dir);
+    let out_dir = dir.join("results");
+    let o = warpgraph().arg("run").arg(&graph).arg("--out-dir").arg(&out_dir).output().unwrap();
+    assert_exit(&o, 0);
+    assert!(out_dir.join("blurred.png").is_file());
+    assert!(out_dir.join("luminance.png").is_file());
+}
+
+#[test]
+fn bad_parameters_are_usage_errors_that_name_the_parameter() {
+    let dir = scratch("bad-set");
+    let graph = blur_graph(&dir);
+    let cases = [
+        ("sigma=-3", "node `blur`, parameter `sigma`: value -3.0 is outside the allowed range"),
+        ("sigma=abc", "cannot read `abc` as a float value"),
+        ("blur.radius=2", "node `blur` (kind `gaussian_blur`) has no parameter `radius`"),
+        ("nothing=2", "`nothing` is neither an exposed parameter nor of the form `node.parameter`"),
+        ("sigma", "expected NAME=VALUE"),
+    ];
+    for (set, message) in cases {
+        let o = warpgraph().arg("run").arg(&graph).args(["--set", set]).output().unwrap();
+        assert_exit(&o, 2);
+        assert!(stderr(&o).contains(message), "--set {set}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn unknown_outputs_inputs_and_file_types_are_usage_errors() {
+    let dir = scratch("bad-io");
+    let graph = blur_graph(&dir);
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["--output".into(), "nope=x.png".into()], "`nope` is neither a graph output (blurred, luminance)"),
+        (vec!["--output".into(), "blur.nope=x.png".into()], "node `blur` (kind `gaussian_blur`) has no output `nope`"),
+        (vec!["--output".into(), "blurred=x.bmp".into()], "unsupported file type"),
+        (vec!["--input".into(), "image=/does/not/exist.png".into()], "input `image`: /does/not/exist.png is not a file"),
+        (vec!["--input".into(), "picture=x.png".into()], "not a file"),
+    ];
+    for (args, message) in cases {
+        let o = warpgraph().arg("run").arg(&graph).args(&args).current_dir(&dir).output().unwrap();
+        assert_exit(&o, 2);
+        assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn an_input_file_or_the_graph_is_never_overwritten() {
+    let dir = scratch("overwrite");
+    let input = dir.join("photo.png");
+    std::fs::copy(repo().join("samples/coffee.png"), &input).unwrap();
+    let graph = blur_graph(&dir);
+    let before = std::fs::read(&input).unwrap();
+    for target in [input.clone(), graph.clone()] {
+        let o = warpgraph()
+            .arg("run")
+            .arg(&graph)
+            .arg("--input")
+            .arg(format!("image={}", input.display()))
+            .arg("--output")
+            .arg(format!("blurred={}", target.display()))
+            .output()
+            .unwrap();
+        assert_exit(&o, 2);
+        assert!(stderr(&o).contains("refusing to overwrite"), "{}", stderr(&o));
+    }
+    assert_eq!(std::fs::read(&input).unwrap(), before);
+}
+
+#[test]
+fn a_corrupt_input_fails_at_run_time_with_exit_1_and_no_partial_output() {
+    let dir = scratch("corrupt");
+    let bad = dir.join("bad.png");
+    std::fs::write(&bad, b"\x89PNG\r\n\x1a\nbroken").unwrap();
+    let graph = blur_graph(&dir);
+    let out = dir.join("never.png");
+    let o = warpgraph()
+        .arg("run")
+        .arg(&graph)
+        .arg("--input")
+        .arg(format!("image={}", bad.display()))
+        .arg("--output")
+        .arg(format!("blurred={}", out.display()))
+        .output()
+        .unwrap();
+    assert_exit(&o, 1);
+    assert!(stderr(&o).contains("node `photo`"), "{}", stderr(&o));
+    assert!(!out.exists());
+    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(leftovers.len(), 2, "only the graph and the bad input: {leftovers:?}");
+}
+
+#[test]
+fn nodes_lists_kinds_and_describes_one() {
+    let o = warpgraph().arg("nodes").output().unwrap();
+    assert_exit(&o, 0);
+    for kind in ["gaussian_blur", "luminance", "arithmetic", "mix", "constant", "resize", "image_input", "image_output"] {
+        assert!(stdout(&o).contains(kind), "{kind} missing from:\n{}", stdout(&o));
+    }
+    let o = warpgraph().args(["nodes", "gaussian_blur"]).output().unwrap();
+    assert_exit(&o, 0);
+    assert!(stdout(&o).contains("sigma"), "{}", stdout(&o));
+    let o = warpgraph().args(["nodes", "sharpen"]).output().unwrap();
+    assert_exit(&o, 2);
+}
+
+#[test]
+fn a_user_node_folder_is_picked_up_with_nodes_flag() {
+    let dir = scratch("user-nodes");
+    std::fs::write(
+        dir.join("invert.ron"),
+        r#"(name: "invert", category: "Colour", inputs: [(name: "input", type: Color)],
+            outputs: [(name: "output", type: Color, size: Like("input"))],
+            passes: [(shader: "invert.wgsl")])"#,
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("invert.wgsl"),
+        "@group(0) @binding(0) var input: texture_2d<f32>;\n\
+         @group(0) @binding(1) var output: texture_storage_2d<rgba32float, write>;\n\
+         @compute @workgroup_size(8, 8)\n\
+         fn main(@builtin(global_invocation_id) id: vec3<u32>) {\n\
+             let s = textureDimensions(output);\n\
+             if id.x >= s.x || id.y >= s.y { return; }\n\
+             let c = textureLoad(input, vec2<i32>(id.xy), 0);\n\
+             textureStore(output, vec2<i32>(id.xy), vec4<f32>(1.0 - c.rgb, c.a));\n\
+         }\n",
+    )
+    .unwrap();
+    let o = warpgraph().arg("--nodes").arg(&dir).args(["nodes", "invert"]).output().unwrap();
+    assert_exit(&o, 0);
+    let graph = dir.join("g.ron");
+    std::fs::write(
+        &graph,
+        format!(
+            r#"(version: 1,
+                nodes: [(id: "photo", kind: "image_input", params: {{"path": "{}"}}), (id: "inv", kind: "invert")],
+                edges: [(from: "photo.image", to: "inv.input")],
+                outputs: [(name: "inverted", port: "inv.output")])"#,
+            repo().join("samples/coffee.png").display()
+        ),
+    )
+    .unwrap();
+    let o = warpgraph()
+        .arg("--nodes")
+        .arg(&dir)
+        .arg("run")
+        .arg(&graph)
+        .arg("--output")
+        .arg(format!("inverted={}", dir.join("inv.png").display()))
+        .output()
+        .unwrap();
+    assert_exit(&o, 0);
+    assert!(dir.join("inv.png").is_file());
+}
+
+#[test]
+fn info_names_the_adapter_and_why_it_was_chosen() {
+    let o = warpgraph().arg("info").output().unwrap();
+    assert_exit(&o, 0);
+    assert!(stdout(&o).contains("using: "), "{}", stdout(&o));
+    assert!(stdout(&o).contains("because: "), "{}", stdout(&o));
+}
+
+#[test]
+fn a_backend_with_no_adapter_says_what_to_install() {
+    let o = warpgraph().args(["--backend", "metal", "info"]).output().unwrap();
+    if cfg!(target_os = "macos") {
+        return;
+    }
+    assert_exit(&o, 1);
+    assert!(stderr(&o).contains("no GPU adapter found for backends `metal`"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("mesa-vulkan-drivers"), "{}", stderr(&o));
+}
+
+#[test]
+fn bench_prints_one_json_object_with_the_figures() {
+    let dir = scratch("bench");
+    let graph = blur_graph(&dir);
+    let o = warpgraph()
+        .arg("bench")
+        .arg(&graph)
+        .args(["--size", "64x48", "--vary", "sigma=1,2", "--repeat", "2", "--json"])
+        .output()
+        .unwrap();
+    assert_exit(&o, 0);
+    let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    assert_eq!(v["width"], 64);
+    assert_eq!(v["height"], 48);
+    assert!(v["full_ms"].as_f64().unwrap() > 0.0);
+    assert!(v["update_ms"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["update_nodes"], 2, "changing sigma re-runs the blur and the luminance");
+    assert!(v["adapter"].as_str().is_some());
+}
