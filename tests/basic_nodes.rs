@@ -136,17 +136,14 @@ fn constant_fills_an_image_of_the_requested_size() {
 #[test]
 fn resize_matches_the_reference_when_shrinking_and_enlarging() {
     let img = test_pattern(40, 30);
-    for scale in [0.5, 0.3, 0.77, 1.0, 1.6, 2.0] {
+    for scale in [0.5f64, 0.3, 0.77, 1.0, 1.6, 2.0] {
         let gpu = run_node(
             "resize",
             &format!("\"scale\": {scale}"),
             &[("input", img.clone())],
             "output",
         );
-        let (w, h) = (
-            ((40.0 * scale) as f64).round() as u32,
-            ((30.0 * scale) as f64).round() as u32,
-        );
+        let (w, h) = ((40.0 * scale).round() as u32, (30.0 * scale).round() as u32);
         assert_eq!((gpu.width, gpu.height), (w, h), "scale {scale}");
         assert_close(
             &gpu,

@@ -29,7 +29,13 @@ fn stdout(o: &Output) -> String {
 
 /// Exit code and no panic, whatever happened.
 fn assert_exit(o: &Output, code: i32) {
-    assert_eq!(o.status.code(), Some(code), "stdout:\n{}\nstderr:\n{}", stdout(o), stderr(o));
+    assert_eq!(
+        o.status.code(),
+        Some(code),
+        "stdout:\n{}\nstderr:\n{}",
+        stdout(o),
+        stderr(o)
+    );
     assert!(!stderr(o).contains("panicked"), "{}", stderr(o));
     assert!(!stderr(o).contains("RUST_BACKTRACE"), "{}", stderr(o));
 }
@@ -38,7 +44,10 @@ fn assert_exit(o: &Output, code: i32) {
 fn blur_graph(dir: &Path) -> PathBuf {
     let text = std::fs::read_to_string(repo().join("graphs/blur.ron"))
         .unwrap()
-        .replace("../samples/coffee.png", &repo().join("samples/coffee.png").display().to_string());
+        .replace(
+            "../samples/coffee.png",
+            &repo().join("samples/coffee.png").display().to_string(),
+        );
     let path = dir.join("blur.ron");
     std::fs::write(&path, text).unwrap();
     path
@@ -72,19 +81,33 @@ fn validate_reports_every_problem_with_node_and_port_and_exits_2() {
     assert_exit(&o, 2);
     let err = stderr(&o);
     assert!(err.contains("bad.ron is not a valid graph"), "{err}");
-    assert!(err.contains("node `x`: unknown node kind `sharpen`"), "{err}");
+    assert!(
+        err.contains("node `x`: unknown node kind `sharpen`"),
+        "{err}"
+    );
     assert!(err.contains("node `b`, parameter `sigma`"), "{err}");
-    assert!(err.contains("node `b`, port `input`: type mismatch"), "{err}");
+    assert!(
+        err.contains("node `b`, port `input`: type mismatch"),
+        "{err}"
+    );
 }
 
 #[test]
 fn malformed_ron_is_reported_with_line_and_column() {
     let dir = scratch("malformed");
     let path = dir.join("broken.ron");
-    std::fs::write(&path, "(\n  version: 1,\n  nodes: [\n    (id: \"a\", kind: \"luminance\"\n  ],\n)\n").unwrap();
+    std::fs::write(
+        &path,
+        "(\n  version: 1,\n  nodes: [\n    (id: \"a\", kind: \"luminance\"\n  ],\n)\n",
+    )
+    .unwrap();
     let o = warpgraph().arg("validate").arg(&path).output().unwrap();
     assert_exit(&o, 2);
-    assert!(stderr(&o).contains("broken.ron: line 5, column"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("broken.ron: line 5, column"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -108,7 +131,11 @@ fn run_writes_requested_outputs_and_intermediate_ports() {
     let b = image::open(dir.join("b.png")).unwrap();
     assert_eq!((b.width(), b.height()), (600, 400));
     let l = image::open(dir.join("l.exr")).unwrap();
-    assert_eq!(l.color(), image::ColorType::Rgba32F, "EXR keeps float values");
+    assert_eq!(
+        l.color(),
+        image::ColorType::Rgba32F,
+        "EXR keeps float values"
+    );
 }
 
 #[test]
@@ -116,7 +143,13 @@ fn run_without_outputs_writes_every_graph_output_to_the_output_folder() {
     let dir = scratch("default-out");
     let graph = blur_graph(&dir);
     let out_dir = dir.join("results");
-    let o = warpgraph().arg("run").arg(&graph).arg("--out-dir").arg(&out_dir).output().unwrap();
+    let o = warpgraph()
+        .arg("run")
+        .arg(&graph)
+        .arg("--out-dir")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
     assert_exit(&o, 0);
     assert!(out_dir.join("blurred.png").is_file());
     assert!(out_dir.join("luminance.png").is_file());
@@ -127,14 +160,28 @@ fn bad_parameters_are_usage_errors_that_name_the_parameter() {
     let dir = scratch("bad-set");
     let graph = blur_graph(&dir);
     let cases = [
-        ("sigma=-3", "node `blur`, parameter `sigma`: value -3.0 is outside the allowed range"),
+        (
+            "sigma=-3",
+            "node `blur`, parameter `sigma`: value -3.0 is outside the allowed range",
+        ),
         ("sigma=abc", "cannot read `abc` as a float value"),
-        ("blur.radius=2", "node `blur` (kind `gaussian_blur`) has no parameter `radius`"),
-        ("nothing=2", "`nothing` is neither an exposed parameter nor of the form `node.parameter`"),
+        (
+            "blur.radius=2",
+            "node `blur` (kind `gaussian_blur`) has no parameter `radius`",
+        ),
+        (
+            "nothing=2",
+            "`nothing` is neither an exposed parameter nor of the form `node.parameter`",
+        ),
         ("sigma", "expected NAME=VALUE"),
     ];
     for (set, message) in cases {
-        let o = warpgraph().arg("run").arg(&graph).args(["--set", set]).output().unwrap();
+        let o = warpgraph()
+            .arg("run")
+            .arg(&graph)
+            .args(["--set", set])
+            .output()
+            .unwrap();
         assert_exit(&o, 2);
         assert!(stderr(&o).contains(message), "--set {set}: {}", stderr(&o));
     }
@@ -145,14 +192,32 @@ fn unknown_outputs_inputs_and_file_types_are_usage_errors() {
     let dir = scratch("bad-io");
     let graph = blur_graph(&dir);
     let cases: Vec<(Vec<String>, &str)> = vec![
-        (vec!["--output".into(), "nope=x.png".into()], "`nope` is neither a graph output (blurred, luminance)"),
-        (vec!["--output".into(), "blur.nope=x.png".into()], "node `blur` (kind `gaussian_blur`) has no output `nope`"),
-        (vec!["--output".into(), "blurred=x.bmp".into()], "unsupported file type"),
-        (vec!["--input".into(), "image=/does/not/exist.png".into()], "input `image`: /does/not/exist.png is not a file"),
+        (
+            vec!["--output".into(), "nope=x.png".into()],
+            "`nope` is neither a graph output (blurred, luminance)",
+        ),
+        (
+            vec!["--output".into(), "blur.nope=x.png".into()],
+            "node `blur` (kind `gaussian_blur`) has no output `nope`",
+        ),
+        (
+            vec!["--output".into(), "blurred=x.bmp".into()],
+            "unsupported file type",
+        ),
+        (
+            vec!["--input".into(), "image=/does/not/exist.png".into()],
+            "input `image`: /does/not/exist.png is not a file",
+        ),
         (vec!["--input".into(), "picture=x.png".into()], "not a file"),
     ];
     for (args, message) in cases {
-        let o = warpgraph().arg("run").arg(&graph).args(&args).current_dir(&dir).output().unwrap();
+        let o = warpgraph()
+            .arg("run")
+            .arg(&graph)
+            .args(&args)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
         assert_exit(&o, 2);
         assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
     }
@@ -176,7 +241,11 @@ fn an_input_file_or_the_graph_is_never_overwritten() {
             .output()
             .unwrap();
         assert_exit(&o, 2);
-        assert!(stderr(&o).contains("refusing to overwrite"), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains("refusing to overwrite"),
+            "{}",
+            stderr(&o)
+        );
     }
     assert_eq!(std::fs::read(&input).unwrap(), before);
 }
@@ -200,18 +269,41 @@ fn a_corrupt_input_fails_at_run_time_with_exit_1_and_no_partial_output() {
     assert_exit(&o, 1);
     assert!(stderr(&o).contains("node `photo`"), "{}", stderr(&o));
     assert!(!out.exists());
-    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
-    assert_eq!(leftovers.len(), 2, "only the graph and the bad input: {leftovers:?}");
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(
+        leftovers.len(),
+        2,
+        "only the graph and the bad input: {leftovers:?}"
+    );
 }
 
 #[test]
 fn nodes_lists_kinds_and_describes_one() {
     let o = warpgraph().arg("nodes").output().unwrap();
     assert_exit(&o, 0);
-    for kind in ["gaussian_blur", "luminance", "arithmetic", "mix", "constant", "resize", "image_input", "image_output"] {
-        assert!(stdout(&o).contains(kind), "{kind} missing from:\n{}", stdout(&o));
+    for kind in [
+        "gaussian_blur",
+        "luminance",
+        "arithmetic",
+        "mix",
+        "constant",
+        "resize",
+        "image_input",
+        "image_output",
+    ] {
+        assert!(
+            stdout(&o).contains(kind),
+            "{kind} missing from:\n{}",
+            stdout(&o)
+        );
     }
-    let o = warpgraph().args(["nodes", "gaussian_blur"]).output().unwrap();
+    let o = warpgraph()
+        .args(["nodes", "gaussian_blur"])
+        .output()
+        .unwrap();
     assert_exit(&o, 0);
     assert!(stdout(&o).contains("sigma"), "{}", stdout(&o));
     let o = warpgraph().args(["nodes", "sharpen"]).output().unwrap();
@@ -241,7 +333,12 @@ fn a_user_node_folder_is_picked_up_with_nodes_flag() {
          }\n",
     )
     .unwrap();
-    let o = warpgraph().arg("--nodes").arg(&dir).args(["nodes", "invert"]).output().unwrap();
+    let o = warpgraph()
+        .arg("--nodes")
+        .arg(&dir)
+        .args(["nodes", "invert"])
+        .output()
+        .unwrap();
     assert_exit(&o, 0);
     let graph = dir.join("g.ron");
     std::fs::write(
@@ -278,12 +375,19 @@ fn info_names_the_adapter_and_why_it_was_chosen() {
 
 #[test]
 fn a_backend_with_no_adapter_says_what_to_install() {
-    let o = warpgraph().args(["--backend", "metal", "info"]).output().unwrap();
+    let o = warpgraph()
+        .args(["--backend", "metal", "info"])
+        .output()
+        .unwrap();
     if cfg!(target_os = "macos") {
         return;
     }
     assert_exit(&o, 1);
-    assert!(stderr(&o).contains("no GPU adapter found for backends `metal`"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("no GPU adapter found for backends `metal`"),
+        "{}",
+        stderr(&o)
+    );
     assert!(stderr(&o).contains("mesa-vulkan-drivers"), "{}", stderr(&o));
 }
 
@@ -294,7 +398,15 @@ fn bench_prints_one_json_object_with_the_figures() {
     let o = warpgraph()
         .arg("bench")
         .arg(&graph)
-        .args(["--size", "64x48", "--vary", "sigma=1,2", "--repeat", "2", "--json"])
+        .args([
+            "--size",
+            "64x48",
+            "--vary",
+            "sigma=1,2",
+            "--repeat",
+            "2",
+            "--json",
+        ])
         .output()
         .unwrap();
     assert_exit(&o, 0);
@@ -303,6 +415,9 @@ fn bench_prints_one_json_object_with_the_figures() {
     assert_eq!(v["height"], 48);
     assert!(v["full_ms"].as_f64().unwrap() > 0.0);
     assert!(v["update_ms"].as_f64().unwrap() > 0.0);
-    assert_eq!(v["update_nodes"], 2, "changing sigma re-runs the blur and the luminance");
+    assert_eq!(
+        v["update_nodes"], 2,
+        "changing sigma re-runs the blur and the luminance"
+    );
     assert!(v["adapter"].as_str().is_some());
 }

@@ -26,7 +26,10 @@ fn chain(kind: &str, input_port: &str, params: &[(&str, Literal)], len: usize) -
             id: id.clone(),
             kind: kind.into(),
             position: (i as f32 * 200.0, 0.0),
-            params: params.iter().map(|(k, v)| (k.to_string(), v.clone())).collect(),
+            params: params
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.clone()))
+                .collect(),
         });
         graph.edges.push(Edge {
             from: previous,
@@ -42,7 +45,9 @@ fn engine_for(graph: Graph, width: u32, height: u32) -> Engine {
     engine.set_graph(graph, Path::new("."));
     engine.set_image(
         "source",
-        ImageData::from_fn(width, height, 4, |x, y| [x as f32 / width as f32, y as f32 / height as f32, 0.5, 1.0]),
+        ImageData::from_fn(width, height, 4, |x, y| {
+            [x as f32 / width as f32, y as f32 / height as f32, 0.5, 1.0]
+        }),
     );
     engine
 }
@@ -92,7 +97,12 @@ fn main() {
         t1.median_ms
     );
 
-    let (blur, last) = chain("gaussian_blur", "input", &[("sigma", Literal::Float(2.0))], 10);
+    let (blur, last) = chain(
+        "gaussian_blur",
+        "input",
+        &[("sigma", Literal::Float(2.0))],
+        10,
+    );
     let blur_repeat = repeat.min(5);
     let (t, record) = full(blur, last, 1600, 1200, blur_repeat);
     println!(

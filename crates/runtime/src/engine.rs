@@ -1417,7 +1417,7 @@ pub fn canonical_or_self(path: &Path) -> PathBuf {
 fn bytes_of(data: &[f32]) -> &[u8] {
     // SAFETY: f32 has no padding and any byte pattern is a valid u8; the slice covers the
     // same memory.
-    unsafe { std::slice::from_raw_parts(data.as_ptr().cast::<u8>(), std::mem::size_of_val(data)) }
+    unsafe { std::slice::from_raw_parts(data.as_ptr().cast::<u8>(), size_of_val(data)) }
 }
 
 /// Uniform bindings are sized in whole 16-byte rows, as WGSL's uniform layout rules expect.
