@@ -1,8 +1,9 @@
-// Per-pixel arithmetic between two colour images, or an image and a constant.
+// Per-pixel arithmetic between two colour images, or an image and a constant, times a gain.
 #include "lib/sampling.wgsl"
 
 struct Params {
     operation: u32,
+    gain: f32,
     value: vec4<f32>,
 }
 
@@ -42,5 +43,5 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         case 5u: { r = max(x, y); }
         default: { r = abs(x - y); }
     }
-    textureStore(output, p, r);
+    textureStore(output, p, r * params.gain);
 }

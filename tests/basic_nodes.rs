@@ -69,7 +69,7 @@ fn arithmetic_matches_for_every_operation_with_an_image_or_a_constant() {
         "maximum",
         "difference",
     ] {
-        let params = format!("\"operation\": \"{op}\"");
+        let params = format!("\"operation\": \"{op}\", \"gain\": 1.5");
         let gpu = run_node(
             "arithmetic",
             &params,
@@ -78,7 +78,7 @@ fn arithmetic_matches_for_every_operation_with_an_image_or_a_constant() {
         );
         assert_close(
             &gpu,
-            &reference::arithmetic(&a, Some(&b), op, value),
+            &reference::arithmetic(&a, Some(&b), op, value, 1.5),
             EXACT,
             op,
         );
@@ -86,7 +86,7 @@ fn arithmetic_matches_for_every_operation_with_an_image_or_a_constant() {
         let gpu = run_node("arithmetic", &params, &[("a", a.clone())], "output");
         assert_close(
             &gpu,
-            &reference::arithmetic(&a, None, op, value),
+            &reference::arithmetic(&a, None, op, value, 1.0),
             EXACT,
             &format!("{op} with a constant"),
         );

@@ -135,7 +135,16 @@ fn png_output_encodes_srgb_at_8_and_16_bits() {
     let data = ImageData::from_fn(3, 1, 4, |x, _| [x as f32 * 0.25, 0.5, 1.5, 1.0]);
     for bits in [8u8, 16] {
         let path = dir.join(format!("o{bits}.png"));
-        image_io::save_image(&path, &data, PortType::Color, SaveOptions { bits }).unwrap();
+        image_io::save_image(
+            &path,
+            &data,
+            PortType::Color,
+            SaveOptions {
+                bits,
+                ..SaveOptions::default()
+            },
+        )
+        .unwrap();
         let back = image_io::load_image(&path, PortType::Color, Encoding::Srgb).unwrap();
         let tolerance = if bits == 8 { 0.01 } else { 1e-4 };
         for x in 0..3 {

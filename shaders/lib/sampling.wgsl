@@ -10,8 +10,15 @@ fn load_clamped(t: texture_2d<f32>, p: vec2<i32>) -> vec4<f32> {
     return textureLoad(t, clamp(p, vec2<i32>(0), last), 0);
 }
 
+// The size of mip level `level`, from level 0's: each level halves, rounding down, to no
+// less than 1. (Derived rather than queried: Mesa's llvmpipe answers a size query whose level
+// differs between invocations of a SIMD group with one invocation's level for all.)
+fn level_size(t: texture_2d<f32>, level: i32) -> vec2<i32> {
+    return max(vec2<i32>(textureDimensions(t)) >> vec2<u32>(u32(level)), vec2<i32>(1));
+}
+
 fn load_clamped_level(t: texture_2d<f32>, p: vec2<i32>, level: i32) -> vec4<f32> {
-    let last = vec2<i32>(textureDimensions(t, level)) - vec2<i32>(1);
+    let last = level_size(t, level) - vec2<i32>(1);
     return textureLoad(t, clamp(p, vec2<i32>(0), last), level);
 }
 

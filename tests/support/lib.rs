@@ -1,6 +1,7 @@
 //! Support for the repository-wide tests: CPU references of the node kinds, image
 //! comparison, and graphs built around a single node.
 
+pub mod flow;
 pub mod reference;
 
 use std::path::Path;
@@ -74,6 +75,24 @@ pub fn run_node(kind: &str, params: &str, inputs: &[(&str, ImageData)], output: 
             ..Request::default()
         })
         .unwrap_or_else(|e| panic!("evaluating {kind}: {e}"));
+    report.images.remove(&port).expect("read back")
+}
+
+/// Evaluates a graph given as RON text, feeding input nodes from memory, and reads `port`.
+pub fn run_graph(text: &str, images: &[(&str, ImageData)], port: &str) -> ImageData {
+    let graph = Graph::from_ron(text, Path::new("test-graph.ron")).expect("test graph parses");
+    let mut engine = project_engine();
+    engine.set_graph(graph, Path::new("."));
+    for (node, image) in images {
+        engine.set_image(node, image.clone());
+    }
+    let port: PortRef = port.parse().expect("port name");
+    let mut report = engine
+        .evaluate(&Request {
+            read: vec![port.clone()],
+            ..Request::default()
+        })
+        .unwrap_or_else(|e| panic!("evaluating {port}: {e}"));
     report.images.remove(&port).expect("read back")
 }
 

@@ -50,6 +50,7 @@ pub fn arithmetic(
     b: Option<&ImageData>,
     operation: &str,
     value: [f32; 4],
+    gain: f32,
 ) -> ImageData {
     ImageData::from_fn(a.width, a.height, 4, |x, y| {
         let p = a.get(x, y);
@@ -71,7 +72,7 @@ pub fn arithmetic(
                 "maximum" => p[c].max(q[c]),
                 "difference" => (p[c] - q[c]).abs(),
                 other => panic!("unknown operation {other}"),
-            };
+            } * gain;
         }
         r
     })

@@ -24,6 +24,35 @@ pub fn validate(common: &CommonArgs, graph: &Path) -> Result<(), CliError> {
     Ok(())
 }
 
+pub fn fmt(graphs: &[std::path::PathBuf], check: bool) -> Result<(), CliError> {
+    let mut unformatted = Vec::new();
+    for path in graphs {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| CliError::usage(format!("{}: {e}", path.display())))?;
+        let graph = warpgraph_graph::Graph::from_ron(&text, path)
+            .map_err(|e| CliError::usage(e.to_string()))?;
+        let canonical = graph
+            .to_ron()
+            .map_err(|e| CliError::failure(format!("{}: {e}", path.display())))?;
+        if canonical == text {
+            continue;
+        }
+        if check {
+            unformatted.push(path.display().to_string());
+        } else {
+            graph
+                .save(path)
+                .map_err(|e| CliError::failure(e.to_string()))?;
+            println!("formatted {}", path.display());
+        }
+    }
+    if unformatted.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError::failure("graph files not in canonical form").with_details(unformatted))
+    }
+}
+
 pub fn nodes(common: &CommonArgs, only: Option<&str>) -> Result<(), CliError> {
     let library = session::library(common);
     let catalog = library.catalog();
@@ -70,11 +99,18 @@ pub fn nodes(common: &CommonArgs, only: Option<&str>) -> Result<(), CliError> {
     Ok(())
 }
 
+/// The description up to the end of its first sentence, skipping the full stops of
+/// abbreviations such as "Fig. 4" and "Eq. 6".
 fn first_sentence(text: &str) -> &str {
-    match text.find(". ") {
-        Some(i) => &text[..=i],
-        None => text,
+    const ABBREVIATIONS: [&str; 6] = ["Fig", "Eq", "Sec", "al", "e.g", "i.e"];
+    for (i, _) in text.match_indices(". ") {
+        let word = text[..i].rsplit(' ').next().unwrap_or("");
+        let next_is_capital = text[i + 2..].chars().next().is_some_and(char::is_uppercase);
+        if next_is_capital && !ABBREVIATIONS.contains(&word) {
+            return &text[..=i];
+        }
     }
+    text
 }
 
 fn print_kind(kind: &NodeKind) {

@@ -56,6 +56,16 @@ enum Command {
     },
     /// Show the GPU adapters found and which one is used, and why.
     Info,
+    /// Rewrite graph files in the form warpgraph saves them (checks the syntax, not the
+    /// node kinds; comments are not kept). With --check, only report files that would change.
+    Fmt {
+        /// Graph files.
+        #[arg(required = true)]
+        graphs: Vec<PathBuf>,
+        /// Change nothing; exit 1 if a file is not in canonical form.
+        #[arg(long)]
+        check: bool,
+    },
     /// Time full evaluations and parameter updates of a graph.
     Bench(bench::BenchArgs),
 }
@@ -69,6 +79,7 @@ fn main() -> ExitCode {
         Command::Validate { graph } => inspect::validate(&cli.common, &graph),
         Command::Nodes { kind } => inspect::nodes(&cli.common, kind.as_deref()),
         Command::Info => inspect::info(&cli.common),
+        Command::Fmt { graphs, check } => inspect::fmt(&graphs, check),
         Command::Bench(args) => bench::bench(&cli.common, &args),
     };
     match result {

@@ -85,7 +85,17 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
             )));
         }
     }
-    check_targets(&targets, &loaded.path, &input_files(&loaded))?;
+    let inputs = input_files(&loaded, &library);
+    for (node, file) in &inputs {
+        if !file.is_file() {
+            return Err(CliError::usage(format!(
+                "node `{node}`: the input file {} does not exist",
+                file.display()
+            )));
+        }
+    }
+    let input_paths: Vec<PathBuf> = inputs.into_iter().map(|(_, p)| p).collect();
+    check_targets(&targets, &loaded.path, &input_paths)?;
 
     let gpu = session::gpu(common)?;
     let mut engine = Engine::new(gpu, library);
@@ -108,8 +118,16 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
             .get(&target.port)
             .expect("every target port was read back");
         let ty = engine.port_type(&target.port).expect("validated port");
-        image_io::save_image(&target.path, image, ty, SaveOptions { bits: args.bits })
-            .map_err(|e| CliError::failure(format!("output `{}`: {e}", target.name)))?;
+        image_io::save_image(
+            &target.path,
+            image,
+            ty,
+            SaveOptions {
+                bits: args.bits,
+                ..SaveOptions::default()
+            },
+        )
+        .map_err(|e| CliError::failure(format!("output `{}`: {e}", target.name)))?;
         println!(
             "wrote {} ({}x{}, {})",
             target.path.display(),
@@ -168,14 +186,24 @@ pub fn resolve_port(
     Ok(port)
 }
 
-fn input_files(loaded: &session::LoadedGraph) -> Vec<PathBuf> {
+/// The files the graph's image-input nodes read, by node.
+fn input_files(
+    loaded: &session::LoadedGraph,
+    library: &warpgraph_runtime::NodeLibrary,
+) -> Vec<(String, PathBuf)> {
+    let reads_files = |kind: &str| {
+        library
+            .kind(kind)
+            .is_some_and(|k| k.host == Some(HostKind::ImageInput))
+    };
     loaded
         .graph
         .nodes
         .iter()
+        .filter(|n| reads_files(&n.kind))
         .filter_map(|n| match n.params.get("path") {
             Some(warpgraph_graph::Literal::Str(s)) if !s.is_empty() => {
-                Some(loaded.base_dir.join(s))
+                Some((n.id.clone(), loaded.base_dir.join(s)))
             }
             _ => None,
         })

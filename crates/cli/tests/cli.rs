@@ -421,3 +421,32 @@ fn bench_prints_one_json_object_with_the_figures() {
     );
     assert!(v["adapter"].as_str().is_some());
 }
+
+#[test]
+fn a_graph_reading_a_missing_file_is_a_usage_error_naming_node_and_file() {
+    let dir = scratch("missing-input");
+    let graph = dir.join("g.ron");
+    std::fs::write(
+        &graph,
+        r#"(version: 1,
+            nodes: [(id: "photo", kind: "image_input", params: {"path": "nowhere.png"}), (id: "l", kind: "luminance")],
+            edges: [(from: "photo.image", to: "l.input")],
+            outputs: [(name: "l", port: "l.output")])"#,
+    )
+    .unwrap();
+    let o = warpgraph()
+        .arg("run")
+        .arg(&graph)
+        .arg("--out-dir")
+        .arg(dir.join("o"))
+        .output()
+        .unwrap();
+    assert_exit(&o, 2);
+    assert!(
+        stderr(&o).contains("node `photo`: the input file"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(stderr(&o).contains("nowhere.png"), "{}", stderr(&o));
+    assert!(!dir.join("o").exists(), "nothing written");
+}

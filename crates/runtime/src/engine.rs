@@ -683,6 +683,10 @@ impl Engine {
             encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.read, 0, count as u64 * 8);
         }
         report.record_ms = started.elapsed().as_secs_f64() * 1e3;
+        if report.ran.is_empty() && readbacks.is_empty() {
+            // Nothing changed and nothing to read: no GPU work at all.
+            return Ok((report, readbacks, 0, sinks));
+        }
         let submission = queue.submit([encoder.finish()]);
         device
             .poll(wgpu::PollType::Wait {
@@ -978,6 +982,18 @@ impl Engine {
                 Num::Param(name) => params.get(name).and_then(ParamValue::as_f64).unwrap_or(0.0),
             }
         };
+        // A node whose kind changed may hold textures for ports it no longer has.
+        if let Some(outputs) = self.outputs.get_mut(id) {
+            let stale: Vec<String> = outputs
+                .keys()
+                .filter(|port| kind.output(port).is_none())
+                .cloned()
+                .collect();
+            for port in stale {
+                let texture = outputs.remove(&port).expect("listed");
+                self.pool.release(texture);
+            }
+        }
         let max = self.gpu.device.limits().max_texture_dimension_2d;
         let mut temporaries = Vec::new();
         for (is_output, spec) in kind
@@ -1395,14 +1411,18 @@ impl Engine {
                 Some(ParamValue::Enum(b)) if b == "16" => 16,
                 _ => 8,
             };
+            let encoding = match params.get("encoding") {
+                Some(ParamValue::Enum(e)) if e == "linear" => Encoding::Linear,
+                _ => Encoding::Srgb,
+            };
             let image = report.images.get(port).expect("sink inputs are read back");
             let ty = self.port_type(port).unwrap_or(PortType::Color);
-            image_io::save_image(&path, image, ty, SaveOptions { bits }).map_err(|error| {
-                EngineError::Image {
+            image_io::save_image(&path, image, ty, SaveOptions { bits, encoding }).map_err(
+                |error| EngineError::Image {
                     node: node_id.clone(),
                     error,
-                }
-            })?;
+                },
+            )?;
             report.written.push(path);
         }
         Ok(())

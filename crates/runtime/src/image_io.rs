@@ -157,11 +157,17 @@ pub fn load_image(path: &Path, ty: PortType, encoding: Encoding) -> Result<Image
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SaveOptions {
     pub bits: u8,
+    /// Transfer curve for colour ports: sRGB for pictures, linear for data held in colour
+    /// images (encoded normal maps).
+    pub encoding: Encoding,
 }
 
 impl Default for SaveOptions {
     fn default() -> Self {
-        SaveOptions { bits: 8 }
+        SaveOptions {
+            bits: 8,
+            encoding: Encoding::Srgb,
+        }
     }
 }
 
@@ -182,8 +188,9 @@ pub fn is_supported_output(path: &Path) -> bool {
 }
 
 /// Encodes `image` (holding a port of type `ty`) for `path`'s file type and writes it
-/// atomically. EXR keeps the raw float values. 8/16-bit files show colour in sRGB, masks and
-/// scalars as linear grey, vectors as (x, y) in red and green with 0.5 meaning zero.
+/// atomically. EXR keeps the raw float values. 8/16-bit files hold colour in sRGB (or
+/// linearly, by `options`), masks as linear grey, and other fields visualised
+/// ([`crate::visualize::visualize`]).
 pub fn save_image(
     path: &Path,
     image: &ImageData,
@@ -200,7 +207,7 @@ pub fn save_image(
     let encoded = if format == ImageFormat::OpenExr {
         float_image(image)
     } else {
-        display_image(image, ty, options.bits, format)
+        display_image(image, ty, options, format)
     };
     let mut bytes = Cursor::new(Vec::new());
     encoded
@@ -224,27 +231,35 @@ fn float_image(image: &ImageData) -> DynamicImage {
 }
 
 /// Display values in [0, 1] per channel for an 8/16-bit file.
-fn display_image(image: &ImageData, ty: PortType, bits: u8, format: ImageFormat) -> DynamicImage {
+fn display_image(
+    image: &ImageData,
+    ty: PortType,
+    options: SaveOptions,
+    format: ImageFormat,
+) -> DynamicImage {
     let width = image.width;
     let height = image.height;
+    let bits = options.bits;
+    let shown = crate::visualize::visualize(image, ty);
+    let image = &shown;
+    let encode = |c: f32| match options.encoding {
+        Encoding::Srgb => linear_to_srgb(c),
+        Encoding::Linear => c.clamp(0.0, 1.0),
+    };
     let pixel = |x: u32, y: u32| -> [f32; 4] {
         let v = image.get(x, y);
-        match (ty, image.channels) {
-            (PortType::Color, _) | (_, 4) => [
-                linear_to_srgb(v[0]),
-                linear_to_srgb(v[1]),
-                linear_to_srgb(v[2]),
-                v[3].clamp(0.0, 1.0),
-            ],
-            (_, 1) => {
+        match image.channels {
+            1 => {
+                // Masks are data: stored linearly, so that reading them back gives the values.
                 let g = v[0].clamp(0.0, 1.0);
                 [g, g, g, 1.0]
             }
+            2 => [v[0].clamp(0.0, 1.0), v[1].clamp(0.0, 1.0), 0.0, 1.0],
             _ => [
-                (0.5 + 0.5 * v[0]).clamp(0.0, 1.0),
-                (0.5 + 0.5 * v[1]).clamp(0.0, 1.0),
-                0.5,
-                1.0,
+                encode(v[0]),
+                encode(v[1]),
+                encode(v[2]),
+                v[3].clamp(0.0, 1.0),
             ],
         }
     };

@@ -9,6 +9,7 @@ pub mod library;
 pub mod pool;
 pub mod shader;
 pub mod testing;
+pub mod visualize;
 
 pub use engine::{Engine, EngineError, NodeRun, Report, Request};
 pub use gpu::{AdapterRequest, GpuContext, GpuError};

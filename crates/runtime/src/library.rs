@@ -214,6 +214,8 @@ fn find_shader(name: &str, manifest: &Path, paths: &LibraryPaths) -> Option<Path
         .into_iter()
         .chain(paths.shader_roots.iter().map(|r| r.join(name)))
         .find(|p| p.is_file())
+        // `nodes/../shaders/x.wgsl` reads better as `shaders/x.wgsl` in messages.
+        .map(|p| p.canonicalize().unwrap_or(p))
 }
 
 /// The shader include roots for a manifest: its own folder's `shaders/` sibling, then the
@@ -301,7 +303,10 @@ fn build_program(
         let parsed = match parsed {
             Ok(p) => p,
             Err(e) => {
-                errors.push(e);
+                // Several passes may share the broken file: report it once.
+                if !errors.contains(&e) {
+                    errors.push(e);
+                }
                 continue;
             }
         };

@@ -1,0 +1,56 @@
+// Stage 6: the guiding flow, the normalised gradient of the adapted eigenvalue at each
+// pixel's scale: v = grad (G_sigma(p) * l~)(p) (a first-order Gaussian derivative, taken as
+// central differences of the blurred field read from its scale space), f = v / |v|, and
+// f = 0 where |v| < 1e-6 (l~ is standardised, so that is flat).
+#include "lib/scale_space.wgsl"
+
+@group(0) @binding(0) var value: texture_2d<f32>;
+@group(0) @binding(1) var dst: texture_storage_2d<r32float, write>;
+@group(0) @binding(2) var pyramid: texture_2d<f32>;
+@group(0) @binding(3) var scale: texture_2d<f32>;
+@group(0) @binding(4) var flow: texture_storage_2d<rg32float, write>;
+@group(0) @binding(5) var src: texture_2d<f32>;
+
+@compute @workgroup_size(8, 8)
+fn base(@builtin(global_invocation_id) id: vec3<u32>) {
+    if inside(id, textureDimensions(dst)) {
+        textureStore(dst, vec2<i32>(id.xy), scale_space_base(value, vec2<i32>(id.xy)));
+    }
+}
+
+@compute @workgroup_size(8, 8)
+fn reduce(@builtin(global_invocation_id) id: vec3<u32>) {
+    if inside(id, textureDimensions(dst)) {
+        textureStore(dst, vec2<i32>(id.xy), scale_space_reduce(src, vec2<i32>(id.xy)));
+    }
+}
+
+fn blurred(q: vec2<i32>, sigma: f32) -> f32 {
+    return scale_space_sample(load_clamped(value, q), pyramid, q, sigma).r;
+}
+
+@compute @workgroup_size(8, 8)
+fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
+    let size = textureDimensions(flow);
+    if !inside(id, size) {
+        return;
+    }
+    let p = vec2<i32>(id.xy);
+    let sigma = load_clamped(scale, p).r;
+    let last = vec2<i32>(size) - vec2<i32>(1);
+    let east = min(p + vec2<i32>(1, 0), last);
+    let west = max(p - vec2<i32>(1, 0), vec2<i32>(0));
+    let south = min(p + vec2<i32>(0, 1), last);
+    let north = max(p - vec2<i32>(0, 1), vec2<i32>(0));
+    // One-sided at the borders: divide by the distance actually spanned.
+    let v = vec2<f32>(
+        (blurred(east, sigma) - blurred(west, sigma)) / f32(max(east.x - west.x, 1)),
+        (blurred(south, sigma) - blurred(north, sigma)) / f32(max(south.y - north.y, 1)),
+    );
+    let len = length(v);
+    var f = vec2<f32>(0.0);
+    if len >= 1e-6 {
+        f = v / len;
+    }
+    textureStore(flow, p, vec4<f32>(f, 0.0, 0.0));
+}

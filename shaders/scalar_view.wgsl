@@ -1,0 +1,51 @@
+// A scalar field as colour: the colour map (or grey) over [min, max], taken from the field
+// itself when `auto_range` is on.
+#include "lib/visualize.wgsl"
+
+struct Params {
+    auto_range: u32,
+    low: f32,
+    high: f32,
+    map: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var value: texture_2d<f32>;
+@group(0) @binding(2) var dst: texture_storage_2d<rg32float, write>;
+@group(0) @binding(3) var src: texture_2d<f32>;
+@group(0) @binding(4) var range: texture_2d<f32>;
+@group(0) @binding(5) var output: texture_storage_2d<rgba32float, write>;
+
+@compute @workgroup_size(8, 8)
+fn range_base(@builtin(global_invocation_id) id: vec3<u32>) {
+    if inside(id, textureDimensions(dst)) {
+        let v = textureLoad(value, vec2<i32>(id.xy), 0).r;
+        textureStore(dst, vec2<i32>(id.xy), vec4<f32>(v, v, 0.0, 0.0));
+    }
+}
+
+@compute @workgroup_size(8, 8)
+fn range_reduce_level(@builtin(global_invocation_id) id: vec3<u32>) {
+    let size = textureDimensions(dst);
+    if inside(id, size) {
+        textureStore(dst, vec2<i32>(id.xy), vec4<f32>(range_reduce(src, vec2<i32>(id.xy), size), 0.0, 0.0));
+    }
+}
+
+@compute @workgroup_size(8, 8)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    if !inside(id, textureDimensions(output)) {
+        return;
+    }
+    var r = vec2<f32>(params.low, params.high);
+    if params.auto_range != 0u {
+        r = range_of(range);
+    }
+    let v = textureLoad(value, vec2<i32>(id.xy), 0).r;
+    let t = (v - r.x) / max(r.y - r.x, 1e-30);
+    var rgb = colour_map(t);
+    if params.map == 1u {
+        rgb = vec3<f32>(clamp(t, 0.0, 1.0));
+    }
+    textureStore(output, vec2<i32>(id.xy), vec4<f32>(rgb, 1.0));
+}

@@ -1,0 +1,53 @@
+// Stage 1: one scale per pixel (paper Eq. 6), from the scale space of the tensor J0.
+//
+//   sigma(p) = integral s^(2 gamma) beta(p, s) ds / integral s^(2 gamma - 1) beta(p, s) ds,
+//   beta(p, s) = trace((G_s * J0)(p)).
+//
+// At gamma = 0.5 this is the beta-weighted mean scale; gamma near 0 biases toward the
+// smallest scales, gamma > 1 toward the largest (Lindeberg's gamma-normalisation). The
+// integrals run over `scales` geometric samples s_k from s_min to s_max, where
+// ds = s d(ln s), so each sum is over s_k^(2 gamma + 1) beta_k and s_k^(2 gamma) beta_k.
+#include "lib/scale_space.wgsl"
+
+struct Params {
+    gamma: f32,
+    s_min: f32,
+    s_max: f32,
+    scales: i32,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var tensor: texture_2d<f32>;
+@group(0) @binding(2) var scale_space: texture_2d<f32>;
+// Scales gamma per pixel; 1 when unconnected.
+@group(0) @binding(3) var gamma_map: texture_2d<f32>;
+@group(0) @binding(4) var scale: texture_storage_2d<r32float, write>;
+
+// Keeps flat regions defined: with no gradient energy at all, every scale weighs the same.
+const BETA_FLOOR: f32 = 1e-12;
+
+@compute @workgroup_size(8, 8)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    let size = textureDimensions(scale);
+    if !inside(id, size) {
+        return;
+    }
+    let p = vec2<i32>(id.xy);
+    // The gamma map may have any resolution: read it at the same relative position.
+    let map_pos = (vec2<f32>(p) + vec2<f32>(0.5)) * vec2<f32>(textureDimensions(gamma_map)) / vec2<f32>(size);
+    let gamma = params.gamma * sample_bilinear(gamma_map, map_pos).r;
+    let unblurred = textureLoad(tensor, p, 0);
+    let count = max(params.scales, 2);
+    let ratio = log(params.s_max / params.s_min) / f32(count - 1);
+    var numerator = 0.0;
+    var denominator = 0.0;
+    for (var k = 0; k < count; k++) {
+        let s = params.s_min * exp(ratio * f32(k));
+        let t = scale_space_sample(unblurred, scale_space, p, s);
+        let beta = max(t.x + t.z, 0.0) + BETA_FLOOR;
+        let w = pow(s, 2.0 * gamma) * beta;
+        numerator += s * w;
+        denominator += w;
+    }
+    textureStore(scale, p, vec4<f32>(numerator / denominator, 0.0, 0.0, 0.0));
+}

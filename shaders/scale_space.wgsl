@@ -1,0 +1,20 @@
+// The scale space of a tensor field as a mip pyramid (see lib/scale_space.wgsl). Shared by
+// the scale-space and scale-selection nodes.
+#include "lib/scale_space.wgsl"
+
+@group(0) @binding(0) var src: texture_2d<f32>;
+@group(0) @binding(1) var dst: texture_storage_2d<rgba32float, write>;
+
+@compute @workgroup_size(8, 8)
+fn base(@builtin(global_invocation_id) id: vec3<u32>) {
+    if inside(id, textureDimensions(dst)) {
+        textureStore(dst, vec2<i32>(id.xy), scale_space_base(src, vec2<i32>(id.xy)));
+    }
+}
+
+@compute @workgroup_size(8, 8)
+fn reduce(@builtin(global_invocation_id) id: vec3<u32>) {
+    if inside(id, textureDimensions(dst)) {
+        textureStore(dst, vec2<i32>(id.xy), scale_space_reduce(src, vec2<i32>(id.xy)));
+    }
+}
