@@ -29,6 +29,10 @@ pub struct BenchArgs {
     /// Also time re-evaluations that alternate this parameter between the values.
     #[arg(long, value_name = "NAME=V1,V2")]
     pub vary: Option<String>,
+    /// Time only these outputs (graph output names or `node.port`); default: every graph
+    /// output. May be repeated.
+    #[arg(long = "output", value_name = "NAME")]
+    pub outputs: Vec<String>,
     /// Timed evaluations of each kind.
     #[arg(long, default_value_t = 10)]
     pub repeat: usize,
@@ -69,9 +73,9 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
     };
     let library = session::library(common);
     let loaded = session::load_graph(&library, &args.graph, &args.inputs, &args.sets)?;
-    if loaded.graph.outputs.is_empty() {
+    if loaded.graph.outputs.is_empty() && args.outputs.is_empty() {
         return Err(CliError::usage(format!(
-            "{} has no graph outputs to time",
+            "{} has no graph outputs to time: name some with --output",
             args.graph.display()
         )));
     }

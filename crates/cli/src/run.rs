@@ -33,6 +33,10 @@ pub struct RunArgs {
     /// Bits per channel of PNG and TIFF outputs (8 or 16).
     #[arg(long, value_name = "BITS", default_value_t = 8, value_parser = parse_bits)]
     pub bits: u8,
+    /// Evaluate once per value of a parameter (`alpha=-1,1`), writing each output as
+    /// NAME_PARAMVALUE.EXT. Only what the parameter affects re-runs between values.
+    #[arg(long, value_name = "NAME=V1,V2,...")]
+    pub sweep: Option<String>,
     /// Print which nodes ran, why, and how long they took.
     #[arg(long)]
     pub stats: bool,
@@ -95,24 +99,101 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
         }
     }
     let input_paths: Vec<PathBuf> = inputs.into_iter().map(|(_, p)| p).collect();
-    check_targets(&targets, &loaded.path, &input_paths)?;
+    let sweep = parse_sweep(args.sweep.as_deref(), &loaded, &library)?;
+    let runs: Vec<Vec<Target>> = match &sweep {
+        None => vec![targets],
+        Some((name, values)) => values
+            .iter()
+            .map(|value| targets.iter().map(|t| t.for_sweep(name, value)).collect())
+            .collect(),
+    };
+    let all: Vec<&Target> = runs.iter().flatten().collect();
+    check_targets(&all, &loaded.path, &input_paths)?;
 
     let gpu = session::gpu(common)?;
     let mut engine = Engine::new(gpu, library);
     engine.set_graph(loaded.graph, &loaded.base_dir);
-    let request = Request {
-        ports: Vec::new(),
-        read: targets.iter().map(|t| t.port.clone()).collect(),
-        sinks: true,
-    };
-    let report = engine.evaluate(&request)?;
-
-    if args.outputs.is_empty() && !targets.is_empty() {
+    if args.outputs.is_empty() && !all.is_empty() {
         std::fs::create_dir_all(&args.out_dir).map_err(|e| {
             CliError::failure(format!("cannot create {}: {e}", args.out_dir.display()))
         })?;
     }
-    for target in &targets {
+    for (index, targets) in runs.iter().enumerate() {
+        if let Some((name, values)) = &sweep {
+            engine.set_param_text(name, &values[index])?;
+            println!("{name} = {}", values[index]);
+        }
+        let request = Request {
+            ports: Vec::new(),
+            read: targets.iter().map(|t| t.port.clone()).collect(),
+            sinks: true,
+        };
+        let report = engine.evaluate(&request)?;
+        write_targets(&engine, &report, targets, args.bits)?;
+        for path in &report.written {
+            println!("wrote {}", path.display());
+        }
+        if args.stats {
+            print_stats(&engine, &report);
+        }
+    }
+    Ok(())
+}
+
+impl Target {
+    /// This target's file for one value of a sweep: `result.png` -> `result_alpha-1.png`.
+    fn for_sweep(&self, name: &str, value: &str) -> Target {
+        let stem = self.path.file_stem().unwrap_or_default().to_string_lossy();
+        let tag: String = format!("{name}{value}")
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '.' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        let mut file = format!("{stem}_{tag}");
+        if let Some(ext) = self.path.extension() {
+            file = format!("{file}.{}", ext.to_string_lossy());
+        }
+        Target {
+            name: self.name.clone(),
+            port: self.port.clone(),
+            path: self.path.with_file_name(file),
+        }
+    }
+}
+
+/// `NAME=V1,V2,...`, each value checked against the parameter before any GPU work.
+fn parse_sweep(
+    text: Option<&str>,
+    loaded: &session::LoadedGraph,
+    library: &warpgraph_runtime::NodeLibrary,
+) -> Result<Option<(String, Vec<String>)>, CliError> {
+    let Some(text) = text else {
+        return Ok(None);
+    };
+    let (name, values) = split_assignment(text, "--sweep")?;
+    let values: Vec<String> = values.split(',').map(|v| v.trim().to_string()).collect();
+    if values.iter().any(String::is_empty) {
+        return Err(CliError::usage(format!("--sweep {text}: a value is empty")));
+    }
+    for value in &values {
+        let mut scratch = loaded.graph.clone();
+        warpgraph_graph::edit::set_param_text(&mut scratch, library.catalog(), name, value)?;
+    }
+    Ok(Some((name.to_string(), values)))
+}
+
+fn write_targets(
+    engine: &Engine,
+    report: &Report,
+    targets: &[Target],
+    bits: u8,
+) -> Result<(), CliError> {
+    for target in targets {
         let image = report
             .images
             .get(&target.port)
@@ -123,7 +204,7 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
             image,
             ty,
             SaveOptions {
-                bits: args.bits,
+                bits,
                 ..SaveOptions::default()
             },
         )
@@ -135,12 +216,6 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
             image.height,
             target.port
         );
-    }
-    for path in &report.written {
-        println!("wrote {}", path.display());
-    }
-    if args.stats {
-        print_stats(&engine, &report);
     }
     Ok(())
 }
@@ -213,7 +288,7 @@ fn input_files(
 /// Refuses unsupported file types, and any output that would overwrite an input, the graph
 /// file or another output, before any GPU work.
 fn check_targets(
-    targets: &[Target],
+    targets: &[&Target],
     graph_path: &Path,
     inputs: &[PathBuf],
 ) -> Result<(), CliError> {

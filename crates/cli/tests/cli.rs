@@ -450,3 +450,45 @@ fn a_graph_reading_a_missing_file_is_a_usage_error_naming_node_and_file() {
     assert!(stderr(&o).contains("nowhere.png"), "{}", stderr(&o));
     assert!(!dir.join("o").exists(), "nothing written");
 }
+
+#[test]
+fn a_sweep_writes_one_file_per_value_and_reruns_only_what_the_parameter_affects() {
+    let dir = scratch("sweep");
+    let graph = blur_graph(&dir);
+    let out = dir.join("out");
+    let o = warpgraph()
+        .arg("run")
+        .arg(&graph)
+        .args(["--sweep", "sigma=1,2.5", "--stats", "--out-dir"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_exit(&o, 0);
+    for file in [
+        "blurred_sigma1.png",
+        "blurred_sigma2.5.png",
+        "luminance_sigma1.png",
+        "luminance_sigma2.5.png",
+    ] {
+        assert!(
+            out.join(file).is_file(),
+            "{file} missing; stdout:\n{}",
+            stdout(&o)
+        );
+    }
+    let text = stdout(&o);
+    assert!(text.contains("ran 3 of 3 nodes"), "{text}");
+    assert!(
+        text.contains("ran 2 of 3 nodes"),
+        "the second value re-runs blur and luminance only: {text}"
+    );
+
+    let o = warpgraph()
+        .arg("run")
+        .arg(&graph)
+        .args(["--sweep", "sigma=1,-4"])
+        .output()
+        .unwrap();
+    assert_exit(&o, 2);
+    assert!(stderr(&o).contains("parameter `sigma`"), "{}", stderr(&o));
+}
