@@ -19,23 +19,28 @@ fn moments_at(p: vec2<i32>) -> vec4<f32> {
     return vec4<f32>(l, l * l, 0.0, 0.0);
 }
 
-// Level 0 of the moments' pyramid, computed from `value` directly.
+// Level 0 of the pyramid along x (into a temporary), then along y.
 @compute @workgroup_size(8, 8)
-fn base(@builtin(global_invocation_id) id: vec3<u32>) {
-    if !inside(id, textureDimensions(dst)) {
-        return;
-    }
-    let p = vec2<i32>(id.xy);
-    var sum = vec4<f32>(0.0);
-    var total = 0.0;
-    for (var dy = -3; dy <= 3; dy++) {
-        for (var dx = -3; dx <= 3; dx++) {
-            let w = exp(-0.5 * f32(dx * dx + dy * dy));
-            sum += w * moments_at(p + vec2<i32>(dx, dy));
+fn base_x(@builtin(global_invocation_id) id: vec3<u32>) {
+    if inside(id, textureDimensions(dst)) {
+        // The moments (l, l^2) are made on the fly from `value`.
+        let p = vec2<i32>(id.xy);
+        var sum = vec4<f32>(0.0);
+        var total = 0.0;
+        for (var k = -3; k <= 3; k++) {
+            let w = scale_space_base_weight(k);
+            sum += w * moments_at(p + vec2<i32>(k, 0));
             total += w;
         }
+        textureStore(dst, p, sum / total);
     }
-    textureStore(dst, p, sum / total);
+}
+
+@compute @workgroup_size(8, 8)
+fn base_y(@builtin(global_invocation_id) id: vec3<u32>) {
+    if inside(id, textureDimensions(dst)) {
+        textureStore(dst, vec2<i32>(id.xy), scale_space_base(src, vec2<i32>(id.xy), vec2<i32>(0, 1)));
+    }
 }
 
 @compute @workgroup_size(8, 8)
@@ -44,7 +49,6 @@ fn reduce(@builtin(global_invocation_id) id: vec3<u32>) {
         textureStore(dst, vec2<i32>(id.xy), scale_space_reduce(src, vec2<i32>(id.xy)));
     }
 }
-
 @compute @workgroup_size(8, 8)
 fn adapt(@builtin(global_invocation_id) id: vec3<u32>) {
     if !inside(id, textureDimensions(output)) {

@@ -15,10 +15,18 @@ struct Params {
 @group(0) @binding(5) var output: texture_storage_2d<rg32float, write>;
 @group(0) @binding(6) var src: texture_2d<f32>;
 
+// Level 0 of the pyramid along x (into a temporary), then along y.
 @compute @workgroup_size(8, 8)
-fn base(@builtin(global_invocation_id) id: vec3<u32>) {
+fn base_x(@builtin(global_invocation_id) id: vec3<u32>) {
     if inside(id, textureDimensions(dst)) {
-        textureStore(dst, vec2<i32>(id.xy), scale_space_base(warp, vec2<i32>(id.xy)));
+        textureStore(dst, vec2<i32>(id.xy), scale_space_base(src, vec2<i32>(id.xy), vec2<i32>(1, 0)));
+    }
+}
+
+@compute @workgroup_size(8, 8)
+fn base_y(@builtin(global_invocation_id) id: vec3<u32>) {
+    if inside(id, textureDimensions(dst)) {
+        textureStore(dst, vec2<i32>(id.xy), scale_space_base(src, vec2<i32>(id.xy), vec2<i32>(0, 1)));
     }
 }
 
@@ -28,7 +36,6 @@ fn reduce(@builtin(global_invocation_id) id: vec3<u32>) {
         textureStore(dst, vec2<i32>(id.xy), scale_space_reduce(src, vec2<i32>(id.xy)));
     }
 }
-
 @compute @workgroup_size(8, 8)
 fn smoothing(@builtin(global_invocation_id) id: vec3<u32>) {
     if !inside(id, textureDimensions(output)) {

@@ -17,16 +17,19 @@
 const SCALE_SPACE_STEP_SIGMA: f32 = 1.7320508;
 const SCALE_SPACE_STEP_TAPS: i32 = 6;
 
-// Level 0: a 7x7 Gaussian of sigma 1 around full-resolution pixel `p`.
-fn scale_space_base(src: texture_2d<f32>, p: vec2<i32>) -> vec4<f32> {
+// Level 0 is a Gaussian of sigma 1 (7 taps a side) at full resolution, made in two 1-D
+// passes: along `axis` (1, 0) into a temporary, then along (0, 1). These are its weights.
+fn scale_space_base_weight(k: i32) -> f32 {
+    return exp(-0.5 * f32(k * k));
+}
+
+fn scale_space_base(src: texture_2d<f32>, p: vec2<i32>, axis: vec2<i32>) -> vec4<f32> {
     var sum = vec4<f32>(0.0);
     var total = 0.0;
-    for (var dy = -3; dy <= 3; dy++) {
-        for (var dx = -3; dx <= 3; dx++) {
-            let w = exp(-0.5 * f32(dx * dx + dy * dy));
-            sum += w * load_clamped(src, p + vec2<i32>(dx, dy));
-            total += w;
-        }
+    for (var k = -3; k <= 3; k++) {
+        let w = scale_space_base_weight(k);
+        sum += w * load_clamped(src, p + k * axis);
+        total += w;
     }
     return sum / total;
 }

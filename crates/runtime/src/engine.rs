@@ -161,7 +161,22 @@ struct Dispatch {
 
 /// One dispatch of a pass: its iteration, its mip level, and the bindings whose texture or
 /// view differs from the default (ping-pong and pyramid passes).
-type Step = (u32, u32, HashMap<usize, (Arc<GpuTexture>, View)>);
+type PassStep = (u32, u32, HashMap<usize, (Arc<GpuTexture>, View)>);
+
+/// An image to copy into a node's output, in recording order: the texture may have served
+/// as an earlier node's temporary in the same submission, so a queue write (which runs
+/// before the whole submission) would be overwritten.
+struct Upload {
+    texture: Arc<GpuTexture>,
+    staging: wgpu::Buffer,
+    padded_row: u32,
+}
+
+/// What one planned node records, in order.
+enum Step {
+    Dispatches(NodeCommands),
+    Upload(Upload),
+}
 
 struct NodeCommands {
     index_in_report: usize,
@@ -548,7 +563,7 @@ impl Engine {
             .limits()
             .min_uniform_buffer_offset_alignment
             .max(16);
-        let mut commands: Vec<NodeCommands> = Vec::new();
+        let mut steps: Vec<Step> = Vec::new();
         let mut sinks = Vec::new();
         let mut sink_ports: Vec<PortRef> = Vec::new();
 
@@ -566,7 +581,11 @@ impl Engine {
                 gpu_ms: None,
             });
             match kind.host {
-                Some(HostKind::ImageInput) => self.upload_image(&planned.id, &kind, &params)?,
+                Some(HostKind::ImageInput) => steps.push(Step::Upload(self.upload_image(
+                    &planned.id,
+                    &kind,
+                    &params,
+                )?)),
                 Some(HostKind::ImageOutput) => {
                     if let Some(edge) = graph.edges.iter().find(|e| e.to.node == planned.id) {
                         sinks.push((planned.id.clone(), edge.from.clone()));
@@ -590,10 +609,10 @@ impl Engine {
                     )?;
                     report.ran.last_mut().expect("just pushed").dispatches =
                         dispatches.len() as u32;
-                    commands.push(NodeCommands {
+                    steps.push(Step::Dispatches(NodeCommands {
                         index_in_report: report.ran.len() - 1,
                         dispatches,
-                    });
+                    }));
                 }
             }
         }
@@ -624,15 +643,23 @@ impl Engine {
             queue.write_buffer(buffer, 0, &uniforms);
         }
 
-        let timed_nodes = if self.gpu.timestamps {
-            commands.len() as u32
-        } else {
-            0
-        };
+        let gpu_nodes = steps
+            .iter()
+            .filter(|s| matches!(s, Step::Dispatches(_)))
+            .count() as u32;
+        let timed_nodes = if self.gpu.timestamps { gpu_nodes } else { 0 };
         if timed_nodes > 0 {
             self.ensure_timestamps(timed_nodes * 2);
         }
-        for (i, node) in commands.iter().enumerate() {
+        let mut i = 0;
+        for step in &steps {
+            let node = match step {
+                Step::Upload(upload) => {
+                    record_upload(&mut encoder, upload);
+                    continue;
+                }
+                Step::Dispatches(node) => node,
+            };
             let timestamp_writes = self
                 .timestamps
                 .as_ref()
@@ -655,6 +682,7 @@ impl Engine {
                 let [x, y, z] = dispatch.workgroups;
                 pass.dispatch_workgroups(x, y, z);
             }
+            i += 1;
         }
 
         let mut readbacks = Vec::new();
@@ -697,13 +725,13 @@ impl Engine {
         Ok((report, readbacks, timed_nodes * 2, sinks))
     }
 
-    /// Decodes (if needed) and uploads an image-input node's image into its output.
+    /// Decodes (if needed) an image-input node's image and stages it for its output.
     fn upload_image(
         &mut self,
         id: &str,
         kind: &NodeKind,
         params: &BTreeMap<String, ParamValue>,
-    ) -> Result<(), EngineError> {
+    ) -> Result<Upload, EngineError> {
         let output = kind
             .outputs
             .first()
@@ -771,26 +799,32 @@ impl Engine {
         } else {
             image.with_channels(format.channels()).pixels
         };
-        self.gpu.queue.write_texture(
-            wgpu::TexelCopyTextureInfo {
-                texture: &texture.texture,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            bytes_of(&data),
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(image.width * 4 * format.channels() as u32),
-                rows_per_image: Some(image.height),
-            },
-            wgpu::Extent3d {
-                width: image.width,
-                height: image.height,
-                depth_or_array_layers: 1,
-            },
-        );
-        Ok(())
+        let row = image.width * 4 * format.channels() as u32;
+        let padded_row =
+            row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let staging = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(&format!("upload {id}")),
+            size: padded_row as u64 * image.height as u64,
+            usage: wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: true,
+        });
+        let bytes = bytes_of(&data);
+        let mut padded = vec![0u8; padded_row as usize * image.height as usize];
+        for y in 0..image.height as usize {
+            let (src, dst) = (y * row as usize, y * padded_row as usize);
+            padded[dst..dst + row as usize].copy_from_slice(&bytes[src..src + row as usize]);
+        }
+        staging
+            .slice(..)
+            .get_mapped_range_mut()
+            .map_err(|e| EngineError::Gpu(format!("cannot stage the image of `{id}`: {e}")))?
+            .copy_from_slice(&padded);
+        staging.unmap();
+        Ok(Upload {
+            texture,
+            staging,
+            padded_row,
+        })
     }
 
     /// The texture for a node's output, reused when its description is unchanged.
@@ -1074,7 +1108,7 @@ impl Engine {
                 .repeat
                 .as_ref()
                 .map_or(1, |n| number(n).round().max(1.0) as u32);
-            let mut steps: Vec<Step> = Vec::new();
+            let mut steps: Vec<PassStep> = Vec::new();
             if let Some(chain) = &pass.mip_chain {
                 let tex = textures[chain].clone();
                 for level in 1..tex.desc.levels {
@@ -1427,6 +1461,31 @@ impl Engine {
         }
         Ok(())
     }
+}
+
+fn record_upload(encoder: &mut wgpu::CommandEncoder, upload: &Upload) {
+    let desc = upload.texture.desc;
+    encoder.copy_buffer_to_texture(
+        wgpu::TexelCopyBufferInfo {
+            buffer: &upload.staging,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(upload.padded_row),
+                rows_per_image: Some(desc.height),
+            },
+        },
+        wgpu::TexelCopyTextureInfo {
+            texture: &upload.texture.texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::Extent3d {
+            width: desc.width,
+            height: desc.height,
+            depth_or_array_layers: 1,
+        },
+    );
 }
 
 /// The canonical form of a path, or the path itself if it does not exist yet.

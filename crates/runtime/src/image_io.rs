@@ -8,12 +8,30 @@ use image::{DynamicImage, ImageFormat};
 use warpgraph_graph::PortType;
 
 /// Float pixels, row-major, `channels` values per pixel (1, 2 or 4).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct ImageData {
     pub width: u32,
     pub height: u32,
     pub channels: usize,
     pub pixels: Vec<f32>,
+}
+
+/// A summary rather than every value: images hold hundreds of thousands of them.
+impl std::fmt::Debug for ImageData {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let finite = self.pixels.iter().filter(|v| v.is_finite());
+        let (lo, hi) = finite.fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+        write!(
+            f,
+            "ImageData {{ {}x{}, {} channels, values {lo}..{hi}, first pixel {:?} }}",
+            self.width,
+            self.height,
+            self.channels,
+            &self.pixels[..self.channels.min(self.pixels.len())]
+        )
+    }
 }
 
 impl ImageData {

@@ -227,3 +227,32 @@ fn an_unbound_required_input_is_a_clear_error() {
         "node `photo`: no image is bound (set its `path`)"
     );
 }
+
+#[test]
+fn an_input_uploaded_into_a_recycled_temporary_keeps_its_own_data() {
+    // `blur` runs before `second` and hands its temporary back to the pool; `second` then
+    // takes that texture for its image. The upload must land after the blur's passes.
+    let text = r#"(version: 1,
+        nodes: [
+            (id: "photo", kind: "image_input"),
+            (id: "blur", kind: "gaussian_blur", params: {"sigma": 2.0}),
+            (id: "second", kind: "image_input"),
+            (id: "mix", kind: "mix", params: {"amount": 1.0}),
+        ],
+        edges: [
+            (from: "photo.image", to: "blur.input"),
+            (from: "blur.output", to: "mix.a"),
+            (from: "second.image", to: "mix.b"),
+        ])"#;
+    let mut engine = project_engine();
+    engine.set_graph(
+        Graph::from_ron(text, Path::new("g.ron")).unwrap(),
+        Path::new("."),
+    );
+    engine.set_image("photo", pattern(40, 30, 0.0));
+    let second = pattern(40, 30, 2.0);
+    engine.set_image("second", second.clone());
+    let report = engine.evaluate(&read(&["mix.output"])).unwrap();
+    assert_eq!(report.ran_ids(), vec!["photo", "blur", "second", "mix"]);
+    assert_eq!(report.images[&port("mix.output")], second);
+}
