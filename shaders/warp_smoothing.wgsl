@@ -31,9 +31,11 @@ fn base_y(@builtin(global_invocation_id) id: vec3<u32>) {
 }
 
 @compute @workgroup_size(8, 8)
-fn reduce(@builtin(global_invocation_id) id: vec3<u32>) {
+fn reduce(@builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_id) local: vec3<u32>) {
+    let value = scale_space_reduce_tile(src, group.xy, local.xy);
+    let id = vec3<u32>(group.xy * SCALE_SPACE_TILE + local.xy, 0u);
     if inside(id, textureDimensions(dst)) {
-        textureStore(dst, vec2<i32>(id.xy), scale_space_reduce(src, vec2<i32>(id.xy)));
+        textureStore(dst, vec2<i32>(id.xy), value);
     }
 }
 @compute @workgroup_size(8, 8)

@@ -34,21 +34,52 @@ fn scale_space_base(src: texture_2d<f32>, p: vec2<i32>, axis: vec2<i32>) -> vec4
     return sum / total;
 }
 
-// Texel `i` of a level from the level below it (`finer`, bound to that single level).
-// The coarse texel's centre falls between fine texels 2i and 2i + 1.
-fn scale_space_reduce(finer: texture_2d<f32>, i: vec2<i32>) -> vec4<f32> {
-    let inv_two_var = 1.0 / (2.0 * SCALE_SPACE_STEP_SIGMA * SCALE_SPACE_STEP_SIGMA);
-    var sum = vec4<f32>(0.0);
+// Building a level from the one below it (bound alone as `finer`). A coarse texel's centre
+// falls between fine texels 2i and 2i + 1, and the step Gaussian reaches
+// SCALE_SPACE_STEP_TAPS fine texels each side: fine texels 2i - 5 ... 2i + 6. A workgroup
+// makes an 8x8 tile of coarse texels: it loads the 26x26 fine texels they need once into
+// workgroup memory, filters them along x into a 26x8 block, then along y. That is the same
+// separable filter as a 12x12 window per texel at a sixth of the reads.
+const SCALE_SPACE_TILE: u32 = 8u;
+const SCALE_SPACE_SPAN: u32 = 26u;
+
+var<workgroup> scale_space_fine: array<vec4<f32>, 676>;
+var<workgroup> scale_space_rows: array<vec4<f32>, 208>;
+
+fn scale_space_step_weight(k: i32) -> f32 {
+    let o = f32(k) - 0.5;
+    return exp(-o * o / (2.0 * SCALE_SPACE_STEP_SIGMA * SCALE_SPACE_STEP_SIGMA));
+}
+
+// The coarse texel of this invocation (`group` * 8 + `local`). Call it from uniform
+// control flow with an 8x8 workgroup: it synchronises the workgroup.
+fn scale_space_reduce_tile(finer: texture_2d<f32>, group: vec2<u32>, local: vec2<u32>) -> vec4<f32> {
+    let thread = local.y * SCALE_SPACE_TILE + local.x;
+    let origin = vec2<i32>(group * SCALE_SPACE_TILE) * 2 - vec2<i32>(SCALE_SPACE_STEP_TAPS - 1);
+    for (var n = thread; n < SCALE_SPACE_SPAN * SCALE_SPACE_SPAN; n += 64u) {
+        let at = vec2<i32>(vec2<u32>(n % SCALE_SPACE_SPAN, n / SCALE_SPACE_SPAN));
+        scale_space_fine[n] = load_clamped(finer, origin + at);
+    }
+    workgroupBarrier();
     var total = 0.0;
-    for (var j = 1 - SCALE_SPACE_STEP_TAPS; j <= SCALE_SPACE_STEP_TAPS; j++) {
-        let oy = f32(j) - 0.5;
-        let wy = exp(-oy * oy * inv_two_var);
+    for (var k = 1 - SCALE_SPACE_STEP_TAPS; k <= SCALE_SPACE_STEP_TAPS; k++) {
+        total += scale_space_step_weight(k);
+    }
+    for (var n = thread; n < SCALE_SPACE_SPAN * SCALE_SPACE_TILE; n += 64u) {
+        let row = n / SCALE_SPACE_TILE;
+        let column = n % SCALE_SPACE_TILE;
+        var sum = vec4<f32>(0.0);
         for (var k = 1 - SCALE_SPACE_STEP_TAPS; k <= SCALE_SPACE_STEP_TAPS; k++) {
-            let ox = f32(k) - 0.5;
-            let w = wy * exp(-ox * ox * inv_two_var);
-            sum += w * load_clamped(finer, 2 * i + vec2<i32>(k, j));
-            total += w;
+            let x = u32(i32(2u * column) + k + SCALE_SPACE_STEP_TAPS - 1);
+            sum += scale_space_step_weight(k) * scale_space_fine[row * SCALE_SPACE_SPAN + x];
         }
+        scale_space_rows[n] = sum / total;
+    }
+    workgroupBarrier();
+    var sum = vec4<f32>(0.0);
+    for (var k = 1 - SCALE_SPACE_STEP_TAPS; k <= SCALE_SPACE_STEP_TAPS; k++) {
+        let y = u32(i32(2u * local.y) + k + SCALE_SPACE_STEP_TAPS - 1);
+        sum += scale_space_step_weight(k) * scale_space_rows[y * SCALE_SPACE_TILE + local.x];
     }
     return sum / total;
 }
