@@ -809,16 +809,22 @@ impl Engine {
             mapped_at_creation: true,
         });
         let bytes = bytes_of(&data);
-        let mut padded = vec![0u8; padded_row as usize * image.height as usize];
-        for y in 0..image.height as usize {
-            let (src, dst) = (y * row as usize, y * padded_row as usize);
-            padded[dst..dst + row as usize].copy_from_slice(&bytes[src..src + row as usize]);
+        {
+            let mut mapped = staging
+                .slice(..)
+                .get_mapped_range_mut()
+                .map_err(|e| EngineError::Gpu(format!("cannot stage the image of `{id}`: {e}")))?;
+            if padded_row == row {
+                mapped.copy_from_slice(bytes);
+            } else {
+                let mut padded = vec![0u8; padded_row as usize * image.height as usize];
+                for y in 0..image.height as usize {
+                    let (src, dst) = (y * row as usize, y * padded_row as usize);
+                    padded[dst..dst + row as usize].copy_from_slice(&bytes[src..src + row as usize]);
+                }
+                mapped.copy_from_slice(&padded);
+            }
         }
-        staging
-            .slice(..)
-            .get_mapped_range_mut()
-            .map_err(|e| EngineError::Gpu(format!("cannot stage the image of `{id}`: {e}")))?
-            .copy_from_slice(&padded);
         staging.unmap();
         Ok(Upload {
             texture,
