@@ -2,38 +2,14 @@
 // pixel's scale: v = grad (G_sigma(p) * l~)(p) (a first-order Gaussian derivative, taken as
 // central differences of the blurred field read from its scale space), f = v / |v|, and
 // f = 0 where |v| < 1e-6 (l~ is standardised, so that is flat).
-#include "lib/scale_space.wgsl"
+alias PyramidTarget = texture_storage_2d<r32float, write>;
+#include "lib/pyramid_passes.wgsl"
 
 @group(0) @binding(0) var value: texture_2d<f32>;
-@group(0) @binding(1) var dst: texture_storage_2d<r32float, write>;
 @group(0) @binding(2) var pyramid: texture_2d<f32>;
 @group(0) @binding(3) var scale: texture_2d<f32>;
 @group(0) @binding(4) var flow: texture_storage_2d<rg32float, write>;
-@group(0) @binding(5) var src: texture_2d<f32>;
 
-// Level 0 of the pyramid along x (into a temporary), then along y.
-@compute @workgroup_size(8, 8)
-fn base_x(@builtin(global_invocation_id) id: vec3<u32>) {
-    if inside(id, textureDimensions(dst)) {
-        textureStore(dst, vec2<i32>(id.xy), scale_space_base(src, vec2<i32>(id.xy), vec2<i32>(1, 0)));
-    }
-}
-
-@compute @workgroup_size(8, 8)
-fn base_y(@builtin(global_invocation_id) id: vec3<u32>) {
-    if inside(id, textureDimensions(dst)) {
-        textureStore(dst, vec2<i32>(id.xy), scale_space_base(src, vec2<i32>(id.xy), vec2<i32>(0, 1)));
-    }
-}
-
-@compute @workgroup_size(8, 8)
-fn reduce(@builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_id) local: vec3<u32>) {
-    let value = scale_space_reduce_tile(src, group.xy, local.xy);
-    let id = vec3<u32>(group.xy * SCALE_SPACE_TILE + local.xy, 0u);
-    if inside(id, textureDimensions(dst)) {
-        textureStore(dst, vec2<i32>(id.xy), value);
-    }
-}
 fn blurred(q: vec2<i32>, sigma: f32) -> f32 {
     return scale_space_sample(load_clamped(value, q), pyramid, q, sigma).r;
 }

@@ -5,52 +5,28 @@
 // Where the window is flat the result is 0, never NaN: a variance below 1e-6 E[l]^2 (the
 // level at which f32 cancellation in E[l^2] - E[l]^2 makes it noise) or below 1e-30 counts
 // as zero.
-#include "lib/scale_space.wgsl"
+alias PyramidTarget = texture_storage_2d<rg32float, write>;
+#include "lib/pyramid_passes.wgsl"
 
 @group(0) @binding(0) var value: texture_2d<f32>;
-@group(0) @binding(1) var dst: texture_storage_2d<rg32float, write>;
+@group(0) @binding(1) var values: texture_storage_2d<rg32float, write>;
 @group(0) @binding(2) var moments: texture_2d<f32>;
 @group(0) @binding(3) var scale: texture_2d<f32>;
 @group(0) @binding(4) var output: texture_storage_2d<r32float, write>;
-@group(0) @binding(5) var src: texture_2d<f32>;
 
 fn moments_at(p: vec2<i32>) -> vec4<f32> {
     let l = load_clamped(value, p).r;
     return vec4<f32>(l, l * l, 0.0, 0.0);
 }
 
-// Level 0 of the pyramid along x (into a temporary), then along y.
+// (l, l^2) per pixel: the field whose scale space gives E[l] and E[l^2].
 @compute @workgroup_size(8, 8)
-fn base_x(@builtin(global_invocation_id) id: vec3<u32>) {
-    if inside(id, textureDimensions(dst)) {
-        // The moments (l, l^2) are made on the fly from `value`.
-        let p = vec2<i32>(id.xy);
-        var sum = vec4<f32>(0.0);
-        var total = 0.0;
-        for (var k = -3; k <= 3; k++) {
-            let w = scale_space_base_weight(k);
-            sum += w * moments_at(p + vec2<i32>(k, 0));
-            total += w;
-        }
-        textureStore(dst, p, sum / total);
+fn square(@builtin(global_invocation_id) id: vec3<u32>) {
+    if inside(id, textureDimensions(values)) {
+        textureStore(values, vec2<i32>(id.xy), moments_at(vec2<i32>(id.xy)));
     }
 }
 
-@compute @workgroup_size(8, 8)
-fn base_y(@builtin(global_invocation_id) id: vec3<u32>) {
-    if inside(id, textureDimensions(dst)) {
-        textureStore(dst, vec2<i32>(id.xy), scale_space_base(src, vec2<i32>(id.xy), vec2<i32>(0, 1)));
-    }
-}
-
-@compute @workgroup_size(8, 8)
-fn reduce(@builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_id) local: vec3<u32>) {
-    let value = scale_space_reduce_tile(src, group.xy, local.xy);
-    let id = vec3<u32>(group.xy * SCALE_SPACE_TILE + local.xy, 0u);
-    if inside(id, textureDimensions(dst)) {
-        textureStore(dst, vec2<i32>(id.xy), value);
-    }
-}
 @compute @workgroup_size(8, 8)
 fn adapt(@builtin(global_invocation_id) id: vec3<u32>) {
     if !inside(id, textureDimensions(output)) {

@@ -1,6 +1,6 @@
 // A scalar field as colour: the colour map (or grey) over [min, max], taken from the field
 // itself when `auto_range` is on.
-#include "lib/visualize.wgsl"
+#include "lib/range_passes.wgsl"
 
 struct Params {
     auto_range: u32,
@@ -11,24 +11,14 @@ struct Params {
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var value: texture_2d<f32>;
-@group(0) @binding(2) var dst: texture_storage_2d<rg32float, write>;
-@group(0) @binding(3) var src: texture_2d<f32>;
 @group(0) @binding(4) var range: texture_2d<f32>;
 @group(0) @binding(5) var output: texture_storage_2d<rgba32float, write>;
 
 @compute @workgroup_size(8, 8)
 fn range_base(@builtin(global_invocation_id) id: vec3<u32>) {
-    if inside(id, textureDimensions(dst)) {
+    if inside(id, textureDimensions(range_dst)) {
         let v = textureLoad(value, vec2<i32>(id.xy), 0).r;
-        textureStore(dst, vec2<i32>(id.xy), vec4<f32>(v, v, 0.0, 0.0));
-    }
-}
-
-@compute @workgroup_size(8, 8)
-fn range_reduce_level(@builtin(global_invocation_id) id: vec3<u32>) {
-    let size = textureDimensions(dst);
-    if inside(id, size) {
-        textureStore(dst, vec2<i32>(id.xy), vec4<f32>(range_reduce(src, vec2<i32>(id.xy), size), 0.0, 0.0));
+        textureStore(range_dst, vec2<i32>(id.xy), vec4<f32>(v, v, 0.0, 0.0));
     }
 }
 

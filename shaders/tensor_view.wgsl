@@ -2,7 +2,7 @@
 // eigenvector (modulo 180 degrees), the opacity its eigenvalue (normalised by the field's
 // largest, to the power `gamma`), over a line integral convolution of white noise along the
 // major eigenvector, `length` pixels each way.
-#include "lib/visualize.wgsl"
+#include "lib/range_passes.wgsl"
 #include "lib/tensor.wgsl"
 
 struct Params {
@@ -12,24 +12,14 @@ struct Params {
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var tensor: texture_2d<f32>;
-@group(0) @binding(2) var dst: texture_storage_2d<rg32float, write>;
-@group(0) @binding(3) var src: texture_2d<f32>;
 @group(0) @binding(4) var range: texture_2d<f32>;
 @group(0) @binding(5) var output: texture_storage_2d<rgba32float, write>;
 
 @compute @workgroup_size(8, 8)
 fn range_base(@builtin(global_invocation_id) id: vec3<u32>) {
-    if inside(id, textureDimensions(dst)) {
+    if inside(id, textureDimensions(range_dst)) {
         let l = tensor_max_eigenvalue(textureLoad(tensor, vec2<i32>(id.xy), 0));
-        textureStore(dst, vec2<i32>(id.xy), vec4<f32>(l, l, 0.0, 0.0));
-    }
-}
-
-@compute @workgroup_size(8, 8)
-fn range_reduce_level(@builtin(global_invocation_id) id: vec3<u32>) {
-    let size = textureDimensions(dst);
-    if inside(id, size) {
-        textureStore(dst, vec2<i32>(id.xy), vec4<f32>(range_reduce(src, vec2<i32>(id.xy), size), 0.0, 0.0));
+        textureStore(range_dst, vec2<i32>(id.xy), vec4<f32>(l, l, 0.0, 0.0));
     }
 }
 

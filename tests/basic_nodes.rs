@@ -30,7 +30,7 @@ fn gaussian_blur_matches_the_reference_for_small_and_large_sigmas() {
 }
 
 #[test]
-fn a_blur_preserves_a_constant_image_and_the_mean_of_a_periodic_one() {
+fn a_blur_preserves_a_constant_image() {
     let flat = ImageData::from_fn(20, 20, 4, |_, _| [0.3, 0.6, 0.9, 1.0]);
     let gpu = run_node(
         "gaussian_blur",

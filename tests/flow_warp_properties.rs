@@ -6,6 +6,7 @@
 use warpgraph_graph::{Graph, ParamRef, ParamValue, PortRef};
 use warpgraph_runtime::testing::project_engine;
 use warpgraph_runtime::{Engine, ImageData, Request, project_root};
+use warpgraph_tests::read_port;
 
 fn flow_warp(image: ImageData) -> Engine {
     let path = project_root().join("graphs/flow_warp.ron");
@@ -29,10 +30,7 @@ fn read(engine: &mut Engine, ports: &[&str]) -> warpgraph_runtime::Report {
 }
 
 fn result(engine: &mut Engine) -> ImageData {
-    read(engine, &["compose.output"])
-        .images
-        .remove(&port("compose.output"))
-        .unwrap()
+    read_port(engine, "compose.output")
 }
 
 /// A vertical soft step 0.5 + 0.5 tanh((x - centre) / w), grey.

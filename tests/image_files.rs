@@ -4,10 +4,11 @@
 use std::path::{Path, PathBuf};
 
 use image::{ImageBuffer, Rgb, Rgba};
-use warpgraph_graph::{Graph, PortRef, PortType};
+use warpgraph_graph::{Graph, PortType};
 use warpgraph_runtime::image_io::{self, Encoding, SaveOptions, srgb_to_linear};
 use warpgraph_runtime::testing::project_engine;
 use warpgraph_runtime::{EngineError, ImageData, Request};
+use warpgraph_tests::{engine_for, read_port};
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!(
@@ -25,19 +26,10 @@ fn load_on_gpu(path: &Path, kind: &str, port: &str) -> ImageData {
         r#"(version: 1, nodes: [(id: "in", kind: "{kind}", params: {{"path": "{}"}})])"#,
         path.display()
     );
-    let mut engine = project_engine();
-    engine.set_graph(
-        Graph::from_ron(&text, Path::new("t.ron")).unwrap(),
-        Path::new("."),
-    );
-    let port: PortRef = format!("in.{port}").parse().unwrap();
-    let mut report = engine
-        .evaluate(&Request {
-            read: vec![port.clone()],
-            ..Request::default()
-        })
-        .unwrap();
-    report.images.remove(&port).unwrap()
+    read_port(
+        &mut engine_for(&text, Path::new("."), &[]),
+        &format!("in.{port}"),
+    )
 }
 
 #[test]

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use warpgraph_runtime::shader::{ShaderSource, parse};
+use warpgraph_runtime::shader::{ShaderSource, is_template, parse};
 use warpgraph_runtime::{LibraryPaths, NodeLibrary, project_root};
 
 fn wgsl_files(dir: &Path, out: &mut Vec<PathBuf>) {
@@ -23,6 +23,9 @@ fn wgsl_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// Every file validates on its own, except templates (`#requires`), which use names their
+/// includers define: each of those must be included by at least one file, whose validation
+/// covers it.
 #[test]
 fn every_wgsl_file_in_the_repository_validates() {
     let root = project_root();
@@ -31,9 +34,23 @@ fn every_wgsl_file_in_the_repository_validates() {
     assert!(files.len() >= 8, "found only {files:?}");
     let roots = vec![root.join("shaders")];
     let mut failures = Vec::new();
+    let mut templates = Vec::new();
+    let mut included = Vec::new();
     for file in &files {
-        if let Err(e) = ShaderSource::load(file, &roots).and_then(parse) {
-            failures.push(e.to_string());
+        let text = std::fs::read_to_string(file).unwrap();
+        if is_template(&text) {
+            templates.push(file.canonicalize().unwrap());
+            continue;
+        }
+        match ShaderSource::load(file, &roots).and_then(parse) {
+            Ok(shader) => included.extend(
+                shader
+                    .source
+                    .files
+                    .iter()
+                    .map(|f| f.canonicalize().unwrap()),
+            ),
+            Err(e) => failures.push(e.to_string()),
         }
     }
     assert!(
@@ -41,6 +58,13 @@ fn every_wgsl_file_in_the_repository_validates() {
         "invalid shaders:\n{}",
         failures.join("\n")
     );
+    for template in &templates {
+        assert!(
+            included.contains(template),
+            "{} is a template that no shader includes",
+            template.display()
+        );
+    }
 }
 
 #[test]

@@ -4,7 +4,7 @@
 use warpgraph_graph::Graph;
 use warpgraph_runtime::testing::project_engine;
 use warpgraph_runtime::{ImageData, Request, project_root};
-use warpgraph_tests::{run_graph, run_node};
+use warpgraph_tests::{run_graph, run_node, run_shipped};
 
 #[test]
 fn slopes_of_the_normals_of_a_plane_are_its_gradient() {
@@ -184,25 +184,6 @@ fn the_shock_filter_steepens_an_edge() {
         steepest(&out),
         steepest(&img)
     );
-}
-
-/// Runs a shipped graph on `image` (its `image` node) and reads `port`.
-fn run_shipped(graph: &str, image: ImageData, sets: &[(&str, &str)], port: &str) -> ImageData {
-    let path = project_root().join("graphs").join(graph);
-    let mut engine = project_engine();
-    engine.set_graph(Graph::load(&path).unwrap(), path.parent().unwrap());
-    engine.set_image("image", image);
-    for (name, value) in sets {
-        engine.set_param_text(name, value).unwrap();
-    }
-    let port: warpgraph_graph::PortRef = port.parse().unwrap();
-    let mut report = engine
-        .evaluate(&Request {
-            read: vec![port.clone()],
-            ..Request::default()
-        })
-        .unwrap();
-    report.images.remove(&port).unwrap()
 }
 
 fn value_range(img: &ImageData) -> (f32, f32) {

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use warpgraph_graph::{Graph, PortRef};
 use warpgraph_runtime::testing::project_engine;
-use warpgraph_runtime::{ImageData, Request};
+use warpgraph_runtime::{Engine, ImageData, Request};
 
 /// The largest absolute difference between two images of the same shape.
 pub fn max_abs_diff(a: &ImageData, b: &ImageData) -> f32 {
@@ -62,30 +62,19 @@ pub fn run_node(kind: &str, params: &str, inputs: &[(&str, ImageData)], output: 
         nodes.join(", "),
         edges.join(", ")
     );
-    let graph = Graph::from_ron(&text, Path::new("single-node.ron")).expect("test graph parses");
-    let mut engine = project_engine();
-    engine.set_graph(graph, Path::new("."));
-    for (port, image) in inputs {
-        engine.set_image(&format!("in_{port}"), image.clone());
-    }
-    let port: PortRef = format!("n.{output}").parse().expect("port name");
-    let mut report = engine
-        .evaluate(&Request {
-            read: vec![port.clone()],
-            ..Request::default()
-        })
-        .unwrap_or_else(|e| panic!("evaluating {kind}: {e}"));
-    report.images.remove(&port).expect("read back")
+    let images: Vec<(String, ImageData)> = inputs
+        .iter()
+        .map(|(port, image)| (format!("in_{port}"), image.clone()))
+        .collect();
+    let images: Vec<(&str, ImageData)> = images
+        .iter()
+        .map(|(n, i)| (n.as_str(), i.clone()))
+        .collect();
+    run_graph(&text, &images, &format!("n.{output}"))
 }
 
-/// Evaluates a graph given as RON text, feeding input nodes from memory, and reads `port`.
-pub fn run_graph(text: &str, images: &[(&str, ImageData)], port: &str) -> ImageData {
-    let graph = Graph::from_ron(text, Path::new("test-graph.ron")).expect("test graph parses");
-    let mut engine = project_engine();
-    engine.set_graph(graph, Path::new("."));
-    for (node, image) in images {
-        engine.set_image(node, image.clone());
-    }
+/// Evaluates what `port` needs and reads it back.
+pub fn read_port(engine: &mut Engine, port: &str) -> ImageData {
     let port: PortRef = port.parse().expect("port name");
     let mut report = engine
         .evaluate(&Request {
@@ -94,6 +83,39 @@ pub fn run_graph(text: &str, images: &[(&str, ImageData)], port: &str) -> ImageD
         })
         .unwrap_or_else(|e| panic!("evaluating {port}: {e}"));
     report.images.remove(&port).expect("read back")
+}
+
+/// An engine on a graph given as RON text (paths relative to `base_dir`), with input nodes
+/// fed from memory.
+pub fn engine_for(text: &str, base_dir: &Path, images: &[(&str, ImageData)]) -> Engine {
+    let graph = Graph::from_ron(text, Path::new("test-graph.ron")).expect("test graph parses");
+    let mut engine = project_engine();
+    engine.set_graph(graph, base_dir);
+    for (node, image) in images {
+        engine.set_image(node, image.clone());
+    }
+    engine
+}
+
+/// Evaluates a graph given as RON text, feeding input nodes from memory, and reads `port`.
+pub fn run_graph(text: &str, images: &[(&str, ImageData)], port: &str) -> ImageData {
+    read_port(&mut engine_for(text, Path::new("."), images), port)
+}
+
+/// Runs a shipped graph of `graphs/` on `image` (its `image` node), with parameters set by
+/// name, and reads `port`.
+pub fn run_shipped(graph: &str, image: ImageData, sets: &[(&str, &str)], port: &str) -> ImageData {
+    let path = warpgraph_runtime::project_root().join("graphs").join(graph);
+    let mut engine = project_engine();
+    engine.set_graph(
+        Graph::load(&path).expect("shipped graph"),
+        path.parent().expect("folder"),
+    );
+    engine.set_image("image", image);
+    for (name, value) in sets {
+        engine.set_param_text(name, value).expect("parameter");
+    }
+    read_port(&mut engine, port)
 }
 
 /// The image-input kind whose output has type `ty`.

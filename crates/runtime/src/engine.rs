@@ -820,7 +820,8 @@ impl Engine {
                 let mut padded = vec![0u8; padded_row as usize * image.height as usize];
                 for y in 0..image.height as usize {
                     let (src, dst) = (y * row as usize, y * padded_row as usize);
-                    padded[dst..dst + row as usize].copy_from_slice(&bytes[src..src + row as usize]);
+                    padded[dst..dst + row as usize]
+                        .copy_from_slice(&bytes[src..src + row as usize]);
                 }
                 mapped.copy_from_slice(&padded);
             }

@@ -58,6 +58,14 @@ pub struct ShaderSource {
 }
 
 const INCLUDE: &str = "#include";
+/// `#requires NAME...` marks a shared file that uses names its includer defines (such as
+/// `alias PyramidTarget = ...;`); such a file is only valid as part of its includer.
+pub const REQUIRES: &str = "#requires";
+
+/// Whether a WGSL text declares `#requires`: it is a template completed by its includers.
+pub fn is_template(text: &str) -> bool {
+    text.lines().any(|l| l.trim_start().starts_with(REQUIRES))
+}
 
 impl ShaderSource {
     /// Reads `path` and splices in every `#include "file.wgsl"` line, each file once. An
@@ -95,6 +103,10 @@ impl ShaderSource {
         for (i, line) in text.lines().enumerate() {
             let file_line = i as u32 + 1;
             let trimmed = line.trim_start();
+            if trimmed.starts_with(REQUIRES) {
+                self.push_line(path, file_line, "", &mut pending_start);
+                continue;
+            }
             if let Some(rest) = trimmed.strip_prefix(INCLUDE) {
                 let name = rest.trim().trim_matches('"');
                 if rest.trim().len() < 2
