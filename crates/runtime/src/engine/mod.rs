@@ -1,0 +1,490 @@
+//! The executor: evaluates the dirty part of a graph that the requested outputs need, in
+//! topological order, in one command encoder and one submit. Node outputs stay on the GPU
+//! between evaluations; temporaries come from and return to the texture pool.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use warpgraph_graph::edit;
+use warpgraph_graph::plan::node_fingerprint;
+use warpgraph_graph::validate::has_errors;
+use warpgraph_graph::{
+    Diagnostic, EditError, EvalState, Graph, HostKind, NodeKind, ParamRef, ParamValue, PortRef,
+    PortType, RunReason, StorageFormat, validate,
+};
+
+use crate::gpu::GpuContext;
+use crate::image_io::{ImageData, ImageError};
+use crate::library::{LibraryError, NodeLibrary};
+use crate::pool::{GpuTexture, TexturePool};
+
+mod record;
+mod timing;
+mod transfer;
+mod uniforms;
+
+use record::Pipeline;
+use timing::TimestampResources;
+
+/// What to evaluate.
+#[derive(Clone, Debug, Default)]
+pub struct Request {
+    /// Ports to bring up to date on the GPU (editor previews read them in place).
+    pub ports: Vec<PortRef>,
+    /// Ports to bring up to date and read back to the CPU.
+    pub read: Vec<PortRef>,
+    /// Also run the graph's image-output nodes that have a path, writing their files.
+    pub sinks: bool,
+}
+
+/// One node that ran.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NodeRun {
+    pub id: String,
+    pub kind: String,
+    pub reason: RunReason,
+    /// Compute dispatches recorded for it.
+    pub dispatches: u32,
+    /// GPU time of its passes, where the adapter supports timestamp queries.
+    pub gpu_ms: Option<f64>,
+}
+
+/// What an evaluation did.
+#[derive(Clone, Debug, Default)]
+pub struct Report {
+    /// The nodes that ran, in the order they ran.
+    pub ran: Vec<NodeRun>,
+    /// The ports asked for in [`Request::read`].
+    pub images: BTreeMap<PortRef, ImageData>,
+    /// Files written by image-output nodes.
+    pub written: Vec<PathBuf>,
+    /// CPU time spent validating, planning, decoding inputs and recording commands.
+    pub record_ms: f64,
+    /// Wall time until the GPU finished and read-backs were mapped.
+    pub total_ms: f64,
+}
+
+impl Report {
+    pub fn ran_ids(&self) -> Vec<&str> {
+        self.ran.iter().map(|r| r.id.as_str()).collect()
+    }
+
+    /// The sum of per-node GPU times, when every GPU node has one.
+    pub fn gpu_ms(&self) -> Option<f64> {
+        let timed: Vec<f64> = self
+            .ran
+            .iter()
+            .filter(|r| r.dispatches > 0)
+            .filter_map(|r| r.gpu_ms)
+            .collect();
+        let gpu_nodes = self.ran.iter().filter(|r| r.dispatches > 0).count();
+        (gpu_nodes > 0 && timed.len() == gpu_nodes).then(|| timed.iter().sum())
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    #[error("the graph is not valid:\n{}", list(.0))]
+    Invalid(Vec<Diagnostic>),
+    #[error("there is no output port `{0}`")]
+    UnknownPort(PortRef),
+    #[error("there is no graph output `{0}`")]
+    UnknownOutput(String),
+    #[error(transparent)]
+    Edit(#[from] EditError),
+    #[error("node `{node}`: no image is bound (set its `path`{hint})")]
+    UnboundInput { node: String, hint: String },
+    #[error("node `{node}`: {error}")]
+    Image { node: String, error: ImageError },
+    #[error("node `{node}`: refusing to write {}: it is an input of this graph", path.display())]
+    WouldOverwriteInput { node: String, path: PathBuf },
+    #[error("node `{node}`, texture `{texture}`: {message}")]
+    Size {
+        node: String,
+        texture: String,
+        message: String,
+    },
+    #[error("node `{node}` (kind `{kind}`): cannot build the pipeline: {message}")]
+    Pipeline {
+        node: String,
+        kind: String,
+        message: String,
+    },
+    #[error("GPU error during evaluation: {0}")]
+    Gpu(String),
+}
+
+fn list(diagnostics: &[Diagnostic]) -> String {
+    diagnostics
+        .iter()
+        .map(|d| format!("  {d}"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The image an image-input node provides.
+#[derive(Default)]
+struct ImageSlot {
+    /// Set by [`Engine::set_image`]; wins over the node's `path`.
+    provided: Option<Arc<ImageData>>,
+    /// The decoded file and the path it came from.
+    decoded: Option<(PathBuf, Arc<ImageData>)>,
+    /// Bumped whenever `provided` changes or files are reloaded.
+    revision: u64,
+}
+
+/// A graph bound to a device, with every node's outputs cached on the GPU.
+pub struct Engine {
+    gpu: Arc<GpuContext>,
+    library: Arc<NodeLibrary>,
+    graph: Graph,
+    /// Relative paths in the graph are resolved against this folder (the graph file's).
+    base_dir: PathBuf,
+    state: EvalState,
+    outputs: HashMap<String, BTreeMap<String, Arc<GpuTexture>>>,
+    images: HashMap<String, ImageSlot>,
+    pool: TexturePool,
+    pipelines: HashMap<(String, u64, usize), Arc<Pipeline>>,
+    defaults: HashMap<(StorageFormat, [u64; 4]), Arc<GpuTexture>>,
+    uniform_buffer: Option<(wgpu::Buffer, u64)>,
+    timestamps: Option<TimestampResources>,
+}
+
+impl Engine {
+    pub fn new(gpu: Arc<GpuContext>, library: Arc<NodeLibrary>) -> Engine {
+        Engine {
+            gpu,
+            library,
+            graph: Graph::new(),
+            base_dir: PathBuf::from("."),
+            state: EvalState::new(),
+            outputs: HashMap::new(),
+            images: HashMap::new(),
+            pool: TexturePool::default(),
+            pipelines: HashMap::new(),
+            defaults: HashMap::new(),
+            uniform_buffer: None,
+            timestamps: None,
+        }
+    }
+
+    /// Replaces the graph. Nodes that keep their id, settings and inputs keep their outputs.
+    pub fn set_graph(&mut self, graph: Graph, base_dir: &Path) {
+        self.graph = graph;
+        self.base_dir = base_dir.to_path_buf();
+        self.drop_removed_nodes();
+    }
+
+    pub fn graph(&self) -> &Graph {
+        &self.graph
+    }
+
+    /// Edits go straight to the graph: the next evaluation finds what changed by comparing
+    /// each node's settings with those it last ran with.
+    pub fn graph_mut(&mut self) -> &mut Graph {
+        &mut self.graph
+    }
+
+    pub fn base_dir(&self) -> &Path {
+        &self.base_dir
+    }
+
+    pub fn library(&self) -> &Arc<NodeLibrary> {
+        &self.library
+    }
+
+    pub fn gpu(&self) -> &Arc<GpuContext> {
+        &self.gpu
+    }
+
+    /// Swaps in a reloaded library; nodes whose kind changed re-run at the next evaluation.
+    pub fn set_library(&mut self, library: Arc<NodeLibrary>) {
+        self.library = library;
+        let current: HashMap<&str, u64> = self
+            .library
+            .catalog()
+            .iter()
+            .map(|k| (k.name.as_str(), k.revision))
+            .collect();
+        self.pipelines
+            .retain(|(kind, revision, _), _| current.get(kind.as_str()) == Some(revision));
+    }
+
+    /// Sets a node's parameter after checking its type and range.
+    pub fn set_param(&mut self, target: &ParamRef, value: ParamValue) -> Result<(), EngineError> {
+        Ok(edit::set_param(
+            &mut self.graph,
+            self.library.catalog(),
+            target,
+            value,
+        )?)
+    }
+
+    /// Sets a parameter from text, by exposed name or as `node.param` (see
+    /// [`edit::set_param_text`]).
+    pub fn set_param_text(&mut self, name: &str, text: &str) -> Result<(), EngineError> {
+        Ok(edit::set_param_text(
+            &mut self.graph,
+            self.library.catalog(),
+            name,
+            text,
+        )?)
+    }
+
+    /// Points a graph input at an image file.
+    pub fn set_input_path(&mut self, input: &str, path: &Path) -> Result<(), EngineError> {
+        let text = path.to_string_lossy();
+        Ok(edit::bind_input(
+            &mut self.graph,
+            self.library.catalog(),
+            input,
+            &text,
+        )?)
+    }
+
+    /// Feeds an image-input node from memory instead of its file (editor, tests).
+    pub fn set_image(&mut self, node: &str, image: ImageData) {
+        let slot = self.images.entry(node.to_string()).or_default();
+        slot.provided = Some(Arc::new(image));
+        slot.revision += 1;
+    }
+
+    /// Forgets decoded input files so that they are read again, and re-runs what depends
+    /// on them.
+    pub fn reload_inputs(&mut self) {
+        for slot in self.images.values_mut() {
+            slot.decoded = None;
+            slot.revision += 1;
+        }
+    }
+
+    /// Forgets every cached output: the next evaluation runs every needed node.
+    pub fn invalidate_all(&mut self) {
+        self.state.forget_all();
+    }
+
+    /// The port a graph output names.
+    pub fn output_port(&self, name: &str) -> Result<PortRef, EngineError> {
+        self.graph
+            .output(name)
+            .map(|o| o.port.clone())
+            .ok_or_else(|| EngineError::UnknownOutput(name.to_string()))
+    }
+
+    /// The type of an output port.
+    pub fn port_type(&self, port: &PortRef) -> Option<PortType> {
+        let node = self.graph.node(&port.node)?;
+        self.library
+            .kind(&node.kind)?
+            .output(&port.port)
+            .map(|o| o.ty)
+    }
+
+    /// The GPU texture currently holding a port, if it was evaluated.
+    pub fn texture(&self, port: &PortRef) -> Option<&Arc<GpuTexture>> {
+        self.outputs.get(&port.node)?.get(&port.port)
+    }
+
+    pub fn pool_stats(&self) -> crate::pool::PoolStats {
+        self.pool.stats()
+    }
+
+    /// Validates the graph against the library: every problem, errors first.
+    pub fn validate(&self) -> Vec<Diagnostic> {
+        validate(&self.graph, self.library.catalog())
+    }
+
+    /// The library's complaints about the kinds this graph uses.
+    pub fn library_errors_for_graph(&self) -> Vec<&LibraryError> {
+        let mut errors = Vec::new();
+        for node in &self.graph.nodes {
+            if self.library.kind(&node.kind).is_none() {
+                for e in self.library.errors_for(&node.kind) {
+                    if !errors.contains(&e) {
+                        errors.push(e);
+                    }
+                }
+            }
+        }
+        errors
+    }
+
+    fn drop_removed_nodes(&mut self) {
+        self.state.retain_nodes(&self.graph);
+        let graph = &self.graph;
+        let removed: Vec<String> = self
+            .outputs
+            .keys()
+            .filter(|id| graph.node(id).is_none())
+            .cloned()
+            .collect();
+        for id in removed {
+            if let Some(textures) = self.outputs.remove(&id) {
+                for tex in textures.into_values() {
+                    self.pool.release(tex);
+                }
+            }
+        }
+        self.images.retain(|id, _| graph.node(id).is_some());
+    }
+
+    fn kind_of(&self, node: &str) -> Option<Arc<NodeKind>> {
+        let n = self.graph.node(node)?;
+        self.library.kind(&n.kind).cloned()
+    }
+
+    fn resolve_path(&self, text: &str) -> PathBuf {
+        let p = Path::new(text);
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir.join(p)
+        }
+    }
+
+    /// Image-input nodes with neither a provided image nor a path.
+    fn unbound_inputs(&self) -> Vec<String> {
+        self.graph
+            .nodes
+            .iter()
+            .filter(|n| {
+                self.library
+                    .kind(&n.kind)
+                    .is_some_and(|k| k.host == Some(HostKind::ImageInput))
+                    && self.images.get(&n.id).is_none_or(|s| s.provided.is_none())
+                    && n.params.get("path").is_none_or(
+                        |p| matches!(p, warpgraph_graph::Literal::Str(s) if s.is_empty()),
+                    )
+            })
+            .map(|n| n.id.clone())
+            .collect()
+    }
+
+    /// Files read by the graph's image-input nodes.
+    pub fn input_files(&self) -> Vec<PathBuf> {
+        self.graph
+            .nodes
+            .iter()
+            .filter(|n| {
+                self.library
+                    .kind(&n.kind)
+                    .is_some_and(|k| k.host == Some(HostKind::ImageInput))
+            })
+            .filter_map(|n| match n.params.get("path") {
+                Some(warpgraph_graph::Literal::Str(s)) if !s.is_empty() => {
+                    Some(self.resolve_path(s))
+                }
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// Evaluates what `request` needs and returns what ran.
+    pub fn evaluate(&mut self, request: &Request) -> Result<Report, EngineError> {
+        let started = Instant::now();
+        let diagnostics = self.validate();
+        if has_errors(&diagnostics) {
+            return Err(EngineError::Invalid(
+                diagnostics
+                    .into_iter()
+                    .filter(|d| d.severity == warpgraph_graph::Severity::Error)
+                    .collect(),
+            ));
+        }
+        self.drop_removed_nodes();
+
+        // Optional graph inputs left unbound drop out, with their edges.
+        let unbound = self.unbound_inputs();
+        let mut effective = self.graph.clone();
+        for id in &unbound {
+            if self
+                .graph
+                .inputs
+                .iter()
+                .any(|i| &i.node == id && i.optional)
+            {
+                effective.remove_node(id);
+            }
+        }
+
+        let mut requested: Vec<String> = Vec::new();
+        for port in request.ports.iter().chain(&request.read) {
+            let exists = effective.node(&port.node).is_some() && self.port_type(port).is_some();
+            if !exists {
+                return Err(EngineError::UnknownPort(port.clone()));
+            }
+            requested.push(port.node.clone());
+        }
+        if request.sinks {
+            for node in &effective.nodes {
+                let is_sink = self
+                    .library
+                    .kind(&node.kind)
+                    .is_some_and(|k| k.host == Some(HostKind::ImageOutput));
+                let has_path = matches!(node.params.get("path"), Some(warpgraph_graph::Literal::Str(s)) if !s.is_empty());
+                if is_sink && has_path {
+                    requested.push(node.id.clone());
+                }
+            }
+        }
+
+        let fingerprints: HashMap<String, u64> = effective
+            .nodes
+            .iter()
+            .map(|n| {
+                let revision = self.library.kind(&n.kind).map_or(0, |k| k.revision);
+                let extra = self.images.get(&n.id).map_or(0, |s| s.revision);
+                (
+                    n.id.clone(),
+                    node_fingerprint(&effective, &n.id, revision, extra),
+                )
+            })
+            .collect();
+        let plan = self
+            .state
+            .plan(&effective, &fingerprints, &requested)
+            .map_err(|e| EngineError::Gpu(e.to_string()))?;
+
+        for id in &plan.needed {
+            if unbound.contains(id) {
+                let hint = match self.graph.inputs.iter().find(|i| &i.node == id) {
+                    Some(input) => format!(", or pass `--input {}=FILE`", input.name),
+                    None => String::new(),
+                };
+                return Err(EngineError::UnboundInput {
+                    node: id.clone(),
+                    hint,
+                });
+            }
+        }
+
+        let device = self.gpu.device.clone();
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let recorded = self.record(&effective, &plan, request, started);
+        let gpu_error = pollster::block_on(scope.pop());
+        let (mut report, readbacks, timestamp_count, sinks) = recorded?;
+        if let Some(error) = gpu_error {
+            // Outputs may be partly written: make sure everything that ran runs again.
+            for run in &report.ran {
+                self.state.forget(&run.id);
+            }
+            return Err(EngineError::Gpu(error.to_string()));
+        }
+
+        self.finish_readbacks(readbacks, &mut report)?;
+        if timestamp_count > 0 {
+            self.read_timestamps(&mut report, timestamp_count);
+        }
+        self.state.commit(&effective, &plan, &fingerprints);
+        self.write_sinks(&sinks, &mut report)?;
+        report.total_ms = started.elapsed().as_secs_f64() * 1e3;
+        Ok(report)
+    }
+}
+
+/// The canonical form of a path, or the path itself if it does not exist yet.
+pub fn canonical_or_self(path: &Path) -> PathBuf {
+    path.canonicalize().unwrap_or_else(|_| path.to_path_buf())
+}

@@ -1,0 +1,688 @@
+//! Recording: outputs and temporaries allocated, pipelines built, dispatches planned and
+//! encoded for each planned node.
+
+use std::collections::{BTreeMap, HashMap};
+use std::num::NonZeroU64;
+use std::sync::Arc;
+use std::time::Instant;
+
+use warpgraph_graph::{
+    Graph, HostKind, Levels, NodeKind, Num, ParamValue, PortRef, PortType, SizeRule, StorageFormat,
+};
+
+use super::transfer::{Readback, Upload, bytes_of, record_upload};
+use super::uniforms::{
+    PassInfoValues, params_block, pass_info_block, push_uniform, uniform_binding_size,
+};
+use super::{Engine, EngineError, NodeRun, Report, Request};
+use crate::library::{BindingRole, KindProgram, PassProgram, resolve_params};
+use crate::pool::{GpuTexture, TextureDesc, full_chain_levels, wgpu_format};
+
+pub(super) struct Pipeline {
+    pub(super) pipeline: wgpu::ComputePipeline,
+    pub(super) layout: wgpu::BindGroupLayout,
+}
+
+/// Which view of a texture a binding uses.
+#[derive(Clone, Copy)]
+pub(super) enum View {
+    AllLevels,
+    Level(u32),
+}
+
+pub(super) enum BoundResource {
+    Texture(Arc<GpuTexture>, View),
+    /// Offset into this evaluation's uniform arena and the binding size.
+    Uniform {
+        offset: u32,
+        size: u32,
+    },
+}
+
+pub(super) struct Dispatch {
+    pub(super) pipeline: Arc<Pipeline>,
+    pub(super) label: String,
+    pub(super) entries: Vec<(u32, BoundResource)>,
+    pub(super) workgroups: [u32; 3],
+}
+
+/// One dispatch of a pass: its iteration, its mip level, and the bindings whose texture or
+/// view differs from the default (ping-pong and pyramid passes).
+pub(super) type PassStep = (u32, u32, HashMap<usize, (Arc<GpuTexture>, View)>);
+
+/// What one planned node records, in order.
+pub(super) enum Step {
+    Dispatches(NodeCommands),
+    Upload(Upload),
+}
+
+pub(super) struct NodeCommands {
+    pub(super) index_in_report: usize,
+    pub(super) dispatches: Vec<Dispatch>,
+}
+
+impl Engine {
+    /// Records and submits the plan. Returns the report so far, the pending read-backs, how
+    /// many timestamps were written, and the sinks to write with their input ports.
+    #[allow(clippy::type_complexity)]
+    pub(super) fn record(
+        &mut self,
+        graph: &Graph,
+        plan: &warpgraph_graph::Plan,
+        request: &Request,
+        started: Instant,
+    ) -> Result<(Report, Vec<Readback>, u32, Vec<(String, PortRef)>), EngineError> {
+        let mut report = Report::default();
+        let mut uniforms: Vec<u8> = Vec::new();
+        let alignment = self
+            .gpu
+            .device
+            .limits()
+            .min_uniform_buffer_offset_alignment
+            .max(16);
+        let mut steps: Vec<Step> = Vec::new();
+        let mut sinks = Vec::new();
+        let mut sink_ports: Vec<PortRef> = Vec::new();
+
+        for planned in &plan.run {
+            let kind = self
+                .kind_of(&planned.id)
+                .expect("validated graph: every kind exists");
+            let node = graph.node(&planned.id).expect("planned node exists");
+            let params = resolve_params(&kind, node);
+            report.ran.push(NodeRun {
+                id: planned.id.clone(),
+                kind: kind.name.clone(),
+                reason: planned.reason.clone(),
+                dispatches: 0,
+                gpu_ms: None,
+            });
+            match kind.host {
+                Some(HostKind::ImageInput) => steps.push(Step::Upload(self.upload_image(
+                    &planned.id,
+                    &kind,
+                    &params,
+                )?)),
+                Some(HostKind::ImageOutput) => {
+                    if let Some(edge) = graph.edges.iter().find(|e| e.to.node == planned.id) {
+                        sinks.push((planned.id.clone(), edge.from.clone()));
+                        sink_ports.push(edge.from.clone());
+                    }
+                }
+                None => {
+                    let program = self
+                        .library
+                        .program(&kind.name)
+                        .cloned()
+                        .expect("every kind in the catalog has a program");
+                    let dispatches = self.plan_node(
+                        graph,
+                        &planned.id,
+                        &kind,
+                        &program,
+                        &params,
+                        &mut uniforms,
+                        alignment,
+                    )?;
+                    report.ran.last_mut().expect("just pushed").dispatches =
+                        dispatches.len() as u32;
+                    steps.push(Step::Dispatches(NodeCommands {
+                        index_in_report: report.ran.len() - 1,
+                        dispatches,
+                    }));
+                }
+            }
+        }
+
+        let device = self.gpu.device.clone();
+        let queue = self.gpu.queue.clone();
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("warpgraph evaluation"),
+        });
+
+        if !uniforms.is_empty() {
+            let needed = uniforms.len() as u64;
+            if self
+                .uniform_buffer
+                .as_ref()
+                .is_none_or(|(_, cap)| *cap < needed)
+            {
+                let capacity = needed.next_power_of_two().max(4096);
+                let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("warpgraph uniforms"),
+                    size: capacity,
+                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                self.uniform_buffer = Some((buffer, capacity));
+            }
+            let (buffer, _) = self.uniform_buffer.as_ref().expect("just created");
+            queue.write_buffer(buffer, 0, &uniforms);
+        }
+
+        let gpu_nodes = steps
+            .iter()
+            .filter(|s| matches!(s, Step::Dispatches(_)))
+            .count() as u32;
+        let timed_nodes = if self.gpu.timestamps { gpu_nodes } else { 0 };
+        if timed_nodes > 0 {
+            self.ensure_timestamps(timed_nodes * 2);
+        }
+        let mut i = 0;
+        for step in &steps {
+            let node = match step {
+                Step::Upload(upload) => {
+                    record_upload(&mut encoder, upload);
+                    continue;
+                }
+                Step::Dispatches(node) => node,
+            };
+            let timestamp_writes = self
+                .timestamps
+                .as_ref()
+                .filter(|_| timed_nodes > 0)
+                .map(|t| wgpu::ComputePassTimestampWrites {
+                    query_set: &t.query_set,
+                    beginning_of_pass_write_index: Some(2 * i as u32),
+                    end_of_pass_write_index: Some(2 * i as u32 + 1),
+                });
+            let label = &report.ran[node.index_in_report].id;
+            let bind_groups: Vec<wgpu::BindGroup> =
+                node.dispatches.iter().map(|d| self.bind_group(d)).collect();
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(label),
+                timestamp_writes,
+            });
+            for (dispatch, bind_group) in node.dispatches.iter().zip(&bind_groups) {
+                pass.set_pipeline(&dispatch.pipeline.pipeline);
+                pass.set_bind_group(0, bind_group, &[]);
+                let [x, y, z] = dispatch.workgroups;
+                pass.dispatch_workgroups(x, y, z);
+            }
+            i += 1;
+        }
+
+        let mut readbacks = Vec::new();
+        let mut read_ports: Vec<PortRef> = request.read.clone();
+        for port in sink_ports {
+            if !read_ports.contains(&port) {
+                read_ports.push(port);
+            }
+        }
+        for port in read_ports {
+            let texture = self
+                .outputs
+                .get(&port.node)
+                .and_then(|o| o.get(&port.port))
+                .cloned();
+            let Some(texture) = texture else {
+                return Err(EngineError::UnknownPort(port));
+            };
+            readbacks.push(self.copy_for_readback(&mut encoder, &port, &texture));
+        }
+
+        if timed_nodes > 0 {
+            let t = self.timestamps.as_ref().expect("ensured");
+            let count = timed_nodes * 2;
+            encoder.resolve_query_set(&t.query_set, 0..count, &t.resolve, 0);
+            encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.read, 0, count as u64 * 8);
+        }
+        report.record_ms = started.elapsed().as_secs_f64() * 1e3;
+        if report.ran.is_empty() && readbacks.is_empty() {
+            // Nothing changed and nothing to read: no GPU work at all.
+            return Ok((report, readbacks, 0, sinks));
+        }
+        let submission = queue.submit([encoder.finish()]);
+        device
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(submission),
+                timeout: None,
+            })
+            .map_err(|e| EngineError::Gpu(e.to_string()))?;
+        Ok((report, readbacks, timed_nodes * 2, sinks))
+    }
+
+    /// The texture for a node's output, reused when its description is unchanged.
+    pub(super) fn output_texture(
+        &mut self,
+        node: &str,
+        port: &str,
+        desc: TextureDesc,
+    ) -> Arc<GpuTexture> {
+        let outputs = self.outputs.entry(node.to_string()).or_default();
+        if let Some(existing) = outputs.get(port) {
+            if existing.desc == desc {
+                return existing.clone();
+            }
+            let old = outputs.remove(port).expect("present");
+            self.pool.release(old);
+        }
+        let label = format!("{node}.{port}");
+        let texture = self.pool.acquire(&self.gpu.device, desc, &label);
+        self.outputs
+            .get_mut(node)
+            .expect("inserted above")
+            .insert(port.to_string(), texture.clone());
+        texture
+    }
+
+    /// A 1x1 texture holding an unconnected optional input's default value.
+    pub(super) fn default_texture(
+        &mut self,
+        format: StorageFormat,
+        value: [f64; 4],
+    ) -> Arc<GpuTexture> {
+        let key = (format, value.map(f64::to_bits));
+        if let Some(t) = self.defaults.get(&key) {
+            return t.clone();
+        }
+        let desc = TextureDesc {
+            width: 1,
+            height: 1,
+            format,
+            levels: 1,
+        };
+        let texture = Arc::new(GpuTexture::new(&self.gpu.device, desc, "default input"));
+        let data: Vec<f32> = value
+            .iter()
+            .take(format.channels())
+            .map(|v| *v as f32)
+            .collect();
+        self.gpu.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture.texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            bytes_of(&data),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(4 * format.channels() as u32),
+                rows_per_image: Some(1),
+            },
+            wgpu::Extent3d {
+                width: 1,
+                height: 1,
+                depth_or_array_layers: 1,
+            },
+        );
+        self.defaults.insert(key, texture.clone());
+        texture
+    }
+
+    pub(super) fn pipeline(
+        &mut self,
+        node: &str,
+        kind: &NodeKind,
+        index: usize,
+        pass: &PassProgram,
+    ) -> Result<Arc<Pipeline>, EngineError> {
+        let key = (kind.name.clone(), kind.revision, index);
+        if let Some(p) = self.pipelines.get(&key) {
+            return Ok(p.clone());
+        }
+        let device = &self.gpu.device;
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(&pass.label),
+            source: wgpu::ShaderSource::Wgsl(pass.source.text.as_str().into()),
+        });
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = pass
+            .bindings
+            .iter()
+            .map(|b| wgpu::BindGroupLayoutEntry {
+                binding: b.binding,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: match &b.role {
+                    BindingRole::Read { .. } => wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    BindingRole::Write { texture } => wgpu::BindingType::StorageTexture {
+                        access: wgpu::StorageTextureAccess::WriteOnly,
+                        format: wgpu_format(
+                            kind.texture_type(texture)
+                                .and_then(PortType::storage_format)
+                                .expect("checked by the library"),
+                        ),
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                    },
+                    BindingRole::Params(layout) | BindingRole::PassInfo(layout) => {
+                        wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: NonZeroU64::new(uniform_binding_size(layout) as u64),
+                        }
+                    }
+                },
+                count: None,
+            })
+            .collect();
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(&pass.label),
+            entries: &entries,
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(&pass.label),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let constants: Vec<(&str, f64)> = pass
+            .constants
+            .iter()
+            .map(|(k, v)| (k.as_str(), *v))
+            .collect();
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(&pass.label),
+            layout: Some(&pipeline_layout),
+            module: &module,
+            entry_point: Some(&pass.entry),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: &constants,
+                ..Default::default()
+            },
+            cache: None,
+        });
+        if let Some(error) = pollster::block_on(scope.pop()) {
+            return Err(EngineError::Pipeline {
+                node: node.to_string(),
+                kind: kind.name.clone(),
+                message: error.to_string(),
+            });
+        }
+        let p = Arc::new(Pipeline { pipeline, layout });
+        self.pipelines.insert(key, p.clone());
+        Ok(p)
+    }
+
+    /// Allocates a node's outputs and temporaries and plans its dispatches; uniform data is
+    /// appended to `uniforms`.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn plan_node(
+        &mut self,
+        graph: &Graph,
+        id: &str,
+        kind: &NodeKind,
+        program: &KindProgram,
+        params: &BTreeMap<String, ParamValue>,
+        uniforms: &mut Vec<u8>,
+        alignment: u32,
+    ) -> Result<Vec<Dispatch>, EngineError> {
+        // Textures by name: inputs first (upstream outputs or defaults).
+        let mut textures: HashMap<String, Arc<GpuTexture>> = HashMap::new();
+        let mut connected_mask = 0u32;
+        for (i, input) in kind.inputs.iter().enumerate() {
+            let source = graph
+                .edges
+                .iter()
+                .find(|e| e.to.node == id && e.to.port == input.name)
+                .and_then(|e| self.outputs.get(&e.from.node)?.get(&e.from.port).cloned());
+            let texture = match source {
+                Some(t) => {
+                    connected_mask |= 1 << i;
+                    t
+                }
+                None => {
+                    let format = input
+                        .ty
+                        .storage_format()
+                        .expect("shader inputs have a concrete type");
+                    self.default_texture(format, input.default)
+                }
+            };
+            textures.insert(input.name.clone(), texture);
+        }
+        let number = |num: &Num| -> f64 {
+            match num {
+                Num::Const(v) => *v,
+                Num::Param(name) => params.get(name).and_then(ParamValue::as_f64).unwrap_or(0.0),
+            }
+        };
+        // A node whose kind changed may hold textures for ports it no longer has.
+        if let Some(outputs) = self.outputs.get_mut(id) {
+            let stale: Vec<String> = outputs
+                .keys()
+                .filter(|port| kind.output(port).is_none())
+                .cloned()
+                .collect();
+            for port in stale {
+                let texture = outputs.remove(&port).expect("listed");
+                self.pool.release(texture);
+            }
+        }
+        let max = self.gpu.device.limits().max_texture_dimension_2d;
+        let mut temporaries = Vec::new();
+        for (is_output, spec) in kind
+            .outputs
+            .iter()
+            .map(|s| (true, s))
+            .chain(kind.temporaries.iter().map(|s| (false, s)))
+        {
+            let size_err = |message: String| EngineError::Size {
+                node: id.to_string(),
+                texture: spec.name.clone(),
+                message,
+            };
+            let like = |name: &str| textures.get(name).map(|t| (t.desc.width, t.desc.height));
+            let (w, h) = match spec
+                .size
+                .as_ref()
+                .expect("shader textures have a size rule")
+            {
+                SizeRule::Like(other) => like(other).expect("checked by the manifest"),
+                SizeRule::Scaled {
+                    like: other,
+                    factor,
+                } => {
+                    let (w, h) = like(other).expect("checked by the manifest");
+                    let f = number(factor);
+                    if !(f.is_finite() && f > 0.0) {
+                        return Err(size_err(format!("the scale factor {f} must be positive")));
+                    }
+                    (
+                        ((w as f64 * f).round() as u32).max(1),
+                        ((h as f64 * f).round() as u32).max(1),
+                    )
+                }
+                SizeRule::Fixed { width, height } => {
+                    let (w, h) = (number(width).round(), number(height).round());
+                    if w < 1.0 || h < 1.0 {
+                        return Err(size_err(format!("the size {w}x{h} must be at least 1x1")));
+                    }
+                    (w.min(u32::MAX as f64) as u32, h.min(u32::MAX as f64) as u32)
+                }
+            };
+            if w > max || h > max {
+                return Err(size_err(format!(
+                    "{w}x{h} exceeds this adapter's limit of {max} pixels a side"
+                )));
+            }
+            let full = full_chain_levels(w, h);
+            let levels = match &spec.levels {
+                Levels::Single => 1,
+                Levels::Count(n) => (number(n).round().max(1.0) as u32).min(full),
+                Levels::Full => full,
+            };
+            let desc = TextureDesc {
+                width: w,
+                height: h,
+                format: spec.ty.storage_format().expect("checked by the manifest"),
+                levels,
+            };
+            let texture = if is_output {
+                self.output_texture(id, &spec.name, desc)
+            } else {
+                let t = self.pool.acquire(
+                    &self.gpu.device,
+                    desc,
+                    &format!("{id} temporary {}", spec.name),
+                );
+                temporaries.push(t.clone());
+                t
+            };
+            textures.insert(spec.name.clone(), texture);
+        }
+
+        let mut dispatches = Vec::new();
+        for (index, pass) in program.passes.iter().enumerate() {
+            let pipeline = self.pipeline(id, kind, index, pass)?;
+            let iterations = pass
+                .repeat
+                .as_ref()
+                .map_or(1, |n| number(n).round().max(1.0) as u32);
+            let mut steps: Vec<PassStep> = Vec::new();
+            if let Some(chain) = &pass.mip_chain {
+                let tex = textures[chain].clone();
+                for level in 1..tex.desc.levels {
+                    let mut views = HashMap::new();
+                    for (bi, b) in pass.bindings.iter().enumerate() {
+                        match &b.role {
+                            BindingRole::Read { texture } if texture == chain => {
+                                views.insert(bi, (tex.clone(), View::Level(level - 1)));
+                            }
+                            BindingRole::Write { texture } if texture == chain => {
+                                views.insert(bi, (tex.clone(), View::Level(level)));
+                            }
+                            _ => {}
+                        }
+                    }
+                    steps.push((0, level, views));
+                }
+            } else if let Some((read_b, write_b)) = pass.ping_pong {
+                let read_tex = match &pass.bindings[read_b].role {
+                    BindingRole::Read { texture } => textures[texture].clone(),
+                    _ => unreachable!("checked by the library"),
+                };
+                let write_tex = match &pass.bindings[write_b].role {
+                    BindingRole::Write { texture } => textures[texture].clone(),
+                    _ => unreachable!("checked by the library"),
+                };
+                let spare = if iterations > 1 {
+                    let t = self.pool.acquire(
+                        &self.gpu.device,
+                        write_tex.desc,
+                        &format!("{id} ping-pong"),
+                    );
+                    temporaries.push(t.clone());
+                    Some(t)
+                } else {
+                    None
+                };
+                let mut previous = read_tex;
+                for i in 0..iterations {
+                    // The last iteration lands on the real target.
+                    let target = if (iterations - 1 - i) % 2 == 0 {
+                        write_tex.clone()
+                    } else {
+                        spare.clone().expect("more than one iteration")
+                    };
+                    let mut views = HashMap::new();
+                    views.insert(read_b, (previous.clone(), View::AllLevels));
+                    views.insert(write_b, (target.clone(), View::Level(0)));
+                    steps.push((i, 0, views));
+                    previous = target;
+                }
+            } else {
+                for i in 0..iterations {
+                    steps.push((i, 0, HashMap::new()));
+                }
+            }
+            let levels = pass
+                .mip_chain
+                .as_ref()
+                .map_or(1, |c| textures[c].desc.levels);
+            for (iteration, level, overrides) in steps {
+                let mut entries = Vec::new();
+                let mut size = None;
+                for (bi, binding) in pass.bindings.iter().enumerate() {
+                    let resource = match &binding.role {
+                        BindingRole::Read { texture } => {
+                            let (t, v) = overrides
+                                .get(&bi)
+                                .cloned()
+                                .unwrap_or_else(|| (textures[texture].clone(), View::AllLevels));
+                            BoundResource::Texture(t, v)
+                        }
+                        BindingRole::Write { texture } => {
+                            let (t, v) = overrides
+                                .get(&bi)
+                                .cloned()
+                                .unwrap_or_else(|| (textures[texture].clone(), View::Level(0)));
+                            if size.is_none() {
+                                let l = match v {
+                                    View::Level(l) => l,
+                                    View::AllLevels => 0,
+                                };
+                                size = Some(t.desc.level_size(l));
+                            }
+                            BoundResource::Texture(t, v)
+                        }
+                        BindingRole::Params(layout) => {
+                            let block = params_block(layout, kind, params);
+                            push_uniform(uniforms, &block, alignment)
+                        }
+                        BindingRole::PassInfo(layout) => {
+                            let info = PassInfoValues {
+                                iteration,
+                                iterations,
+                                level,
+                                levels,
+                                connected: connected_mask,
+                            };
+                            push_uniform(uniforms, &pass_info_block(layout, &info), alignment)
+                        }
+                    };
+                    entries.push((binding.binding, resource));
+                }
+                let (w, h) = size.expect("every pass writes a texture");
+                let [wx, wy, _] = pass.workgroup_size;
+                dispatches.push(Dispatch {
+                    pipeline: pipeline.clone(),
+                    label: pass.label.clone(),
+                    entries,
+                    workgroups: [w.div_ceil(wx.max(1)), h.div_ceil(wy.max(1)), 1],
+                });
+            }
+        }
+        // Temporaries are free for later nodes: the GPU runs passes in recording order.
+        for t in temporaries {
+            self.pool.release(t);
+        }
+        Ok(dispatches)
+    }
+
+    pub(super) fn bind_group(&self, dispatch: &Dispatch) -> wgpu::BindGroup {
+        let buffer = self.uniform_buffer.as_ref().map(|(b, _)| b);
+        let entries: Vec<wgpu::BindGroupEntry> = dispatch
+            .entries
+            .iter()
+            .map(|(binding, resource)| wgpu::BindGroupEntry {
+                binding: *binding,
+                resource: match resource {
+                    BoundResource::Texture(t, View::AllLevels) => {
+                        wgpu::BindingResource::TextureView(&t.all_levels)
+                    }
+                    BoundResource::Texture(t, View::Level(l)) => {
+                        wgpu::BindingResource::TextureView(&t.level_views[*l as usize])
+                    }
+                    BoundResource::Uniform { offset, size } => {
+                        wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                            buffer: buffer.expect("uniform data was written"),
+                            offset: *offset as u64,
+                            size: NonZeroU64::new(*size as u64),
+                        })
+                    }
+                },
+            })
+            .collect();
+        self.gpu
+            .device
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(&dispatch.label),
+                layout: &dispatch.pipeline.layout,
+                entries: &entries,
+            })
+    }
+}

@@ -1,0 +1,308 @@
+//! Moving pixels: images staged into node outputs in recording order, read-backs of
+//! requested ports, and files written by image-output nodes.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use warpgraph_graph::{NodeKind, ParamValue, PortRef, PortType};
+
+use super::{Engine, EngineError, Report, canonical_or_self};
+use crate::image_io::{self, Encoding, ImageData, SaveOptions};
+use crate::library::resolve_params;
+use crate::pool::{GpuTexture, TextureDesc};
+
+/// An image to copy into a node's output, in recording order: the texture may have served
+/// as an earlier node's temporary in the same submission, so a queue write (which runs
+/// before the whole submission) would be overwritten.
+pub(super) struct Upload {
+    pub(super) texture: Arc<GpuTexture>,
+    pub(super) staging: wgpu::Buffer,
+    pub(super) padded_row: u32,
+}
+
+pub(super) struct Readback {
+    pub(super) port: PortRef,
+    pub(super) buffer: wgpu::Buffer,
+    pub(super) desc: TextureDesc,
+    pub(super) padded_row: u32,
+}
+
+impl Engine {
+    /// Decodes (if needed) an image-input node's image and stages it for its output.
+    pub(super) fn upload_image(
+        &mut self,
+        id: &str,
+        kind: &NodeKind,
+        params: &BTreeMap<String, ParamValue>,
+    ) -> Result<Upload, EngineError> {
+        let output = kind
+            .outputs
+            .first()
+            .expect("image-input kinds have an output");
+        let format = output
+            .ty
+            .storage_format()
+            .expect("outputs have a concrete type");
+        let slot = self.images.entry(id.to_string()).or_default();
+        let image = match &slot.provided {
+            Some(image) => image.clone(),
+            None => {
+                let path_text = match params.get("path") {
+                    Some(ParamValue::Path(p)) => p.clone(),
+                    _ => String::new(),
+                };
+                let p = Path::new(&path_text);
+                let path = if p.is_absolute() {
+                    p.to_path_buf()
+                } else {
+                    self.base_dir.join(p)
+                };
+                match &slot.decoded {
+                    Some((decoded_path, image)) if *decoded_path == path => image.clone(),
+                    _ => {
+                        let encoding = match params.get("encoding") {
+                            Some(ParamValue::Enum(e)) if e == "linear" => Encoding::Linear,
+                            Some(ParamValue::Enum(_)) => Encoding::Srgb,
+                            _ if output.ty == PortType::Color => Encoding::Srgb,
+                            _ => Encoding::Linear,
+                        };
+                        let image =
+                            Arc::new(image_io::load_image(&path, output.ty, encoding).map_err(
+                                |error| EngineError::Image {
+                                    node: id.to_string(),
+                                    error,
+                                },
+                            )?);
+                        slot.decoded = Some((path, image.clone()));
+                        image
+                    }
+                }
+            }
+        };
+        let max = self.gpu.device.limits().max_texture_dimension_2d;
+        if image.width > max || image.height > max || image.width == 0 || image.height == 0 {
+            return Err(EngineError::Size {
+                node: id.to_string(),
+                texture: output.name.clone(),
+                message: format!(
+                    "the image is {}x{}; this adapter takes 1 to {max} pixels a side",
+                    image.width, image.height
+                ),
+            });
+        }
+        let desc = TextureDesc {
+            width: image.width,
+            height: image.height,
+            format,
+            levels: 1,
+        };
+        let texture = self.output_texture(id, &output.name, desc);
+        let data = if image.channels == format.channels() {
+            image.pixels.clone()
+        } else {
+            image.with_channels(format.channels()).pixels
+        };
+        let row = image.width * 4 * format.channels() as u32;
+        let padded_row =
+            row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let staging = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(&format!("upload {id}")),
+            size: padded_row as u64 * image.height as u64,
+            usage: wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: true,
+        });
+        let bytes = bytes_of(&data);
+        {
+            let mut mapped = staging
+                .slice(..)
+                .get_mapped_range_mut()
+                .map_err(|e| EngineError::Gpu(format!("cannot stage the image of `{id}`: {e}")))?;
+            if padded_row == row {
+                mapped.copy_from_slice(bytes);
+            } else {
+                let mut padded = vec![0u8; padded_row as usize * image.height as usize];
+                for y in 0..image.height as usize {
+                    let (src, dst) = (y * row as usize, y * padded_row as usize);
+                    padded[dst..dst + row as usize]
+                        .copy_from_slice(&bytes[src..src + row as usize]);
+                }
+                mapped.copy_from_slice(&padded);
+            }
+        }
+        staging.unmap();
+        Ok(Upload {
+            texture,
+            staging,
+            padded_row,
+        })
+    }
+
+    pub(super) fn copy_for_readback(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        port: &PortRef,
+        texture: &GpuTexture,
+    ) -> Readback {
+        let desc = texture.desc;
+        let row = desc.width * 4 * desc.format.channels() as u32;
+        let padded_row =
+            row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(&format!("read back {port}")),
+            size: padded_row as u64 * desc.height as u64,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture.texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(padded_row),
+                    rows_per_image: Some(desc.height),
+                },
+            },
+            wgpu::Extent3d {
+                width: desc.width,
+                height: desc.height,
+                depth_or_array_layers: 1,
+            },
+        );
+        Readback {
+            port: port.clone(),
+            buffer,
+            desc,
+            padded_row,
+        }
+    }
+
+    pub(super) fn finish_readbacks(
+        &self,
+        readbacks: Vec<Readback>,
+        report: &mut Report,
+    ) -> Result<(), EngineError> {
+        if readbacks.is_empty() {
+            return Ok(());
+        }
+        for rb in &readbacks {
+            rb.buffer.slice(..).map_async(wgpu::MapMode::Read, |_| {});
+        }
+        self.gpu
+            .device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| EngineError::Gpu(e.to_string()))?;
+        for rb in readbacks {
+            let channels = rb.desc.format.channels();
+            let row = rb.desc.width as usize * channels * 4;
+            let mut pixels =
+                Vec::with_capacity(rb.desc.width as usize * rb.desc.height as usize * channels);
+            {
+                let view = rb.buffer.slice(..).get_mapped_range().map_err(|e| {
+                    EngineError::Gpu(format!("cannot map the read-back of {}: {e}", rb.port))
+                })?;
+                for y in 0..rb.desc.height as usize {
+                    let start = y * rb.padded_row as usize;
+                    pixels.extend(
+                        view[start..start + row]
+                            .chunks_exact(4)
+                            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+                    );
+                }
+            }
+            rb.buffer.unmap();
+            report.images.insert(
+                rb.port,
+                ImageData {
+                    width: rb.desc.width,
+                    height: rb.desc.height,
+                    channels,
+                    pixels,
+                },
+            );
+        }
+        Ok(())
+    }
+
+    pub(super) fn write_sinks(
+        &self,
+        sinks: &[(String, PortRef)],
+        report: &mut Report,
+    ) -> Result<(), EngineError> {
+        let inputs: Vec<PathBuf> = self
+            .input_files()
+            .iter()
+            .map(|p| canonical_or_self(p))
+            .collect();
+        for (node_id, port) in sinks {
+            let node = self.graph.node(node_id).expect("sink exists");
+            let kind = self.library.kind(&node.kind).expect("validated");
+            let params = resolve_params(kind, node);
+            let Some(ParamValue::Path(text)) = params.get("path") else {
+                continue;
+            };
+            let path = self.resolve_path(text);
+            if inputs.contains(&canonical_or_self(&path)) {
+                return Err(EngineError::WouldOverwriteInput {
+                    node: node_id.clone(),
+                    path,
+                });
+            }
+            let bits = match params.get("bits") {
+                Some(ParamValue::Enum(b)) if b == "16" => 16,
+                _ => 8,
+            };
+            let encoding = match params.get("encoding") {
+                Some(ParamValue::Enum(e)) if e == "linear" => Encoding::Linear,
+                _ => Encoding::Srgb,
+            };
+            let image = report.images.get(port).expect("sink inputs are read back");
+            let ty = self.port_type(port).unwrap_or(PortType::Color);
+            image_io::save_image(&path, image, ty, SaveOptions { bits, encoding }).map_err(
+                |error| EngineError::Image {
+                    node: node_id.clone(),
+                    error,
+                },
+            )?;
+            report.written.push(path);
+        }
+        Ok(())
+    }
+}
+
+pub(super) fn record_upload(encoder: &mut wgpu::CommandEncoder, upload: &Upload) {
+    let desc = upload.texture.desc;
+    encoder.copy_buffer_to_texture(
+        wgpu::TexelCopyBufferInfo {
+            buffer: &upload.staging,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(upload.padded_row),
+                rows_per_image: Some(desc.height),
+            },
+        },
+        wgpu::TexelCopyTextureInfo {
+            texture: &upload.texture.texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::Extent3d {
+            width: desc.width,
+            height: desc.height,
+            depth_or_array_layers: 1,
+        },
+    );
+}
+
+pub(super) fn bytes_of(data: &[f32]) -> &[u8] {
+    // SAFETY: f32 has no padding and any byte pattern is a valid u8; the slice covers the
+    // same memory.
+    unsafe { std::slice::from_raw_parts(data.as_ptr().cast::<u8>(), size_of_val(data)) }
+}
