@@ -1,9 +1,12 @@
 //! Edits that need the node kinds to be checked: setting parameters by value or from text,
 //! by exposed name or as `node.param`, and binding graph inputs to files.
 
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+
 use crate::catalog::Catalog;
-use crate::graph::{Graph, ParamRef};
+use crate::graph::{Edge, Graph, Node, ParamRef, PortRef, is_valid_id};
 use crate::param::{ParamKind, ParamValue};
+use crate::types::PortType;
 
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum EditError {
@@ -23,6 +26,22 @@ pub enum EditError {
     UnknownInput(String),
     #[error("node `{}`, parameter `{}`: {message}", .param.node, .param.param)]
     BadValue { param: ParamRef, message: String },
+    #[error("node `{}` has no {direction} port `{}`", .port.node, .port.port)]
+    UnknownPort {
+        port: PortRef,
+        direction: &'static str,
+    },
+    #[error("cannot connect `{from}` ({from_type}) to `{to}` ({to_type}): the types differ")]
+    TypeMismatch {
+        from: PortRef,
+        from_type: PortType,
+        to: PortRef,
+        to_type: PortType,
+    },
+    #[error("`{to}` is already fed by `{by}`: an input takes one edge; disconnect it first")]
+    InputTaken { to: PortRef, by: PortRef },
+    #[error("connecting `{from}` to `{to}` would close a cycle")]
+    WouldCycle { from: PortRef, to: PortRef },
 }
 
 /// The declaration of a node's parameter.
@@ -118,4 +137,201 @@ pub fn bind_input(
         &ParamRef::new(node, "path"),
         ParamValue::Path(path.to_string()),
     )
+}
+
+fn port_type(
+    graph: &Graph,
+    catalog: &Catalog,
+    port: &PortRef,
+    input: bool,
+) -> Result<PortType, EditError> {
+    let node = graph
+        .node(&port.node)
+        .ok_or_else(|| EditError::UnknownNode(port.node.clone()))?;
+    let kind = catalog
+        .get(&node.kind)
+        .ok_or_else(|| EditError::UnknownKind {
+            node: node.id.clone(),
+            kind: node.kind.clone(),
+        })?;
+    let ty = if input {
+        kind.input(&port.port).map(|p| p.ty)
+    } else {
+        kind.output(&port.port).map(|p| p.ty)
+    };
+    ty.ok_or_else(|| EditError::UnknownPort {
+        port: port.clone(),
+        direction: if input { "input" } else { "output" },
+    })
+}
+
+/// Whether `to` can reach `from` along edges, so that an edge `from -> to` would close a cycle.
+fn reaches(graph: &Graph, start: &str, target: &str) -> bool {
+    let mut seen = BTreeSet::new();
+    let mut stack = vec![start.to_string()];
+    while let Some(id) = stack.pop() {
+        if id == target {
+            return true;
+        }
+        if seen.insert(id.clone()) {
+            stack.extend(
+                graph
+                    .edges
+                    .iter()
+                    .filter(|e| e.from.node == id)
+                    .map(|e| e.to.node.clone()),
+            );
+        }
+    }
+    false
+}
+
+/// Checks that `from -> to` may be added: both ports exist, their types match, the input is
+/// free, and no cycle would result.
+pub fn check_connect(
+    graph: &Graph,
+    catalog: &Catalog,
+    from: &PortRef,
+    to: &PortRef,
+) -> Result<(), EditError> {
+    let from_type = port_type(graph, catalog, from, false)?;
+    let to_type = port_type(graph, catalog, to, true)?;
+    if !from_type.connects_to(to_type) {
+        return Err(EditError::TypeMismatch {
+            from: from.clone(),
+            from_type,
+            to: to.clone(),
+            to_type,
+        });
+    }
+    if let Some(existing) = graph.edge_into(to) {
+        return Err(EditError::InputTaken {
+            to: to.clone(),
+            by: existing.from.clone(),
+        });
+    }
+    if reaches(graph, &to.node, &from.node) {
+        return Err(EditError::WouldCycle {
+            from: from.clone(),
+            to: to.clone(),
+        });
+    }
+    Ok(())
+}
+
+/// Adds the edge `from -> to` after [`check_connect`].
+pub fn connect(
+    graph: &mut Graph,
+    catalog: &Catalog,
+    from: &PortRef,
+    to: &PortRef,
+) -> Result<(), EditError> {
+    check_connect(graph, catalog, from, to)?;
+    graph.edges.push(Edge {
+        from: from.clone(),
+        to: to.clone(),
+    });
+    Ok(())
+}
+
+/// Removes the edge `from -> to`; returns whether there was one.
+pub fn disconnect(graph: &mut Graph, from: &PortRef, to: &PortRef) -> bool {
+    let before = graph.edges.len();
+    graph.edges.retain(|e| !(&e.from == from && &e.to == to));
+    graph.edges.len() != before
+}
+
+/// An id not used in `graph`, made from `base` (a kind name or an existing id).
+pub fn unique_id(graph: &Graph, base: &str) -> String {
+    let stem: String = base
+        .trim_end_matches(|c: char| c.is_ascii_digit() || c == '_')
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric() || *c == '_' || *c == '-')
+        .collect();
+    let stem = if stem.is_empty() {
+        "node".to_string()
+    } else {
+        stem
+    };
+    if graph.node(&stem).is_none() && is_valid_id(&stem) {
+        return stem;
+    }
+    (2..)
+        .map(|n| format!("{stem}_{n}"))
+        .find(|id| graph.node(id).is_none())
+        .expect("some number is free")
+}
+
+/// Adds a node of `kind` with its default parameters at `position`; returns its id.
+pub fn add_node(
+    graph: &mut Graph,
+    catalog: &Catalog,
+    kind: &str,
+    position: (f32, f32),
+) -> Result<String, EditError> {
+    if catalog.get(kind).is_none() {
+        return Err(EditError::UnknownKind {
+            node: String::new(),
+            kind: kind.to_string(),
+        });
+    }
+    let id = unique_id(graph, kind);
+    graph.nodes.push(Node {
+        id: id.clone(),
+        kind: kind.to_string(),
+        position,
+        params: BTreeMap::new(),
+    });
+    Ok(id)
+}
+
+/// The nodes `ids` with the edges among them, as a graph of their own (for the clipboard).
+pub fn extract(graph: &Graph, ids: &[String]) -> Graph {
+    let mut part = Graph::new();
+    part.nodes = graph
+        .nodes
+        .iter()
+        .filter(|n| ids.contains(&n.id))
+        .cloned()
+        .collect();
+    part.edges = graph
+        .edges
+        .iter()
+        .filter(|e| ids.contains(&e.from.node) && ids.contains(&e.to.node))
+        .cloned()
+        .collect();
+    part
+}
+
+/// Adds the nodes and edges of `part` under fresh ids, moved by `offset`; returns the new ids.
+pub fn insert(graph: &mut Graph, part: &Graph, offset: (f32, f32)) -> Vec<String> {
+    let mut renamed: HashMap<String, String> = HashMap::new();
+    let mut new_ids = Vec::new();
+    for node in &part.nodes {
+        let id = unique_id(graph, &node.id);
+        renamed.insert(node.id.clone(), id.clone());
+        graph.nodes.push(Node {
+            id: id.clone(),
+            kind: node.kind.clone(),
+            position: (node.position.0 + offset.0, node.position.1 + offset.1),
+            params: node.params.clone(),
+        });
+        new_ids.push(id);
+    }
+    for edge in &part.edges {
+        if let (Some(a), Some(b)) = (renamed.get(&edge.from.node), renamed.get(&edge.to.node)) {
+            graph.edges.push(Edge {
+                from: PortRef::new(a, &edge.from.port),
+                to: PortRef::new(b, &edge.to.port),
+            });
+        }
+    }
+    new_ids
+}
+
+/// Removes nodes with everything that refers to them.
+pub fn delete(graph: &mut Graph, ids: &[String]) {
+    for id in ids {
+        graph.remove_node(id);
+    }
 }

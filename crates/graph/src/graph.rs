@@ -35,6 +35,24 @@ pub struct Graph {
     /// Parameters set by name without knowing which node holds them.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub parameters: Vec<ExposedParam>,
+    /// Labelled groups of nodes, drawn as frames by the editor.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub frames: Vec<Frame>,
+}
+
+/// A labelled group of nodes (a frame or comment in the editor); it changes no result.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Frame {
+    pub label: String,
+    pub nodes: Vec<String>,
+    /// sRGB colour of the frame, components in [0, 1].
+    #[serde(default = "default_frame_colour")]
+    pub color: (f32, f32, f32),
+}
+
+fn default_frame_colour() -> (f32, f32, f32) {
+    (0.35, 0.45, 0.6)
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -223,6 +241,7 @@ impl Graph {
             inputs: Vec::new(),
             outputs: Vec::new(),
             parameters: Vec::new(),
+            frames: Vec::new(),
         }
     }
 
@@ -314,6 +333,10 @@ impl Graph {
             p.targets.retain(|t| t.node != id);
         }
         self.parameters.retain(|p| !p.targets.is_empty());
+        for frame in &mut self.frames {
+            frame.nodes.retain(|n| n != id);
+        }
+        self.frames.retain(|f| !f.nodes.is_empty());
     }
 }
 

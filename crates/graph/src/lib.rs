@@ -14,7 +14,8 @@ pub mod validate;
 pub use catalog::Catalog;
 pub use edit::EditError;
 pub use graph::{
-    Edge, ExposedParam, Graph, GraphFileError, GraphInput, GraphOutput, Node, ParamRef, PortRef,
+    Edge, ExposedParam, Frame, Graph, GraphFileError, GraphInput, GraphOutput, Node, ParamRef,
+    PortRef,
 };
 pub use kind::{
     HostKind, InputPort, Levels, ManifestError, NodeKind, Num, PassSpec, SizeRule, TextureSpec,

@@ -477,6 +477,15 @@ pub fn validate(graph: &Graph, catalog: &Catalog) -> Vec<Diagnostic> {
         }
     }
 
+    for frame in &graph.frames {
+        for node in frame.nodes.iter().filter(|n| graph.node(n).is_none()) {
+            problems.push(Problem::UnknownNode {
+                node: node.clone(),
+                context: format!("frame `{}`", frame.label),
+            });
+        }
+    }
+
     problems.extend(find_cycles(graph));
 
     let mut diagnostics: Vec<Diagnostic> = problems

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use warpgraph_graph::catalog::manifest_files;
-use warpgraph_graph::{Catalog, ManifestError, NodeKind, Num, ParamKind, PortType, StorageFormat};
+use warpgraph_graph::{Catalog, ManifestError, NodeKind, Num, ParamKind, StorageFormat};
 
 use crate::shader::{
     self, GlobalKind, ParsedShader, ShaderError, ShaderSource, UniformLayout, UniformType,
@@ -204,6 +204,52 @@ impl NodeLibrary {
 
     pub fn paths(&self) -> &LibraryPaths {
         &self.paths
+    }
+
+    /// A reloaded library in which every kind that failed to load keeps its last good
+    /// version from `previous`, so that graphs using it go on running while its files are
+    /// being edited. The new errors are kept, so that they can be shown.
+    pub fn keep_last_good(mut self, previous: &NodeLibrary) -> NodeLibrary {
+        let failed: Vec<String> = self
+            .errors
+            .iter()
+            .filter_map(|e| e.kind().map(str::to_string))
+            .collect();
+        for name in failed {
+            if self.catalog.get(&name).is_some() {
+                continue;
+            }
+            if let (Some(kind), Some(program)) =
+                (previous.catalog.get(&name), previous.programs.get(&name))
+            {
+                self.catalog.insert((**kind).clone());
+                self.programs.insert(name, program.clone());
+            }
+        }
+        self
+    }
+
+    /// Every file the library was read from (manifests and shaders with their includes), for
+    /// watching them.
+    pub fn watched_files(&self) -> Vec<PathBuf> {
+        let mut files: Vec<PathBuf> = Vec::new();
+        for dir in &self.paths.node_dirs {
+            files.extend(manifest_files(dir, &mut Vec::new()));
+        }
+        for program in self.programs.values() {
+            for pass in &program.passes {
+                files.extend(pass.source.files.iter().cloned());
+            }
+        }
+        for error in &self.errors {
+            match error {
+                LibraryError::Shader { error, .. } => files.push(error.file.clone()),
+                LibraryError::Manifest(m) => files.push(m.file.clone()),
+            }
+        }
+        files.sort();
+        files.dedup();
+        files
     }
 }
 
@@ -562,14 +608,6 @@ fn unknown_texture(kind: &NodeKind, var: &str, texture: &str) -> String {
         kind.name,
         names.join(", ")
     )
-}
-
-/// Port types by storage format, for messages.
-pub fn types_stored_as(format: StorageFormat) -> Vec<PortType> {
-    PortType::ALL
-        .into_iter()
-        .filter(|t| t.storage_format() == Some(format))
-        .collect()
 }
 
 /// Parameter values resolved for a node: defaults filled in, literals coerced.
