@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use warpgraph_graph::{NodeKind, ParamKind, SizeRule, param::format_number};
+use warpgraph_graph::{NodeKind, SizeRule};
 use warpgraph_runtime::project_root;
 
 use crate::CommonArgs;
@@ -149,36 +149,8 @@ fn print_kind(kind: &NodeKind) {
     if !kind.params.is_empty() {
         println!("parameters:");
         for p in &kind.params {
-            println!(
-                "  {:16} {}  {}",
-                p.name,
-                describe_param(&p.value),
-                p.description
-            );
+            println!("  {:16} {}  {}", p.name, p.value.summary(), p.description);
         }
-    }
-}
-
-fn describe_param(kind: &ParamKind) -> String {
-    let range = |min: &Option<f64>, max: &Option<f64>| match (min, max) {
-        (Some(a), Some(b)) => format!(" in [{}, {}]", format_number(*a), format_number(*b)),
-        (Some(a), None) => format!(" >= {}", format_number(*a)),
-        (None, Some(b)) => format!(" <= {}", format_number(*b)),
-        (None, None) => String::new(),
-    };
-    let default = kind.default_value();
-    match kind {
-        ParamKind::Float { min, max, .. }
-        | ParamKind::Vec2 { min, max, .. }
-        | ParamKind::Vec4 { min, max, .. } => {
-            format!("{}{} = {default}", kind.type_name(), range(min, max))
-        }
-        ParamKind::Int { min, max, .. } => {
-            let r = range(&min.map(|v| v as f64), &max.map(|v| v as f64)).replace(".0", "");
-            format!("int{r} = {default}")
-        }
-        ParamKind::Enum { choices, .. } => format!("one of {} = {default}", choices.join("|")),
-        _ => format!("{} = {default}", kind.type_name()),
     }
 }
 

@@ -1,7 +1,7 @@
 //! The editor application: menus, panels, shortcuts, and the loop that keeps the engine's
 //! graph equal to the document's and evaluates what the preview needs.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::SystemTime;
@@ -17,6 +17,9 @@ use crate::display::Display;
 use crate::document::Document;
 use crate::graph_view::{GraphView, NodeStatus, ViewRequest};
 use crate::inspector::param_widget;
+
+/// How long the reason for a refused action stays on screen.
+const REFUSAL_SECONDS: f64 = 4.0;
 
 /// The node the editor adds to the engine's graph to picture a non-colour port.
 pub const PREVIEW_NODE: &str = "editor_preview_view";
@@ -135,13 +138,20 @@ pub struct EditorApp {
     recent: Vec<PathBuf>,
     watch: Watch,
     brush: Brush,
-    maps: HashMap<String, ImageData>,
     library_filter: String,
     clipboard: Option<Graph>,
     hovered_value: Option<(u32, u32, [f32; 4])>,
     title: String,
     /// Set when the user confirmed quitting.
     quit_confirmed: bool,
+    /// Open the frames section on the next frame (after a frame was made).
+    frames_open: bool,
+    /// The node kind the library panel describes (the last one pointed at).
+    library_focus: Option<String>,
+    /// Nodes the engine was last handed a painted map for.
+    painted_before: Vec<String>,
+    /// Where the previewed image is on screen (its visible part), as last drawn.
+    preview_image_rect: Option<egui::Rect>,
     /// Show per-node GPU times in node headers (off for reproducible screenshots).
     pub show_timings: bool,
 }
@@ -218,12 +228,15 @@ impl EditorApp {
             pending: None,
             recent: load_recent(),
             brush: Brush::default(),
-            maps: HashMap::new(),
             library_filter: String::new(),
             clipboard: None,
             hovered_value: None,
             title: String::new(),
             quit_confirmed: false,
+            frames_open: false,
+            library_focus: None,
+            painted_before: Vec::new(),
+            preview_image_rect: None,
             show_timings: true,
         };
         if let Some(e) = display_error {
@@ -248,6 +261,21 @@ impl EditorApp {
 
     pub fn selected_node(&self) -> Option<&str> {
         self.selected.as_deref()
+    }
+
+    /// Where the previewed image is on screen (its visible part), as last drawn.
+    pub fn preview_image_rect(&self) -> Option<egui::Rect> {
+        self.preview_image_rect
+    }
+
+    /// The map painted for an image-input node, if any.
+    pub fn painted_map(&self, node: &str) -> Option<&ImageData> {
+        self.doc.maps().get(node).map(|m| &**m)
+    }
+
+    /// Where a port's pin is on screen (`input` picks the input side), as last drawn.
+    pub fn pin_position(&self, port: &PortRef, input: bool) -> Option<Pos2> {
+        self.view.pin_position(port, input)
     }
 
     pub fn status_of(&self, node: &str) -> Option<&NodeStatus> {
@@ -282,11 +310,11 @@ impl EditorApp {
                 }
                 self.doc = doc;
                 self.selected = None;
-                self.maps.clear();
                 self.preview = self.doc.graph.outputs.first().map(|o| o.port.clone());
                 self.preview_view = PreviewView::default();
                 self.status.clear();
                 self.needs_eval = true;
+                self.view.request_fit();
                 self.remember(path);
                 self.log(LogLevel::Info, format!("opened {}", path.display()));
             }
@@ -468,11 +496,15 @@ impl EditorApp {
         self.needs_eval = false;
         self.engine
             .set_graph(self.engine_graph(), &self.doc.base_dir());
-        for (node, map) in &self.maps {
-            if self.doc.graph.node(node).is_some() {
-                self.engine.set_image(node, map.clone());
+        // Painted maps feed their nodes; undoing a whole map gives the node its file back.
+        // Handing over an unchanged map re-runs nothing.
+        for node in &self.doc.graph.nodes {
+            let map = self.doc.maps().get(&node.id).cloned();
+            if map.is_some() || self.painted_before.contains(&node.id) {
+                self.engine.provide_image(&node.id, map);
             }
         }
+        self.painted_before = self.doc.maps().keys().cloned().collect();
         let mut ports: Vec<PortRef> = self.shown_port().into_iter().collect();
         if self.preview_view.split.is_some()
             && let Some(p) = self.input_image_port()
@@ -649,13 +681,13 @@ impl EditorApp {
     pub fn bind_input(&mut self, input: &str, path: &Path) {
         let catalog = self.library.catalog().clone();
         let text = path.to_string_lossy().into_owned();
-        if let Some(node) = self.doc.graph.input(input).map(|i| i.node.clone()) {
-            self.maps.remove(&node);
-        }
-        match self
-            .doc
-            .edit(|g| edit::bind_input(g, &catalog, input, &text))
-        {
+        let node = self.doc.graph.input(input).map(|i| i.node.clone());
+        match self.doc.edit_with_maps(|g, maps| {
+            if let Some(node) = &node {
+                maps.remove(node);
+            }
+            edit::bind_input(g, &catalog, input, &text)
+        }) {
             Ok(()) => self.log(
                 LogLevel::Info,
                 format!("input `{input}` = {}", path.display()),
@@ -683,7 +715,6 @@ impl EditorApp {
                 self.doc = Document::new(Graph::new(), None);
                 self.preview = None;
                 self.selected = None;
-                self.maps.clear();
             }
             Pending::Quit => self.quit_confirmed = true,
         }
@@ -747,6 +778,9 @@ impl EditorApp {
             self.selected = new.first().cloned();
         }
         if ctx.memory(|m| m.focused().is_none()) {
+            if pressed(ctx, Modifiers::NONE, Key::Home) {
+                self.view.request_fit();
+            }
             if pressed(ctx, Modifiers::NONE, Key::Delete) {
                 let ids = self.selection(ctx);
                 self.doc.edit(|g| edit::delete(g, &ids));
@@ -801,7 +835,7 @@ impl EditorApp {
                     self.open_dialog(DialogPurpose::ExportPreview);
                     ui.close();
                 }
-                for node in self.maps.keys().cloned().collect::<Vec<_>>() {
+                for node in self.doc.maps().keys().cloned().collect::<Vec<_>>() {
                     if ui.button(format!("Save painted `{node}`…")).clicked() {
                         self.open_dialog(DialogPurpose::ExportMap(node));
                         ui.close();
@@ -854,15 +888,12 @@ impl EditorApp {
                 }
                 if ui.button("Frame selection").clicked() {
                     let ids = self.selection(&ctx);
-                    if !ids.is_empty() {
-                        self.doc.edit(|g| {
-                            g.frames.push(Frame {
-                                label: "group".into(),
-                                nodes: ids,
-                                color: (0.35, 0.45, 0.6),
-                            })
-                        });
-                    }
+                    self.group_into_frame(ids, false);
+                    ui.close();
+                }
+                if ui.button("Comment on selection").clicked() {
+                    let ids = self.selection(&ctx);
+                    self.group_into_frame(ids, true);
                     ui.close();
                 }
                 if ui.button("Reload node library").clicked() {
@@ -870,12 +901,132 @@ impl EditorApp {
                     ui.close();
                 }
             });
+            ui.menu_button("View", |ui| {
+                if ui.button("Fit graph (Home)").clicked() {
+                    self.view.request_fit();
+                    ui.close();
+                }
+                if ui.button("Fit preview").clicked() {
+                    self.preview_view.fit = true;
+                    ui.close();
+                }
+                ui.checkbox(&mut self.show_timings, "GPU times on nodes");
+            });
+        });
+    }
+
+    /// Groups nodes into a new frame (with a comment to fill in if `comment`), one undo step;
+    /// its label, colour and comment are then edited in the inspector.
+    pub fn group_into_frame(&mut self, ids: Vec<String>, comment: bool) {
+        if ids.is_empty() {
+            self.log(LogLevel::Warning, "select the nodes to group first");
+            return;
+        }
+        let label = if comment { "comment" } else { "group" };
+        self.doc.edit(|g| {
+            g.frames.push(Frame {
+                label: label.into(),
+                nodes: ids,
+                color: if comment {
+                    (0.75, 0.65, 0.3)
+                } else {
+                    (0.35, 0.45, 0.6)
+                },
+                comment: if comment {
+                    "Write a note here.".into()
+                } else {
+                    String::new()
+                },
+            })
+        });
+        self.frames_open = true;
+    }
+
+    /// Frames' labels, colours and comments; text edits coalesce into one undo step while
+    /// the field has focus.
+    fn frames_section(&mut self, ui: &mut Ui) {
+        if self.doc.graph.frames.is_empty() {
+            return;
+        }
+        let header = egui::CollapsingHeader::new("Frames and comments")
+            .id_salt("frames")
+            .open(self.frames_open.then_some(true));
+        self.frames_open = false;
+        header.show(ui, |ui| {
+            let mut remove = None;
+            for (i, frame) in self.doc.graph.frames.clone().into_iter().enumerate() {
+                ui.push_id(("frame", i), |ui| {
+                    ui.horizontal(|ui| {
+                        let mut label = frame.label.clone();
+                        if ui
+                            .add(egui::TextEdit::singleline(&mut label).desired_width(140.0))
+                            .changed()
+                        {
+                            self.doc.edit_coalesced(&format!("frame{i}.label"), |g| {
+                                g.frames[i].label = label;
+                            });
+                        }
+                        let (r, g, b) = frame.color;
+                        let mut srgb = [r, g, b].map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u8);
+                        if ui.color_edit_button_srgb(&mut srgb).changed() {
+                            let colour = srgb.map(|c| c as f32 / 255.0);
+                            self.doc.edit_coalesced(&format!("frame{i}.color"), |g| {
+                                g.frames[i].color = (colour[0], colour[1], colour[2]);
+                            });
+                        }
+                        if ui.small_button("remove").clicked() {
+                            remove = Some(i);
+                        }
+                    });
+                    let mut comment = frame.comment.clone();
+                    if ui
+                        .add(
+                            egui::TextEdit::multiline(&mut comment)
+                                .desired_rows(1)
+                                .hint_text("comment"),
+                        )
+                        .changed()
+                    {
+                        self.doc.edit_coalesced(&format!("frame{i}.comment"), |g| {
+                            g.frames[i].comment = comment;
+                        });
+                    }
+                    ui.label(egui::RichText::new(frame.nodes.join(", ")).weak().small());
+                });
+            }
+            if let Some(i) = remove {
+                self.doc.edit(|g| {
+                    g.frames.remove(i);
+                });
+            }
         });
     }
 
     fn library_panel(&mut self, ui: &mut Ui) {
-        ui.heading("Nodes");
-        ui.add(egui::TextEdit::singleline(&mut self.library_filter).hint_text("search"));
+        // The kind last pointed at is described at the bottom of the panel, which is always
+        // there so that pointing at a kind does not move the list under the pointer.
+        let focus = self
+            .library_focus
+            .as_deref()
+            .and_then(|name| self.library.kind(name))
+            .cloned();
+        egui::Panel::bottom("library_details")
+            .resizable(true)
+            .min_size(260.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical()
+                    .id_salt("library_details")
+                    .show(ui, |ui| match &focus {
+                        Some(kind) => describe_kind(ui, kind),
+                        None => {
+                            ui.weak("Point at a node kind to see its ports and parameters; click it to add it.");
+                        }
+                    });
+            });
+        let heading = ui.heading("Nodes");
+        // The heading names the search field for screen readers (and tests).
+        ui.add(egui::TextEdit::singleline(&mut self.library_filter).hint_text("search"))
+            .labelled_by(heading.id);
         let filter = self.library_filter.to_lowercase();
         let mut categories: Vec<String> = self
             .library
@@ -915,21 +1066,11 @@ impl EditorApp {
                     }
                     header.show(ui, |ui| {
                         for kind in kinds {
-                            let mut hover = kind.description.clone();
-                            for p in &kind.inputs {
-                                hover.push_str(&format!("\nin  {}: {}", p.name, p.ty));
+                            let response = ui.button(&kind.name);
+                            if response.hovered() {
+                                self.library_focus = Some(kind.name.clone());
                             }
-                            for p in &kind.outputs {
-                                hover.push_str(&format!("\nout {}: {}", p.name, p.ty));
-                            }
-                            for p in &kind.params {
-                                hover.push_str(&format!(
-                                    "\nparam {} ({})",
-                                    p.name,
-                                    p.value.type_name()
-                                ));
-                            }
-                            if ui.button(&kind.name).on_hover_text(hover).clicked() {
+                            if response.clicked() {
                                 let catalog = self.library.catalog().clone();
                                 let pos = (40.0 * self.doc.graph.nodes.len() as f32 % 600.0, 300.0);
                                 if let Ok(id) = self
@@ -988,6 +1129,7 @@ impl EditorApp {
                     }
                 }
                 ui.separator();
+                self.frames_section(ui);
                 let Some(id) = self.selected.clone() else {
                     ui.label("Select a node to edit its parameters.");
                     return;
@@ -1040,6 +1182,7 @@ impl EditorApp {
     }
 
     fn preview_panel(&mut self, ui: &mut Ui) {
+        self.preview_image_rect = None;
         ui.horizontal(|ui| {
             let label = self
                 .preview
@@ -1068,7 +1211,7 @@ impl EditorApp {
             }
         });
         if let Some(target) = self.brush.target.clone() {
-            ui.horizontal(|ui| {
+            ui.horizontal_wrapped(|ui| {
                 ui.label(format!("Painting `{target}`"));
                 ui.add(egui::Slider::new(&mut self.brush.radius_px, 1.0..=200.0).text("size"));
                 ui.add(egui::Slider::new(&mut self.brush.strength, 0.0..=1.0).text("strength"));
@@ -1112,12 +1255,18 @@ impl EditorApp {
         let shown = image_size * self.preview_view.zoom;
         let image_rect =
             egui::Rect::from_center_size(rect.center() + self.preview_view.offset, shown);
+        self.preview_image_rect = Some(image_rect.intersect(rect));
         ui.painter().with_clip_rect(rect).image(
             texture,
             image_rect,
             egui::Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
             Color32::WHITE,
         );
+        // The value under the cursor is shown while the cursor is over the image.
+        let over_image = response.hover_pos().is_some_and(|p| image_rect.contains(p));
+        if !over_image {
+            self.hovered_value = None;
+        }
         if let Some(pointer) = response.hover_pos() {
             let uv = (pointer - image_rect.min) / shown;
             if (0.0..1.0).contains(&uv.x) && (0.0..1.0).contains(&uv.y) {
@@ -1169,37 +1318,44 @@ impl EditorApp {
                     .map(|t| (t.desc.width, t.desc.height))
             })
             .unwrap_or((256, 256));
-        let map = self
-            .maps
-            .entry(target.clone())
-            .or_insert_with(|| ImageData::from_fn(size.0, size.1, 1, |_, _| [1.0, 0.0, 0.0, 0.0]));
-        let (cx, cy) = (uv.x * map.width as f32, uv.y * map.height as f32);
-        let r = self.brush.radius_px.max(1.0);
+        let blank = move || ImageData::from_fn(size.0, size.1, 1, |_, _| [1.0, 0.0, 0.0, 0.0]);
+        let start = (!self.doc.maps().contains_key(&target))
+            .then(|| self.map_to_paint_on(&target))
+            .flatten();
+        let radius = self.brush.radius_px.max(1.0);
         let amount = if self.brush.erase {
             -self.brush.strength
         } else {
             self.brush.strength
         };
-        let (x0, x1) = (
-            ((cx - r).floor().max(0.0)) as u32,
-            ((cx + r).ceil() as u32).min(map.width),
+        self.doc.paint(
+            &format!("paint.{target}"),
+            &target,
+            || start.unwrap_or_else(blank),
+            |map| dab(map, uv, radius, amount),
         );
-        let (y0, y1) = (
-            ((cy - r).floor().max(0.0)) as u32,
-            ((cy + r).ceil() as u32).min(map.height),
-        );
-        for y in y0..y1 {
-            for x in x0..x1 {
-                let d = ((x as f32 + 0.5 - cx).powi(2) + (y as f32 + 0.5 - cy).powi(2)).sqrt() / r;
-                if d < 1.0 {
-                    let falloff = 1.0 - d * d;
-                    let i = map.index(x, y);
-                    map.pixels[i] = (map.pixels[i] + amount * falloff * 0.2).clamp(0.0, 1.0);
-                }
-            }
-        }
-        self.engine.set_image(&target, map.clone());
         self.needs_eval = true;
+    }
+
+    /// What a first stroke on `node` starts from: the image it now outputs (from its file);
+    /// `None` when it outputs nothing yet.
+    fn map_to_paint_on(&mut self, node: &str) -> Option<ImageData> {
+        let port = self
+            .doc
+            .graph
+            .node(node)
+            .and_then(|n| self.library.kind(&n.kind))
+            .and_then(|k| k.outputs.first())
+            .map(|o| PortRef::new(node, &o.name))?;
+        self.engine.texture(&port)?;
+        let mut report = self
+            .engine
+            .evaluate(&Request {
+                read: vec![port.clone()],
+                ..Request::default()
+            })
+            .ok()?;
+        report.images.remove(&port)
     }
 
     fn log_panel(&mut self, ui: &mut Ui) {
@@ -1258,8 +1414,19 @@ impl EditorApp {
         }
     }
 
+    /// Writes the preview to a file: an OpenEXR file gets the port's raw values, any other
+    /// format the picture shown (the colour map, LIC or grid of a non-colour port).
     pub fn export_preview(&mut self, path: &Path) {
-        let Some(port) = self.preview.clone() else {
+        let raw = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+        let port = if raw {
+            self.preview.clone()
+        } else {
+            self.shown_port()
+        };
+        let Some(port) = port else {
+            self.log(LogLevel::Warning, "nothing is previewed to export");
             return;
         };
         let ty = self.engine.port_type(&port).unwrap_or(PortType::Color);
@@ -1282,7 +1449,7 @@ impl EditorApp {
     }
 
     fn export_map(&mut self, node: &str, path: &Path) {
-        let Some(map) = self.maps.get(node).cloned() else {
+        let Some(map) = self.doc.maps().get(node).cloned() else {
             return;
         };
         let options = SaveOptions {
@@ -1302,6 +1469,7 @@ impl EditorApp {
                         warpgraph_graph::ParamValue::Path(text),
                     )
                 });
+                self.doc.map_saved(node);
                 self.log(
                     LogLevel::Info,
                     format!("saved the painted `{node}` to {}", path.display()),
@@ -1316,7 +1484,7 @@ impl EditorApp {
             return;
         };
         let now = ctx.input(|i| i.time);
-        if now - since > 4.0 {
+        if now - since > REFUSAL_SECONDS {
             self.refusal = None;
             return;
         }
@@ -1328,7 +1496,10 @@ impl EditorApp {
                     ui.colored_label(Color32::from_rgb(255, 120, 100), text);
                 });
             });
-        ctx.request_repaint();
+        // Wake up to take it down; no busy repainting meanwhile.
+        ctx.request_repaint_after(std::time::Duration::from_secs_f64(
+            (REFUSAL_SECONDS - (now - since)).max(0.0),
+        ));
     }
 
     /// One frame of the whole UI.
@@ -1348,7 +1519,8 @@ impl EditorApp {
         if self.quit_confirmed {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
-        if ctx.input(|i| !i.pointer.any_down()) {
+        // A drag is one undo step, and so is typing into one field.
+        if ctx.input(|i| !i.pointer.any_down()) && ctx.memory(|m| m.focused().is_none()) {
             self.doc.end_coalescing();
         }
 
@@ -1369,7 +1541,7 @@ impl EditorApp {
             });
         egui::Panel::left("library")
             .resizable(true)
-            .default_size(180.0)
+            .default_size(220.0)
             .show(ui, |ui| self.library_panel(ui));
         egui::Panel::right("inspector")
             .resizable(true)
@@ -1416,8 +1588,9 @@ impl EditorApp {
             match request {
                 ViewRequest::Preview(port) => self.set_preview(Some(port)),
                 ViewRequest::Select(id) => self.selected = Some(id),
-                ViewRequest::Refused(text) => {
-                    let pos = ctx.input(|i| i.pointer.latest_pos()).unwrap_or_default();
+                ViewRequest::Refused(text, at) => {
+                    let pointer = ctx.input(|i| i.pointer.latest_pos());
+                    let pos = at.or(pointer).unwrap_or_default();
                     self.log(LogLevel::Warning, text.clone());
                     self.refusal = Some((text, pos, now));
                 }
@@ -1438,6 +1611,69 @@ impl EditorApp {
     /// The literal stored for a node's parameter, for tests.
     pub fn param_literal(&self, target: &ParamRef) -> Option<&Literal> {
         self.doc.graph.node(&target.node)?.params.get(&target.param)
+    }
+}
+
+/// A node kind's description, ports (with their types' colours) and parameters (type, range,
+/// default), for the library panel.
+fn describe_kind(ui: &mut Ui, kind: &warpgraph_graph::NodeKind) {
+    ui.label(egui::RichText::new(&kind.name).strong());
+    if !kind.description.is_empty() {
+        ui.label(&kind.description);
+    }
+    let port_line = |ui: &mut Ui, direction: &str, name: &str, ty: PortType, note: &str| {
+        ui.horizontal_wrapped(|ui| {
+            let (dot, _) = ui.allocate_exact_size(egui::vec2(10.0, 10.0), egui::Sense::hover());
+            ui.painter()
+                .circle_filled(dot.center(), 4.0, crate::graph_view::type_colour(ty));
+            ui.label(egui::RichText::new(format!("{direction} {name}: {ty}")).monospace());
+            if !note.is_empty() {
+                ui.label(egui::RichText::new(note).weak());
+            }
+        });
+    };
+    for p in &kind.inputs {
+        let note = if p.optional {
+            format!("(optional) {}", p.description)
+        } else {
+            p.description.clone()
+        };
+        port_line(ui, "in ", &p.name, p.ty, &note);
+    }
+    for p in &kind.outputs {
+        port_line(ui, "out", &p.name, p.ty, &p.description);
+    }
+    for p in &kind.params {
+        ui.horizontal_wrapped(|ui| {
+            ui.label(egui::RichText::new(format!("{}: {}", p.name, p.value.summary())).monospace());
+            if !p.description.is_empty() {
+                ui.label(egui::RichText::new(&p.description).weak());
+            }
+        });
+    }
+}
+
+/// One brush dab centred at relative position `uv` of `map`: adds `amount` (negative
+/// erases) with a smooth fall-off to the edge of `radius` pixels.
+fn dab(map: &mut ImageData, uv: egui::Vec2, radius: f32, amount: f32) {
+    let (cx, cy) = (uv.x * map.width as f32, uv.y * map.height as f32);
+    let (x0, x1) = (
+        ((cx - radius).floor().max(0.0)) as u32,
+        ((cx + radius).ceil().max(0.0) as u32).min(map.width),
+    );
+    let (y0, y1) = (
+        ((cy - radius).floor().max(0.0)) as u32,
+        ((cy + radius).ceil().max(0.0) as u32).min(map.height),
+    );
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let d = ((x as f32 + 0.5 - cx).powi(2) + (y as f32 + 0.5 - cy).powi(2)).sqrt() / radius;
+            if d < 1.0 {
+                let falloff = 1.0 - d * d;
+                let i = map.index(x, y);
+                map.pixels[i] = (map.pixels[i] + amount * falloff * 0.2).clamp(0.0, 1.0);
+            }
+        }
     }
 }
 

@@ -1,13 +1,35 @@
-//! The open graph: its file, whether it changed since it was saved, and undo/redo.
+//! The open graph and the maps painted on it: its file, whether it changed since it was
+//! saved, and undo/redo.
 //!
-//! Every edit goes through [`Document::edit`], which keeps a snapshot of the graph before the
-//! edit (graphs are small, so whole snapshots are simpler and safer than inverse
-//! operations). Continuous edits such as a slider drag share one snapshot: they pass the same
-//! coalescing key until [`Document::end_coalescing`].
+//! Every edit goes through [`Document::edit`] (or [`Document::paint`] for a brush stroke),
+//! which keeps a snapshot of the state before the edit (graphs are small and painted maps
+//! are shared until written, so whole snapshots are simpler and safer than inverse
+//! operations). Continuous edits such as a slider drag or a stroke share one snapshot: they
+//! pass the same coalescing key until [`Document::end_coalescing`].
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use warpgraph_graph::{Graph, GraphFileError};
+use warpgraph_runtime::image_io::ImageData;
+
+/// Maps painted with the brush, keyed by the image-input node they feed. Shared, so that a
+/// snapshot costs nothing until a stroke writes to the map (copy on write).
+pub type PaintedMaps = BTreeMap<String, Arc<ImageData>>;
+
+/// What undo restores.
+struct Snapshot {
+    graph: Graph,
+    maps: PaintedMaps,
+}
+
+fn same_maps(a: &PaintedMaps, b: &PaintedMaps) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|((ka, va), (kb, vb))| ka == kb && Arc::ptr_eq(va, vb))
+}
 
 /// How many snapshots undo keeps.
 const UNDO_DEPTH: usize = 200;
@@ -15,10 +37,13 @@ const UNDO_DEPTH: usize = 200;
 pub struct Document {
     pub graph: Graph,
     pub path: Option<PathBuf>,
+    maps: PaintedMaps,
     /// The graph as it is on disk, to tell whether there are unsaved changes.
     saved: Graph,
-    undo: Vec<Graph>,
-    redo: Vec<Graph>,
+    /// The maps as last written to their files.
+    saved_maps: PaintedMaps,
+    undo: Vec<Snapshot>,
+    redo: Vec<Snapshot>,
     coalescing: Option<String>,
     /// Bumped by every change of `graph`, so that views know when to refresh.
     revision: u64,
@@ -30,6 +55,8 @@ impl Document {
             saved: graph.clone(),
             graph,
             path,
+            maps: PaintedMaps::new(),
+            saved_maps: PaintedMaps::new(),
             undo: Vec::new(),
             redo: Vec::new(),
             coalescing: None,
@@ -49,8 +76,60 @@ impl Document {
         Ok(())
     }
 
+    /// Whether the graph differs from its file, or a map was painted and not written.
     pub fn is_modified(&self) -> bool {
-        self.graph != self.saved
+        self.graph != self.saved || !same_maps(&self.maps, &self.saved_maps)
+    }
+
+    /// Whether a painted map differs from what was last written of it.
+    pub fn has_unsaved_maps(&self) -> bool {
+        !same_maps(&self.maps, &self.saved_maps)
+    }
+
+    pub fn maps(&self) -> &PaintedMaps {
+        &self.maps
+    }
+
+    /// Notes that the map painted for `node` was written to its file.
+    pub fn map_saved(&mut self, node: &str) {
+        match self.maps.get(node) {
+            Some(map) => self.saved_maps.insert(node.to_string(), map.clone()),
+            None => self.saved_maps.remove(node),
+        };
+    }
+
+    /// Applies an edit to the graph and the painted maps together, as one undo step (binding
+    /// an input to a file drops what was painted for it).
+    pub fn edit_with_maps<R>(&mut self, f: impl FnOnce(&mut Graph, &mut PaintedMaps) -> R) -> R {
+        self.coalescing = None;
+        let before = self.snapshot();
+        let result = f(&mut self.graph, &mut self.maps);
+        if self.graph != before.graph || !same_maps(&self.maps, &before.maps) {
+            self.push_undo(before);
+            self.revision += 1;
+        }
+        result
+    }
+
+    /// One dab of a stroke on the map painted for `node` (made by `new` if there is none yet):
+    /// dabs with the same `key`, until [`Document::end_coalescing`], undo as one.
+    pub fn paint(
+        &mut self,
+        key: &str,
+        node: &str,
+        new: impl FnOnce() -> ImageData,
+        dab: impl FnOnce(&mut ImageData),
+    ) {
+        if self.coalescing.as_deref() != Some(key) {
+            self.record();
+            self.coalescing = Some(key.to_string());
+        }
+        let map = self
+            .maps
+            .entry(node.to_string())
+            .or_insert_with(|| Arc::new(new()));
+        dab(Arc::make_mut(map));
+        self.revision += 1;
     }
 
     pub fn revision(&self) -> u64 {
@@ -112,14 +191,41 @@ impl Document {
         let before = self.graph.clone();
         let result = f(&mut self.graph);
         if self.graph != before {
-            self.undo.push(before);
-            if self.undo.len() > UNDO_DEPTH {
-                self.undo.remove(0);
-            }
-            self.redo.clear();
+            self.push_undo(Snapshot {
+                graph: before,
+                maps: self.maps.clone(),
+            });
             self.revision += 1;
         }
         result
+    }
+
+    /// Records the present state as an undo step, before a change.
+    fn record(&mut self) {
+        self.push_undo(self.snapshot());
+    }
+
+    fn push_undo(&mut self, snapshot: Snapshot) {
+        self.undo.push(snapshot);
+        if self.undo.len() > UNDO_DEPTH {
+            self.undo.remove(0);
+        }
+        self.redo.clear();
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            graph: self.graph.clone(),
+            maps: self.maps.clone(),
+        }
+    }
+
+    fn restore(&mut self, snapshot: Snapshot) -> Snapshot {
+        let current = self.snapshot();
+        self.graph = snapshot.graph;
+        self.maps = snapshot.maps;
+        self.revision += 1;
+        current
     }
 
     /// Replaces the whole graph as one undoable step (used when node positions change after a
@@ -140,8 +246,8 @@ impl Document {
         self.coalescing = None;
         match self.undo.pop() {
             Some(previous) => {
-                self.redo.push(std::mem::replace(&mut self.graph, previous));
-                self.revision += 1;
+                let current = self.restore(previous);
+                self.redo.push(current);
                 true
             }
             None => false,
@@ -152,8 +258,8 @@ impl Document {
         self.coalescing = None;
         match self.redo.pop() {
             Some(next) => {
-                self.undo.push(std::mem::replace(&mut self.graph, next));
-                self.revision += 1;
+                let current = self.restore(next);
+                self.undo.push(current);
                 true
             }
             None => false,
@@ -217,6 +323,34 @@ mod tests {
         );
         assert!(d.undo());
         assert_eq!(d.graph, original);
+    }
+
+    #[test]
+    fn a_stroke_undoes_in_one_step_and_leaves_the_earlier_map_untouched() {
+        let mut d = doc();
+        let blank = || ImageData::from_fn(4, 4, 1, |_, _| [1.0, 0.0, 0.0, 0.0]);
+        d.paint("stroke", "a", blank, |m| m.pixels[0] = 0.5);
+        d.end_coalescing();
+        let after_first = d.maps()["a"].clone();
+        for i in 1..4 {
+            d.paint("stroke", "a", blank, |m| m.pixels[i] = 0.0);
+        }
+        assert!(d.is_modified(), "a painted map is an unsaved change");
+        assert_eq!(d.maps()["a"].pixels[..4], [0.5, 0.0, 0.0, 0.0]);
+        assert_eq!(
+            after_first.pixels[..4],
+            [0.5, 1.0, 1.0, 1.0],
+            "copy on write"
+        );
+        assert!(d.undo());
+        assert!(Arc::ptr_eq(&d.maps()["a"], &after_first));
+        assert!(d.undo());
+        assert!(d.maps().is_empty());
+        assert!(!d.is_modified());
+        assert!(d.redo());
+        assert_eq!(d.maps()["a"].pixels[..2], [0.5, 1.0]);
+        d.map_saved("a");
+        assert!(!d.is_modified(), "written maps are saved");
     }
 
     #[test]

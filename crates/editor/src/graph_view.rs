@@ -3,11 +3,14 @@
 //! a document edit (so it can be undone), checked first by the graph crate's edit functions,
 //! which refuse mismatched types, second writers and cycles with a reason.
 
+use std::cell::RefCell;
 use std::collections::{BTreeMap, HashMap};
 use std::hash::{Hash, Hasher};
+use std::rc::Rc;
 
+use egui::emath::TSTransform;
 use egui::{Color32, Pos2, Rect, Ui};
-use egui_snarl::ui::{PinInfo, SnarlStyle, SnarlViewer, SnarlWidget};
+use egui_snarl::ui::{PinInfo, PinWireInfo, SnarlPin, SnarlStyle, SnarlViewer, SnarlWidget};
 use egui_snarl::{InPin, NodeId, OutPin, Snarl};
 use warpgraph_graph::{Catalog, Graph, PortRef, PortType, edit};
 
@@ -18,8 +21,9 @@ use crate::document::Document;
 pub enum ViewRequest {
     /// Show this port in the preview.
     Preview(PortRef),
-    /// Say why an action was refused, near the pointer.
-    Refused(String),
+    /// Say why an action was refused, at the pin where the wire was dropped if known, else
+    /// at the pointer.
+    Refused(String, Option<Pos2>),
     /// Select this node (its parameters go to the inspector).
     Select(String),
 }
@@ -35,12 +39,21 @@ pub struct NodeStatus {
 pub struct GraphView {
     pub snarl: Snarl<String>,
     structure: u64,
-    /// Node rects on screen from the last frame, for drawing frames around groups.
+    /// Node rects in graph space from the last frame, for drawing frames around groups and
+    /// fitting the view.
     rects: HashMap<String, Rect>,
+    /// Where each pin was drawn last frame (graph space), keyed by port and `true` for inputs.
+    pins: HashMap<(PortRef, bool), Pos2>,
+    /// Graph space to screen, as snarl last drew it.
+    to_screen: TSTransform,
+    /// Fit the whole graph into the view once the node sizes are known.
+    fit_requested: bool,
+    pending_fit: Option<TSTransform>,
     id: egui::Id,
 }
 
-fn type_colour(ty: PortType) -> Color32 {
+/// The colour of a port type's pins and wires, shared by the library panel.
+pub fn type_colour(ty: PortType) -> Color32 {
     match ty {
         PortType::Color => Color32::from_rgb(230, 180, 60),
         PortType::Scalar => Color32::from_rgb(150, 150, 150),
@@ -73,6 +86,10 @@ impl GraphView {
             snarl: Snarl::new(),
             structure: 0,
             rects: HashMap::new(),
+            pins: HashMap::new(),
+            to_screen: TSTransform::IDENTITY,
+            fit_requested: true,
+            pending_fit: None,
             id: egui::Id::new("warpgraph-graph"),
         }
     }
@@ -120,6 +137,18 @@ impl GraphView {
             .map(|(i, _)| i)
     }
 
+    /// The screen position of a port's pin as last drawn (`input` picks the input side), so
+    /// that a wire can be dragged to it.
+    pub fn pin_position(&self, port: &PortRef, input: bool) -> Option<Pos2> {
+        let pos = self.pins.get(&(port.clone(), input))?;
+        Some(self.to_screen * *pos)
+    }
+
+    /// Asks to show the whole graph on the next frame (done when a graph is opened).
+    pub fn request_fit(&mut self) {
+        self.fit_requested = true;
+    }
+
     /// The graph nodes selected in the view.
     pub fn selected(&self, ctx: &egui::Context) -> Vec<String> {
         egui_snarl::ui::get_selected_nodes(self.id, ctx)
@@ -138,25 +167,38 @@ impl GraphView {
         selected_node: Option<&str>,
     ) -> Vec<ViewRequest> {
         self.sync(&doc.graph, catalog);
+        let view_rect = ui.available_rect_before_wrap();
+        let fit = self.pending_fit.take();
         let mut viewer = Viewer {
             doc,
             catalog,
             status,
             selected_node,
             requests: Vec::new(),
+            previous_rects: std::mem::take(&mut self.rects),
             rects: HashMap::new(),
+            pins: Rc::default(),
+            fit,
+            to_screen: self.to_screen,
         };
         let style = SnarlStyle {
             collapsible: Some(false),
             ..SnarlStyle::new()
         };
-        draw_frames(ui, &viewer.doc.graph, &self.rects);
         SnarlWidget::new()
             .id(self.id)
             .style(style)
             .show(&mut self.snarl, &mut viewer, ui);
         let requests = std::mem::take(&mut viewer.requests);
         self.rects = std::mem::take(&mut viewer.rects);
+        self.pins = viewer.pins.take();
+        self.to_screen = viewer.to_screen;
+        // Node sizes settle over the first frames a node is drawn: fit once they stop changing.
+        if self.fit_requested && !self.rects.is_empty() && self.rects == viewer.previous_rects {
+            self.fit_requested = false;
+            self.pending_fit = fit_transform(&self.rects, view_rect);
+            ui.ctx().request_repaint();
+        }
 
         // Node moves land in the document when the drag ends, as one undoable step.
         let dragging = ui.input(|i| i.pointer.any_down());
@@ -187,28 +229,62 @@ impl Default for GraphView {
     }
 }
 
-/// Frames are drawn behind the nodes they group, from last frame's node rects.
-fn draw_frames(ui: &Ui, graph: &Graph, rects: &HashMap<String, Rect>) {
-    let painter = ui.painter();
+/// The transform that shows all of `rects` (graph space) in `view` (screen), with a margin,
+/// within snarl's zoom range.
+fn fit_transform(rects: &HashMap<String, Rect>, view: Rect) -> Option<TSTransform> {
+    let bounds = rects.values().copied().reduce(|a, b| a.union(b))?;
+    let bounds = bounds.expand(40.0);
+    if bounds.width() <= 0.0 || bounds.height() <= 0.0 || view.width() <= 0.0 {
+        return None;
+    }
+    let scaling = (view.width() / bounds.width())
+        .min(view.height() / bounds.height())
+        .clamp(0.2, 2.0);
+    Some(TSTransform::new(
+        view.center().to_vec2() - bounds.center().to_vec2() * scaling,
+        scaling,
+    ))
+}
+
+/// Frames are drawn behind the nodes they group, from last frame's node rects, in graph
+/// space: the label above, the comment (if any) below the nodes.
+fn draw_frames(painter: &egui::Painter, graph: &Graph, rects: &HashMap<String, Rect>) {
     for frame in &graph.frames {
-        let mut bounds: Option<Rect> = None;
-        for id in &frame.nodes {
-            if let Some(r) = rects.get(id) {
-                bounds = Some(bounds.map_or(*r, |b| b.union(*r)));
-            }
-        }
-        let Some(b) = bounds else { continue };
-        let b = b.expand2(egui::vec2(16.0, 28.0));
-        let (r, g, bl) = frame.color;
-        let colour = Color32::from_rgb((r * 255.0) as u8, (g * 255.0) as u8, (bl * 255.0) as u8);
-        painter.rect_filled(b, 8.0, colour.gamma_multiply(0.25));
+        let Some(nodes) = frame
+            .nodes
+            .iter()
+            .filter_map(|id| rects.get(id).copied())
+            .reduce(|a, b| a.union(b))
+        else {
+            continue;
+        };
+        let (r, g, b) = frame.color;
+        let colour = Color32::from_rgb((r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8);
+        let comment = (!frame.comment.is_empty()).then(|| {
+            painter.layout(
+                frame.comment.clone(),
+                egui::FontId::proportional(18.0),
+                colour.gamma_multiply(1.4),
+                nodes.width().max(160.0),
+            )
+        });
+        let below = comment.as_ref().map_or(0.0, |c| c.size().y + 8.0);
+        let outline = Rect::from_min_max(
+            nodes.min - egui::vec2(16.0, 36.0),
+            nodes.max + egui::vec2(16.0, 16.0 + below),
+        );
+        painter.rect_filled(outline, 8.0, colour.gamma_multiply(0.25));
         painter.text(
-            b.left_top() + egui::vec2(8.0, 4.0),
+            outline.left_top() + egui::vec2(8.0, 6.0),
             egui::Align2::LEFT_TOP,
             &frame.label,
-            egui::FontId::proportional(14.0),
+            egui::FontId::proportional(22.0),
             colour,
         );
+        if let Some(galley) = comment {
+            let at = Pos2::new(nodes.left(), nodes.bottom() + 8.0);
+            painter.galley(at, galley, colour);
+        }
     }
 }
 
@@ -218,7 +294,56 @@ struct Viewer<'a> {
     status: &'a BTreeMap<String, NodeStatus>,
     selected_node: Option<&'a str>,
     requests: Vec<ViewRequest>,
+    /// Node rects of the last frame, to draw frames behind this frame's nodes.
+    previous_rects: HashMap<String, Rect>,
     rects: HashMap<String, Rect>,
+    pins: PinPositions,
+    /// A transform to impose this frame (fitting the graph), if any.
+    fit: Option<TSTransform>,
+    to_screen: TSTransform,
+}
+
+/// Where pins were drawn this frame, in graph space, keyed by port and `true` for inputs.
+type PinPositions = Rc<RefCell<HashMap<(PortRef, bool), Pos2>>>;
+
+/// A pin that notes where snarl draws it, so the pin can be found on screen (to drag a wire
+/// to it, or to show a refusal next to it).
+struct TrackedPin {
+    info: PinInfo,
+    /// None for a pin of an unknown port (drawn, not tracked).
+    key: Option<(PortRef, bool)>,
+    positions: PinPositions,
+}
+
+impl Viewer<'_> {
+    fn pin(&self, ty: Option<PortType>, key: Option<(PortRef, bool)>) -> TrackedPin {
+        let info = match ty {
+            Some(ty) => PinInfo::circle()
+                .with_fill(type_colour(ty))
+                .with_wire_color(type_colour(ty)),
+            None => PinInfo::circle(),
+        };
+        TrackedPin {
+            info,
+            key,
+            positions: self.pins.clone(),
+        }
+    }
+}
+
+impl SnarlPin for TrackedPin {
+    fn draw(
+        self,
+        snarl_style: &SnarlStyle,
+        style: &egui::Style,
+        rect: Rect,
+        painter: &egui::Painter,
+    ) -> PinWireInfo {
+        if let Some(key) = self.key {
+            self.positions.borrow_mut().insert(key, rect.center());
+        }
+        SnarlPin::draw(self.info, snarl_style, style, rect, painter)
+    }
 }
 
 impl Viewer<'_> {
@@ -243,6 +368,28 @@ impl Viewer<'_> {
 }
 
 impl SnarlViewer<String> for Viewer<'_> {
+    fn current_transform(&mut self, to_global: &mut TSTransform, _snarl: &mut Snarl<String>) {
+        if let Some(fit) = self.fit.take() {
+            *to_global = fit;
+        }
+        self.to_screen = *to_global;
+    }
+
+    fn draw_background(
+        &mut self,
+        background: Option<&egui_snarl::ui::BackgroundPattern>,
+        viewport: &Rect,
+        snarl_style: &SnarlStyle,
+        style: &egui::Style,
+        painter: &egui::Painter,
+        _snarl: &Snarl<String>,
+    ) {
+        if let Some(background) = background {
+            background.draw(viewport, snarl_style, style, painter);
+        }
+        draw_frames(painter, &self.doc.graph, &self.previous_rects);
+    }
+
     fn title(&mut self, node: &String) -> String {
         match self.doc.graph.node(node) {
             Some(n) => format!("{} ({})", n.id, n.kind),
@@ -305,14 +452,14 @@ impl SnarlViewer<String> for Viewer<'_> {
     }
 
     #[allow(refining_impl_trait)]
-    fn show_input(&mut self, pin: &InPin, ui: &mut Ui, snarl: &mut Snarl<String>) -> PinInfo {
+    fn show_input(&mut self, pin: &InPin, ui: &mut Ui, snarl: &mut Snarl<String>) -> TrackedPin {
         let id = snarl[pin.id.node].clone();
         let Some(port) = self
             .kind_of(&id)
             .and_then(|k| k.inputs.get(pin.id.input))
             .cloned()
         else {
-            return PinInfo::circle();
+            return self.pin(None, None);
         };
         let label = if port.optional {
             format!("{} (optional)", port.name)
@@ -325,20 +472,18 @@ impl SnarlViewer<String> for Viewer<'_> {
             port.ty.describe(),
             port.description
         ));
-        PinInfo::circle()
-            .with_fill(type_colour(port.ty))
-            .with_wire_color(type_colour(port.ty))
+        self.pin(Some(port.ty), Some((PortRef::new(&id, &port.name), true)))
     }
 
     #[allow(refining_impl_trait)]
-    fn show_output(&mut self, pin: &OutPin, ui: &mut Ui, snarl: &mut Snarl<String>) -> PinInfo {
+    fn show_output(&mut self, pin: &OutPin, ui: &mut Ui, snarl: &mut Snarl<String>) -> TrackedPin {
         let id = snarl[pin.id.node].clone();
         let Some(port) = self
             .kind_of(&id)
             .and_then(|k| k.outputs.get(pin.id.output))
             .cloned()
         else {
-            return PinInfo::circle();
+            return self.pin(None, None);
         };
         let response = ui
             .add(egui::Button::new(&port.name).small())
@@ -349,11 +494,9 @@ impl SnarlViewer<String> for Viewer<'_> {
         if response.clicked() {
             self.requests
                 .push(ViewRequest::Preview(PortRef::new(&id, &port.name)));
-            self.requests.push(ViewRequest::Select(id));
+            self.requests.push(ViewRequest::Select(id.clone()));
         }
-        PinInfo::circle()
-            .with_fill(type_colour(port.ty))
-            .with_wire_color(type_colour(port.ty))
+        self.pin(Some(port.ty), Some((PortRef::new(&id, &port.name), false)))
     }
 
     fn final_node_rect(
@@ -374,7 +517,12 @@ impl SnarlViewer<String> for Viewer<'_> {
         let catalog = self.catalog;
         let result = self.doc.edit(|g| edit::connect(g, catalog, &from, &to));
         if let Err(e) = result {
-            self.requests.push(ViewRequest::Refused(e.to_string()));
+            let at = self
+                .pins
+                .borrow()
+                .get(&(to, true))
+                .map(|p| self.to_screen * *p);
+            self.requests.push(ViewRequest::Refused(e.to_string(), at));
         }
     }
 

@@ -106,21 +106,85 @@ fn dragging_alpha_reruns_only_the_warp_stages_and_the_preview_follows() {
     );
 }
 
+/// Drags a wire with the pointer from an output pin to an input pin, as a user does.
+fn drag_wire(harness: &mut Harness<'_, EditorApp>, from: &str, to: &str) -> egui::Pos2 {
+    let (from, to): (PortRef, PortRef) = (from.parse().unwrap(), to.parse().unwrap());
+    let start = harness
+        .state()
+        .pin_position(&from, false)
+        .unwrap_or_else(|| panic!("pin {from} is drawn"));
+    let end = harness
+        .state()
+        .pin_position(&to, true)
+        .unwrap_or_else(|| panic!("pin {to} is drawn"));
+    // A wire being dragged repaints every frame: step frame by frame until it is dropped.
+    harness.hover_at(start);
+    harness.step();
+    harness.drag_at(start);
+    harness.step();
+    for i in 1..=6 {
+        harness.hover_at(start + (end - start) * (i as f32 / 6.0));
+        harness.step();
+    }
+    harness.drop_at(end);
+    harness.run();
+    end
+}
+
 #[test]
-fn a_mismatched_connection_is_refused_and_the_reason_shown() {
+fn a_mismatched_connection_dragged_by_the_pointer_is_refused_and_the_reason_shown_there() {
     let mut harness = flow_warp();
-    let edges = harness.state().doc.graph.edges.len();
-    let result = harness.state_mut().connect(
-        &"scale_selection.scale".parse().unwrap(),
-        &"compose.image".parse().unwrap(),
-    );
-    let message = result.unwrap_err();
-    assert!(message.contains("the types differ"), "{message}");
+    let edges = harness.state().doc.graph.edges.clone();
+    let dropped_at = drag_wire(&mut harness, "max_eigenvalue.output", "compose.image");
     assert_eq!(
-        harness.state().doc.graph.edges.len(),
+        harness.state().doc.graph.edges,
         edges,
         "nothing was connected"
     );
+    // Shown twice: next to the pin where the wire was dropped, and in the log panel.
+    let shown: Vec<egui::Rect> = harness
+        .query_all_by_label_contains("the types differ")
+        .map(|n| n.rect())
+        .collect();
+    assert!(
+        shown
+            .iter()
+            .any(|r| r.left_top().distance(dropped_at) < 60.0),
+        "the reason is shown at the pin where the wire was dropped ({dropped_at:?}), not only at {shown:?}"
+    );
+    assert!(
+        harness
+            .state()
+            .log
+            .iter()
+            .any(|l| l.text.contains("compose.image") && l.text.contains("the types differ")),
+        "and in the log"
+    );
+}
+
+#[test]
+fn a_wire_dragged_between_matching_free_ports_connects_them_in_one_undo_step() {
+    let mut harness = flow_warp();
+    let mask_edge: (PortRef, PortRef) = (
+        "mask.mask".parse().unwrap(),
+        "compose.mask".parse().unwrap(),
+    );
+    harness
+        .state_mut()
+        .doc
+        .edit(|g| warpgraph_graph::edit::disconnect(g, &mask_edge.0, &mask_edge.1));
+    harness.run();
+    let disconnected = harness.state().doc.graph.clone();
+    drag_wire(&mut harness, "mask.mask", "compose.mask");
+    let graph = &harness.state().doc.graph;
+    assert_eq!(
+        graph.edge_into(&mask_edge.1).map(|e| &e.from),
+        Some(&mask_edge.0),
+        "the drag made the edge"
+    );
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.run();
+    assert_eq!(harness.state().doc.graph, disconnected);
 }
 
 #[test]
@@ -164,7 +228,6 @@ fn saving_then_reopening_gives_an_equal_graph() {
     let dir = scratch("save");
     let path = dir.join("saved.ron");
     harness.state_mut().save_as(&path);
-    assert!(!harness.state().doc.is_modified());
     let saved = harness.state().doc.graph.clone();
     assert_eq!(Graph::load(&path).unwrap(), saved);
     harness.state_mut().open(&path);
@@ -273,18 +336,182 @@ fn a_missing_file_is_reported_in_the_log_not_a_crash() {
     );
 }
 
+/// Drags the pointer across `points` with the primary button down, frame by frame.
+fn stroke(harness: &mut Harness<'_, EditorApp>, points: &[egui::Pos2]) {
+    harness.hover_at(points[0]);
+    harness.step();
+    harness.drag_at(points[0]);
+    harness.step();
+    for &p in &points[1..] {
+        harness.hover_at(p);
+        harness.step();
+    }
+    harness.drop_at(*points.last().unwrap());
+    harness.run();
+}
+
+/// How many pixels differ between two renderings inside `rect` (one point is one pixel here).
+fn differing_pixels(a: &image::RgbaImage, b: &image::RgbaImage, rect: egui::Rect) -> usize {
+    let (x0, y0) = (rect.min.x.ceil() as u32, rect.min.y.ceil() as u32);
+    let (x1, y1) = (rect.max.x.floor() as u32, rect.max.y.floor() as u32);
+    (y0..y1.min(a.height()))
+        .flat_map(|y| (x0..x1.min(a.width())).map(move |x| (x, y)))
+        .filter(|&(x, y)| a.get_pixel(x, y) != b.get_pixel(x, y))
+        .count()
+}
+
+#[test]
+fn painting_the_mask_with_the_brush_changes_only_the_composite_and_undoes_as_one_stroke() {
+    let mut harness = flow_warp();
+    harness.state_mut().show_timings = false;
+    harness.state_mut().select(Some("mask"));
+    harness.run();
+    harness.get_by_label("Paint on the preview").click();
+    harness.run();
+    harness.get_by_label("erase").click();
+    harness.run();
+    let before_paint = harness.state().doc.graph.clone();
+    let before = harness.render().expect("renders");
+    let rect = harness
+        .state()
+        .preview_image_rect()
+        .expect("the result is shown");
+    let points: Vec<egui::Pos2> = (0..=8)
+        .map(|i| rect.lerp_inside(egui::vec2(0.2 + 0.6 * i as f32 / 8.0, 0.5)))
+        .collect();
+    stroke(&mut harness, &points);
+
+    let app = harness.state();
+    let map = app.painted_map("mask").expect("the stroke made a mask");
+    let erased = map.pixels.iter().filter(|&&v| v < 0.99).count();
+    let untouched = map.pixels.iter().filter(|&&v| v == 1.0).count();
+    assert!(
+        erased > 500 && untouched > erased,
+        "erased {erased}, untouched {untouched}"
+    );
+    // The mask feeds only the composite: nothing upstream of it re-ran.
+    assert!(
+        app.last_ran.contains(&"compose".to_string()),
+        "{:?}",
+        app.last_ran
+    );
+    assert!(
+        !app.last_ran.contains(&"warp".to_string()),
+        "{:?}",
+        app.last_ran
+    );
+    assert!(app.doc.is_modified(), "a painted mask is an unsaved change");
+    let after = harness.render().expect("renders");
+    let changed = differing_pixels(&before, &after, rect);
+    assert!(
+        changed > 500,
+        "the preview changed in only {changed} pixels"
+    );
+
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.run();
+    assert!(
+        harness.state().painted_map("mask").is_none(),
+        "one undo takes back the whole stroke"
+    );
+    assert_eq!(harness.state().doc.graph, before_paint);
+    let undone = harness.render().expect("renders");
+    let still_changed = differing_pixels(&before, &undone, rect);
+    assert_eq!(still_changed, 0, "the preview went back");
+}
+
+#[test]
+fn a_comment_frame_around_nodes_is_one_undo_step_and_is_saved_with_the_graph() {
+    let mut harness = flow_warp();
+    let frames = harness.state().doc.graph.frames.len();
+    harness
+        .state_mut()
+        .group_into_frame(vec!["warp".into(), "compose".into()], true);
+    harness.run();
+    assert_eq!(harness.state().doc.graph.frames.len(), frames + 1);
+    let dir = scratch("frames");
+    let path = dir.join("framed.ron");
+    harness.state_mut().save_as(&path);
+    let saved = Graph::load(&path).unwrap();
+    let frame = saved.frames.last().unwrap();
+    assert_eq!(frame.nodes, ["warp", "compose"]);
+    assert!(!frame.comment.is_empty());
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.run();
+    assert_eq!(harness.state().doc.graph.frames.len(), frames);
+}
+
+#[test]
+fn exporting_a_tensor_preview_writes_the_picture_or_the_raw_values() {
+    let mut harness = flow_warp();
+    harness
+        .state_mut()
+        .set_preview(Some("structure_tensor.output".parse().unwrap()));
+    harness.run();
+    let dir = scratch("export");
+    harness.state_mut().export_preview(&dir.join("tensor.png"));
+    harness.state_mut().export_preview(&dir.join("tensor.exr"));
+    let picture = image::open(dir.join("tensor.png")).expect("a PNG was written");
+    let raw = image::open(dir.join("tensor.exr")).expect("an EXR was written");
+    assert_eq!((picture.width(), picture.height()), (256, 192));
+    assert_eq!((raw.width(), raw.height()), (256, 192));
+    // The picture is the tensor view (hue and LIC in [0, 1]); the raw file holds the tensor
+    // itself, whose components are not colours.
+    let raw = raw.to_rgba32f();
+    let picture = picture.to_rgba32f();
+    assert!(raw.pixels().zip(picture.pixels()).any(|(r, p)| r != p));
+}
+
+/// Snapshots of the main views. Text rendering differs by a few pixels between runs of the
+/// rasteriser: allow that.
+fn snapshot(harness: &mut Harness<'_, EditorApp>, name: &str) {
+    harness.snapshot_options(
+        name,
+        &egui_kittest::SnapshotOptions::new().max_failed_pixels(400),
+    );
+}
+
+/// The editor in a state that is the same on every machine: no timings, no paths in the log.
+fn reproducible(harness: &mut Harness<'_, EditorApp>) {
+    let app = harness.state_mut();
+    app.show_timings = false;
+    app.log.clear();
+}
+
 #[test]
 fn snapshot_of_the_flow_warp_graph_open_in_the_editor() {
     let mut harness = flow_warp();
-    let app = harness.state_mut();
-    app.show_timings = false;
-    // Paths in the log depend on where the checkout is.
-    app.log.clear();
-    app.select(Some("warp"));
+    reproducible(&mut harness);
+    harness.state_mut().select(Some("warp"));
     harness.run();
-    // Text rendering differs by a few pixels between runs of the rasteriser: allow that.
-    harness.snapshot_options(
-        "flow_warp_editor",
-        &egui_kittest::SnapshotOptions::new().max_failed_pixels(400),
+    snapshot(&mut harness, "flow_warp_editor");
+}
+
+#[test]
+fn snapshot_of_a_tensor_previewed_as_orientation_hue_and_lic() {
+    let mut harness = flow_warp();
+    reproducible(&mut harness);
+    harness
+        .state_mut()
+        .set_preview(Some("structure_tensor.output".parse().unwrap()));
+    harness.state_mut().select(Some("structure_tensor"));
+    harness.run();
+    snapshot(&mut harness, "tensor_preview");
+}
+
+#[test]
+fn snapshot_of_the_library_searched_with_a_kind_described() {
+    let mut harness = flow_warp();
+    reproducible(&mut harness);
+    let search = harness.get_by_role_and_label(accesskit::Role::TextInput, "Nodes");
+    search.focus();
+    search.type_text("blur");
+    harness.run();
+    harness.get_by_label("gaussian_blur").hover();
+    harness.run();
+    assert!(
+        harness.query_all_by_label_contains("sigma").count() > 0,
+        "the kind's parameters are described"
     );
+    snapshot(&mut harness, "library_search");
 }

@@ -49,6 +49,9 @@ pub struct Frame {
     /// sRGB colour of the frame, components in [0, 1].
     #[serde(default = "default_frame_colour")]
     pub color: (f32, f32, f32),
+    /// A note shown under the grouped nodes.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub comment: String,
 }
 
 fn default_frame_colour() -> (f32, f32, f32) {

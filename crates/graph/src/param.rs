@@ -68,6 +68,30 @@ pub enum ParamKind {
 }
 
 impl ParamKind {
+    /// "float in [0.0, 1.0] = 0.5": the type, its range and its default, for listings.
+    pub fn summary(&self) -> String {
+        let range = |min: &Option<f64>, max: &Option<f64>| match (min, max) {
+            (Some(a), Some(b)) => format!(" in [{}, {}]", format_number(*a), format_number(*b)),
+            (Some(a), None) => format!(" >= {}", format_number(*a)),
+            (None, Some(b)) => format!(" <= {}", format_number(*b)),
+            (None, None) => String::new(),
+        };
+        let default = self.default_value();
+        match self {
+            ParamKind::Float { min, max, .. }
+            | ParamKind::Vec2 { min, max, .. }
+            | ParamKind::Vec4 { min, max, .. } => {
+                format!("{}{} = {default}", self.type_name(), range(min, max))
+            }
+            ParamKind::Int { min, max, .. } => {
+                let r = range(&min.map(|v| v as f64), &max.map(|v| v as f64)).replace(".0", "");
+                format!("int{r} = {default}")
+            }
+            ParamKind::Enum { choices, .. } => format!("one of {} = {default}", choices.join("|")),
+            _ => format!("{} = {default}", self.type_name()),
+        }
+    }
+
     pub fn type_name(&self) -> &'static str {
         match self {
             ParamKind::Float { .. } => "float",

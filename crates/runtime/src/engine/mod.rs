@@ -246,9 +246,23 @@ impl Engine {
 
     /// Feeds an image-input node from memory instead of its file (editor, tests).
     pub fn set_image(&mut self, node: &str, image: ImageData) {
+        self.provide_image(node, Some(Arc::new(image)));
+    }
+
+    /// Feeds an image-input node from a shared image, or back from its file with `None`.
+    /// Providing the image it already has (the same `Arc`) changes nothing, so a caller can
+    /// hand over its images before every evaluation and only the changed ones re-run.
+    pub fn provide_image(&mut self, node: &str, image: Option<Arc<ImageData>>) {
         let slot = self.images.entry(node.to_string()).or_default();
-        slot.provided = Some(Arc::new(image));
-        slot.revision += 1;
+        let same = match (&slot.provided, &image) {
+            (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+            (None, None) => true,
+            _ => false,
+        };
+        if !same {
+            slot.provided = image;
+            slot.revision += 1;
+        }
     }
 
     /// Forgets decoded input files so that they are read again, and re-runs what depends
