@@ -144,6 +144,8 @@ pub struct EditorApp {
     title: String,
     /// Set when the user confirmed quitting.
     quit_confirmed: bool,
+    /// What to do once the save dialog (opened by the unsaved-changes prompt) has saved.
+    after_save: Option<Pending>,
     /// Open the frames section on the next frame (after a frame was made).
     frames_open: bool,
     /// The node kind the library panel describes (the last one pointed at).
@@ -233,6 +235,7 @@ impl EditorApp {
             hovered_value: None,
             title: String::new(),
             quit_confirmed: false,
+            after_save: None,
             frames_open: false,
             library_focus: None,
             painted_before: Vec::new(),
@@ -1379,17 +1382,46 @@ impl EditorApp {
         if let Some(path) = self.dialog.take_picked() {
             match self.dialog_purpose.take() {
                 Some(DialogPurpose::Open) => self.open(&path),
-                Some(DialogPurpose::SaveAs) => self.save_as(&path),
+                Some(DialogPurpose::SaveAs) => {
+                    self.save_as(&path);
+                    // "Save" in the unsaved-changes prompt of an untitled graph ends here.
+                    if let Some(pending) = self.after_save.take()
+                        && self.doc.path.as_deref() == Some(path.as_path())
+                    {
+                        self.carry_out(pending);
+                    }
+                }
                 Some(DialogPurpose::BindInput(input)) => self.bind_input(&input, &path),
                 Some(DialogPurpose::ExportPreview) => self.export_preview(&path),
                 Some(DialogPurpose::ExportMap(node)) => self.export_map(&node, &path),
                 None => {}
             }
         }
+        if matches!(
+            self.dialog.state(),
+            egui_file_dialog::DialogState::Cancelled
+        ) {
+            self.dialog_purpose = None;
+            self.after_save = None;
+        }
         if let Some(pending) = self.pending.clone() {
             let mut decided = None;
+            let unsaved_maps: Vec<String> = self
+                .doc
+                .maps()
+                .keys()
+                .filter(|n| self.doc.map_is_unsaved(n))
+                .cloned()
+                .collect();
             egui::Modal::new(egui::Id::new("unsaved")).show(ctx, |ui| {
                 ui.label("The graph has unsaved changes.");
+                if !unsaved_maps.is_empty() {
+                    ui.label(format!(
+                        "Painted maps not written to a file (File > Save painted): {}. \
+                         Saving the graph does not write them.",
+                        unsaved_maps.join(", ")
+                    ));
+                }
                 ui.horizontal(|ui| {
                     if ui.button("Save").clicked() {
                         decided = Some(true);
@@ -1403,12 +1435,18 @@ impl EditorApp {
                 });
             });
             if let Some(save) = decided {
-                if save {
-                    self.save();
-                }
                 self.pending = None;
-                if !save || !self.doc.is_modified() {
+                if !save {
                     self.carry_out(pending);
+                } else if self.doc.path.is_some() {
+                    self.save();
+                    // Go on only if the graph was written; a failure is in the log.
+                    if !self.doc.graph_is_modified() {
+                        self.carry_out(pending);
+                    }
+                } else {
+                    self.after_save = Some(pending);
+                    self.open_dialog(DialogPurpose::SaveAs);
                 }
             }
         }
@@ -1435,7 +1473,10 @@ impl EditorApp {
             ..Request::default()
         }) {
             Ok(report) => {
-                let image = &report.images[&port];
+                let Some(image) = report.images.get(&port) else {
+                    self.log(LogLevel::Error, format!("{port} gave no image to export"));
+                    return;
+                };
                 match image_io::save_image(path, image, ty, SaveOptions::default()) {
                     Ok(()) => self.log(
                         LogLevel::Info,

@@ -81,9 +81,18 @@ impl Document {
         self.graph != self.saved || !same_maps(&self.maps, &self.saved_maps)
     }
 
-    /// Whether a painted map differs from what was last written of it.
-    pub fn has_unsaved_maps(&self) -> bool {
-        !same_maps(&self.maps, &self.saved_maps)
+    /// Whether the graph itself differs from its file.
+    pub fn graph_is_modified(&self) -> bool {
+        self.graph != self.saved
+    }
+
+    /// Whether the map painted for `node` differs from what was last written of it.
+    pub fn map_is_unsaved(&self, node: &str) -> bool {
+        match (self.maps.get(node), self.saved_maps.get(node)) {
+            (Some(a), Some(b)) => !Arc::ptr_eq(a, b),
+            (None, None) => false,
+            _ => true,
+        }
     }
 
     pub fn maps(&self) -> &PaintedMaps {

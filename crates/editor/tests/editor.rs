@@ -16,6 +16,8 @@ fn harness_with(paths: LibraryPaths, graph: Option<PathBuf>) -> Harness<'static,
     let renderer = WgpuTestRenderer::from_setup(warpgraph_editor::wgpu_setup(&gpu));
     Harness::builder()
         .with_size(egui::vec2(1400.0, 900.0))
+        // Opening a graph takes a few frames: node sizes settle, then the view fits them.
+        .with_max_steps(16)
         .renderer(renderer)
         .build_eframe(move |cc| EditorApp::new(cc, gpu.clone(), paths, graph.as_deref()))
 }
@@ -514,4 +516,78 @@ fn snapshot_of_the_library_searched_with_a_kind_described() {
         "the kind's parameters are described"
     );
     snapshot(&mut harness, "library_search");
+}
+
+/// A file dropped on the window, as the windowing layer hands it over.
+#[derive(Debug)]
+struct Dropped(PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+fn drop_file(harness: &mut Harness<'_, EditorApp>, path: &Path) {
+    harness
+        .input_mut()
+        .dropped_files
+        .push(std::sync::Arc::new(Dropped(path.to_path_buf())));
+    harness.run();
+}
+
+#[test]
+fn a_dropped_graph_asks_before_losing_unsaved_changes_and_a_dropped_mask_binds_the_mask() {
+    let mut harness = flow_warp();
+    assert!(
+        harness.state().doc.title().contains("(modified)"),
+        "binding the small image is an unsaved change: {}",
+        harness.state().doc.title()
+    );
+    let mask = project_root().join("samples/coffee_mask.png");
+    drop_file(&mut harness, &mask);
+    let graph = &harness.state().doc.graph;
+    let mask_node = graph.input("mask").unwrap().node.clone();
+    assert_eq!(
+        graph.node(&mask_node).unwrap().params.get("path"),
+        Some(&warpgraph_graph::Literal::Str(mask.display().to_string())),
+        "a file named like an input binds to it"
+    );
+
+    drop_file(&mut harness, &project_root().join("graphs/blur.ron"));
+    harness.get_by_label("The graph has unsaved changes.");
+    harness.get_by_label("Cancel").click();
+    harness.run();
+    assert!(
+        harness
+            .query_by_label("The graph has unsaved changes.")
+            .is_none()
+    );
+    assert!(
+        harness
+            .state()
+            .doc
+            .path
+            .as_ref()
+            .unwrap()
+            .ends_with("flow_warp.ron")
+    );
+
+    drop_file(&mut harness, &project_root().join("graphs/blur.ron"));
+    harness.get_by_label("Discard").click();
+    harness.run();
+    assert!(
+        harness
+            .state()
+            .doc
+            .path
+            .as_ref()
+            .unwrap()
+            .ends_with("blur.ron")
+    );
+    assert!(!harness.state().doc.title().contains("(modified)"));
 }
