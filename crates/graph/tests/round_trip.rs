@@ -92,3 +92,33 @@ fn removing_a_node_removes_what_refers_to_it() {
     );
     assert!(g.exposed("sigma").is_none());
 }
+
+#[test]
+fn frames_with_comments_survive_a_round_trip_and_removing_a_node_updates_them() {
+    let mut g = graph(DIAMOND);
+    let ids: Vec<String> = g.nodes.iter().take(2).map(|n| n.id.clone()).collect();
+    g.frames.push(warpgraph_graph::Frame {
+        label: "first two".into(),
+        nodes: ids.clone(),
+        color: (0.2, 0.4, 0.6),
+        comment: "a note\non two lines".into(),
+    });
+    g.frames.push(warpgraph_graph::Frame {
+        label: "only the first".into(),
+        nodes: vec![ids[0].clone()],
+        color: (0.5, 0.5, 0.5),
+        comment: String::new(),
+    });
+    let text = g.to_ron().unwrap();
+    assert_eq!(
+        text.matches("comment:").count(),
+        1,
+        "an empty comment is not written: {text}"
+    );
+    let back = Graph::from_ron(&text, Path::new("framed.ron")).unwrap();
+    assert_eq!(back, g);
+
+    g.remove_node(&ids[0]);
+    assert_eq!(g.frames.len(), 1, "a frame left empty goes");
+    assert_eq!(g.frames[0].nodes, [ids[1].clone()]);
+}
