@@ -34,6 +34,17 @@ fn main() -> ExitCode {
             _ => return usage(),
         }
     }
+    #[cfg(all(unix, not(target_os = "macos")))]
+    if ["WAYLAND_DISPLAY", "WAYLAND_SOCKET", "DISPLAY"]
+        .iter()
+        .all(|v| std::env::var_os(v).is_none())
+    {
+        eprintln!(
+            "error: the editor needs a desktop session, and none of WAYLAND_DISPLAY, \
+             WAYLAND_SOCKET or DISPLAY is set; `warpgraph run GRAPH` runs graphs without one"
+        );
+        return ExitCode::from(1);
+    }
     let gpu = match GpuContext::new(&request) {
         Ok(gpu) => gpu,
         Err(e) => {

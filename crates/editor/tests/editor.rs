@@ -482,7 +482,13 @@ fn reproducible(harness: &mut Harness<'_, EditorApp>) {
 
 #[test]
 fn snapshot_of_the_flow_warp_graph_open_in_the_editor() {
-    let mut harness = flow_warp();
+    // The README's screenshot: the graph as shipped, on the bundled photograph (600x400).
+    let mut harness = harness_with(
+        project_paths(),
+        Some(project_root().join("graphs/flow_warp.ron")),
+    );
+    harness.run();
+    assert!(!harness.state().doc.is_modified());
     reproducible(&mut harness);
     harness.state_mut().select(Some("warp"));
     harness.run();
