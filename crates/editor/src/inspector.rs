@@ -4,6 +4,39 @@
 use egui::Ui;
 use warpgraph_graph::{ParamKind, ParamSpec, ParamValue};
 
+/// A slider over `range` when the parameter has one (typing a value beyond it is allowed;
+/// the caller clamps to the hard limits), else a drag value.
+fn number_widget(
+    ui: &mut Ui,
+    name: &str,
+    x: &mut f64,
+    range: Option<(f64, f64)>,
+    integer: bool,
+) -> egui::Response {
+    match range {
+        Some((lo, hi)) => {
+            let slider = egui::Slider::new(x, lo..=hi)
+                .clamping(egui::SliderClamping::Never)
+                .text(name);
+            ui.add(if integer { slider.integer() } else { slider })
+        }
+        None => {
+            ui.horizontal(|ui| {
+                let drag = egui::DragValue::new(x);
+                let drag = if integer {
+                    drag.speed(0.1).fixed_decimals(0)
+                } else {
+                    drag.speed(0.01)
+                };
+                let r = ui.add(drag);
+                ui.label(name);
+                r
+            })
+            .inner
+        }
+    }
+}
+
 /// Shows a widget for a parameter; returns the new value when the user changed it.
 pub fn param_widget(
     ui: &mut Ui,
@@ -15,46 +48,20 @@ pub fn param_widget(
     ui.push_id(id, |ui| match (&spec.value, value) {
         (ParamKind::Float { min, max, .. }, ParamValue::Float(v)) => {
             let mut x = *v;
-            let response = match (min, max) {
-                (Some(lo), Some(hi)) => {
-                    ui.add(egui::Slider::new(&mut x, *lo..=*hi).text(&spec.name))
-                }
-                _ => {
-                    let mut drag = egui::DragValue::new(&mut x).speed(0.01);
-                    if let Some(lo) = min {
-                        drag = drag.range(*lo..=f64::INFINITY);
-                    }
-                    if let Some(hi) = max {
-                        drag = drag.range(f64::NEG_INFINITY..=*hi);
-                    }
-                    ui.horizontal(|ui| {
-                        let r = ui.add(drag);
-                        ui.label(&spec.name);
-                        r
-                    })
-                    .inner
-                }
-            };
-            if response.changed() {
+            let response = number_widget(ui, &spec.name, &mut x, spec.value.slider_range(), false);
+            let x = x.clamp(
+                min.unwrap_or(f64::NEG_INFINITY),
+                max.unwrap_or(f64::INFINITY),
+            );
+            if response.changed() && x != *v {
                 changed = Some(ParamValue::Float(x));
             }
         }
         (ParamKind::Int { min, max, .. }, ParamValue::Int(v)) => {
-            let mut x = *v;
-            let response = match (min, max) {
-                (Some(lo), Some(hi)) => {
-                    ui.add(egui::Slider::new(&mut x, *lo..=*hi).text(&spec.name))
-                }
-                _ => {
-                    ui.horizontal(|ui| {
-                        let r = ui.add(egui::DragValue::new(&mut x));
-                        ui.label(&spec.name);
-                        r
-                    })
-                    .inner
-                }
-            };
-            if response.changed() {
+            let mut x = *v as f64;
+            let response = number_widget(ui, &spec.name, &mut x, spec.value.slider_range(), true);
+            let x = (x.round() as i64).clamp(min.unwrap_or(i64::MIN), max.unwrap_or(i64::MAX));
+            if response.changed() && x != *v {
                 changed = Some(ParamValue::Int(x));
             }
         }

@@ -238,6 +238,9 @@ impl NodeKind {
                     p.name
                 ));
             }
+            if let Err(e) = p.value.check_slider() {
+                problems.push(format!("parameter `{}`: {e}", p.name));
+            }
         }
         for input in &self.inputs {
             if input.ty == PortType::Any && self.host.is_none() {

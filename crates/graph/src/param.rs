@@ -26,6 +26,10 @@ pub enum ParamKind {
         min: Option<f64>,
         #[serde(default)]
         max: Option<f64>,
+        /// The span of the editor's slider when it is narrower than `min..max` (the useful
+        /// values); values beyond it, within `min..max`, can still be typed.
+        #[serde(default)]
+        slider: Option<(f64, f64)>,
     },
     Int {
         default: i64,
@@ -33,6 +37,8 @@ pub enum ParamKind {
         min: Option<i64>,
         #[serde(default)]
         max: Option<i64>,
+        #[serde(default)]
+        slider: Option<(i64, i64)>,
     },
     Bool {
         default: bool,
@@ -68,6 +74,50 @@ pub enum ParamKind {
 }
 
 impl ParamKind {
+    /// The slider's span for a number: `slider` if given, else `min..max` when both exist.
+    pub fn slider_range(&self) -> Option<(f64, f64)> {
+        match self {
+            ParamKind::Float {
+                slider: Some(s), ..
+            } => Some(*s),
+            ParamKind::Float {
+                min: Some(lo),
+                max: Some(hi),
+                ..
+            } => Some((*lo, *hi)),
+            ParamKind::Int {
+                slider: Some((lo, hi)),
+                ..
+            } => Some((*lo as f64, *hi as f64)),
+            ParamKind::Int {
+                min: Some(lo),
+                max: Some(hi),
+                ..
+            } => Some((*lo as f64, *hi as f64)),
+            _ => None,
+        }
+    }
+
+    /// A slider span that is empty or leaves `min..max`.
+    pub fn check_slider(&self) -> Result<(), String> {
+        let Some((lo, hi)) = self.slider_range() else {
+            return Ok(());
+        };
+        let (min, max) = match self {
+            ParamKind::Float { min, max, .. } => (*min, *max),
+            ParamKind::Int { min, max, .. } => (min.map(|v| v as f64), max.map(|v| v as f64)),
+            _ => (None, None),
+        };
+        if lo >= hi || min.is_some_and(|m| lo < m) || max.is_some_and(|m| hi > m) {
+            return Err(format!(
+                "the slider span [{}, {}] must be increasing and within the allowed range",
+                format_number(lo),
+                format_number(hi)
+            ));
+        }
+        Ok(())
+    }
+
     /// "float in [0.0, 1.0] = 0.5": the type, its range and its default, for listings.
     pub fn summary(&self) -> String {
         let range = |min: &Option<f64>, max: &Option<f64>| match (min, max) {
@@ -77,15 +127,30 @@ impl ParamKind {
             (None, None) => String::new(),
         };
         let default = self.default_value();
+        let slider = match self {
+            ParamKind::Float {
+                slider: Some((lo, hi)),
+                ..
+            } => format!(" (slider {}..{})", format_number(*lo), format_number(*hi)),
+            ParamKind::Int {
+                slider: Some((lo, hi)),
+                ..
+            } => format!(" (slider {lo}..{hi})"),
+            _ => String::new(),
+        };
         match self {
             ParamKind::Float { min, max, .. }
             | ParamKind::Vec2 { min, max, .. }
             | ParamKind::Vec4 { min, max, .. } => {
-                format!("{}{} = {default}", self.type_name(), range(min, max))
+                format!(
+                    "{}{} = {default}{slider}",
+                    self.type_name(),
+                    range(min, max)
+                )
             }
             ParamKind::Int { min, max, .. } => {
                 let r = range(&min.map(|v| v as f64), &max.map(|v| v as f64)).replace(".0", "");
-                format!("int{r} = {default}")
+                format!("int{r} = {default}{slider}")
             }
             ParamKind::Enum { choices, .. } => format!("one of {} = {default}", choices.join("|")),
             _ => format!("{} = {default}", self.type_name()),

@@ -349,3 +349,41 @@ fn another_version_is_refused_by_number() {
         "{err}"
     );
 }
+
+#[test]
+fn a_slider_span_outside_the_allowed_range_is_refused_naming_the_parameter() {
+    let manifest = |slider: &str| {
+        format!(
+            r#"(name: "amp", inputs: [(name: "input", type: Color)],
+                outputs: [(name: "output", type: Color, size: Like("input"))],
+                params: [(name: "alpha", value: Float(default: 0.0, min: -8.0, max: 8.0{slider}))],
+                passes: [(shader: "amp.wgsl")])"#
+        )
+    };
+    let ok = warpgraph_graph::NodeKind::from_ron(
+        &manifest(", slider: (-2.0, 2.0)"),
+        std::path::Path::new("amp.ron"),
+    )
+    .expect("a slider inside the range is fine");
+    assert_eq!(ok.params[0].value.slider_range(), Some((-2.0, 2.0)));
+    for bad in [", slider: (-9.0, 2.0)", ", slider: (2.0, -2.0)"] {
+        let err =
+            warpgraph_graph::NodeKind::from_ron(&manifest(bad), std::path::Path::new("amp.ron"))
+                .expect_err(bad)
+                .to_string();
+        assert!(
+            err.contains("amp.ron") && err.contains("parameter `alpha`") && err.contains("slider"),
+            "{err}"
+        );
+    }
+    let unbounded = warpgraph_graph::NodeKind::from_ron(
+        &manifest("").replace(", min: -8.0, max: 8.0", ""),
+        std::path::Path::new("amp.ron"),
+    )
+    .unwrap();
+    assert_eq!(
+        unbounded.params[0].value.slider_range(),
+        None,
+        "no range, no slider: a drag value"
+    );
+}
