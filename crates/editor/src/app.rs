@@ -87,6 +87,9 @@ pub struct EditorApp {
     status: BTreeMap<String, NodeStatus>,
     /// Ids of the nodes the last evaluation ran.
     pub last_ran: Vec<String>,
+    /// How long the last evaluation that ran something took: wall clock, and the sum of its
+    /// nodes' GPU times where the adapter has timestamps (milliseconds).
+    last_timing: Option<(f64, Option<f64>)>,
     /// Counts evaluations that ran something, for tests and the status bar.
     pub evaluations: u64,
     synced: Option<(u64, Option<PortRef>)>,
@@ -176,6 +179,7 @@ impl EditorApp {
             preview_view: PreviewView::default(),
             status: BTreeMap::new(),
             last_ran: Vec::new(),
+            last_timing: None,
             evaluations: 0,
             synced: None,
             needs_eval: true,
@@ -494,6 +498,7 @@ impl EditorApp {
         if ports.is_empty() {
             return;
         }
+        let started = std::time::Instant::now();
         match self.engine.evaluate(&Request {
             ports,
             ..Request::default()
@@ -503,6 +508,8 @@ impl EditorApp {
                 if !report.ran.is_empty() {
                     self.evaluations += 1;
                     self.last_ran = report.ran.iter().map(|r| r.id.clone()).collect();
+                    let gpu: Option<f64> = report.ran.iter().map(|r| r.gpu_ms).sum();
+                    self.last_timing = Some((started.elapsed().as_secs_f64() * 1e3, gpu));
                     for s in self.status.values_mut() {
                         s.ran = false;
                         s.gpu_ms = None;
@@ -786,10 +793,17 @@ impl EditorApp {
             .resizable(true)
             .default_size(110.0)
             .show(ui, |ui| {
+                let timing = match self.last_timing {
+                    Some((wall, gpu)) if self.show_timings => {
+                        let gpu = gpu.map_or(String::new(), |g| format!(", GPU {g:.1} ms"));
+                        format!(" in {wall:.0} ms{gpu}")
+                    }
+                    _ => String::new(),
+                };
                 let gpu = match self.last_ran.len() {
                     0 => "nothing ran yet".to_string(),
                     n => format!(
-                        "last evaluation ran {n} node(s): {}",
+                        "last evaluation ran {n} node(s){timing}: {}",
                         self.last_ran.join(", ")
                     ),
                 };

@@ -46,6 +46,8 @@ pub struct GraphView {
     pins: HashMap<(PortRef, bool), Pos2>,
     /// Graph space to screen, as snarl last drew it.
     to_screen: TSTransform,
+    /// The screen rect the graph was drawn in last.
+    view_rect: Rect,
     /// Fit the whole graph into the view once the node sizes are known.
     fit_requested: bool,
     pending_fit: Option<TSTransform>,
@@ -88,6 +90,7 @@ impl GraphView {
             rects: HashMap::new(),
             pins: HashMap::new(),
             to_screen: TSTransform::IDENTITY,
+            view_rect: Rect::ZERO,
             fit_requested: true,
             pending_fit: None,
             id: egui::Id::new("warpgraph-graph"),
@@ -144,6 +147,11 @@ impl GraphView {
         Some(self.to_screen * *pos)
     }
 
+    /// The graph-space point at the middle of the view, where new nodes go.
+    pub fn centre(&self) -> Pos2 {
+        self.to_screen.inverse() * self.view_rect.center()
+    }
+
     /// Asks to show the whole graph on the next frame (done when a graph is opened).
     pub fn request_fit(&mut self) {
         self.fit_requested = true;
@@ -168,6 +176,7 @@ impl GraphView {
     ) -> Vec<ViewRequest> {
         self.sync(&doc.graph, catalog);
         let view_rect = ui.available_rect_before_wrap();
+        self.view_rect = view_rect;
         let fit = self.pending_fit.take();
         let mut viewer = Viewer {
             doc,

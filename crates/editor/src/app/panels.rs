@@ -10,6 +10,22 @@ use super::{DialogPurpose, EditorApp, LogLevel, Pending, REFUSAL_SECONDS};
 use crate::graph_view::type_colour;
 use crate::inspector::param_widget;
 
+/// The keyboard and pointer gestures, for the Help menu (Ctrl is Cmd on macOS).
+const SHORTCUTS: &[(&str, &str)] = &[
+    ("Ctrl+O / Ctrl+S", "open / save"),
+    ("Ctrl+Z", "undo"),
+    ("Ctrl+Shift+Z, Ctrl+Y", "redo"),
+    ("Ctrl+C / Ctrl+V", "copy / paste the selected nodes"),
+    ("Ctrl+D", "duplicate the selected nodes"),
+    ("Delete, Backspace", "delete the selected nodes"),
+    ("Home", "fit the graph in view"),
+    ("drag a pin", "connect (refusals say why at the pin)"),
+    ("right-click the graph", "add a node"),
+    ("click an output", "preview it"),
+    ("wheel / drag on the preview", "zoom / pan"),
+    ("drop a file", "open a graph or bind an input"),
+];
+
 /// A node kind's description, ports (with their types' colours) and parameters (type, range,
 /// default), for the library panel.
 fn describe_kind(ui: &mut Ui, kind: &warpgraph_graph::NodeKind) {
@@ -111,7 +127,9 @@ impl EditorApp {
             if pressed(ctx, Modifiers::NONE, Key::Home) {
                 self.view.request_fit();
             }
-            if pressed(ctx, Modifiers::NONE, Key::Delete) {
+            if pressed(ctx, Modifiers::NONE, Key::Delete)
+                || pressed(ctx, Modifiers::NONE, Key::Backspace)
+            {
                 let ids = self.selection(ctx);
                 self.doc.edit(|g| edit::delete(g, &ids));
                 self.after_structural_change();
@@ -241,6 +259,15 @@ impl EditorApp {
                     ui.close();
                 }
                 ui.checkbox(&mut self.show_timings, "GPU times on nodes");
+            });
+            ui.menu_button("Help", |ui| {
+                egui::Grid::new("shortcuts").striped(true).show(ui, |ui| {
+                    for (keys, what) in SHORTCUTS {
+                        ui.label(egui::RichText::new(*keys).monospace());
+                        ui.label(*what);
+                        ui.end_row();
+                    }
+                });
             });
         });
     }
@@ -402,7 +429,9 @@ impl EditorApp {
                             }
                             if response.clicked() {
                                 let catalog = self.library.catalog().clone();
-                                let pos = (40.0 * self.doc.graph.nodes.len() as f32 % 600.0, 300.0);
+                                // New nodes land in the middle of what the graph view shows.
+                                let centre = self.view.centre();
+                                let pos = (centre.x, centre.y);
                                 if let Ok(id) = self
                                     .doc
                                     .edit(|g| edit::add_node(g, &catalog, &kind.name, pos))

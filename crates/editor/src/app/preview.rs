@@ -183,6 +183,21 @@ impl EditorApp {
                 if painting && response.dragged() {
                     self.paint(uv);
                 }
+                if painting {
+                    // The brush's reach, in the painted map's pixels, drawn at the cursor.
+                    let map_width = self
+                        .brush
+                        .target
+                        .as_deref()
+                        .and_then(|t| self.doc.maps().get(t))
+                        .map_or(w as f32, |m| m.width as f32);
+                    let radius = self.brush.radius_px * shown.x / map_width;
+                    ui.painter().with_clip_rect(rect).circle_stroke(
+                        pointer,
+                        radius,
+                        egui::Stroke::new(1.5, Color32::from_white_alpha(200)),
+                    );
+                }
             }
         }
         if let Some((x, y, v)) = self.hovered_value {
