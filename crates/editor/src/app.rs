@@ -100,6 +100,8 @@ pub struct EditorApp {
     dialog_purpose: Option<DialogPurpose>,
     pending: Option<Pending>,
     recent: Vec<PathBuf>,
+    /// The file the recent list is kept in.
+    recent_list: Option<PathBuf>,
     watch: Watch,
     brush: Brush,
     library_filter: String,
@@ -122,16 +124,17 @@ pub struct EditorApp {
     pub show_timings: bool,
 }
 
-fn recent_file() -> Option<PathBuf> {
+/// Where the recent-files list is kept: `$XDG_CONFIG_HOME/warpgraph/recent.txt`, else
+/// `~/.config/warpgraph/recent.txt`.
+pub fn default_recent_list() -> Option<PathBuf> {
     let base = std::env::var_os("XDG_CONFIG_HOME")
         .map(PathBuf::from)
         .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config")))?;
     Some(base.join("warpgraph").join("recent.txt"))
 }
 
-fn load_recent() -> Vec<PathBuf> {
-    recent_file()
-        .and_then(|f| std::fs::read_to_string(f).ok())
+fn load_recent(list: Option<&Path>) -> Vec<PathBuf> {
+    list.and_then(|f| std::fs::read_to_string(f).ok())
         .map(|t| {
             t.lines()
                 .filter(|l| !l.is_empty())
@@ -143,12 +146,13 @@ fn load_recent() -> Vec<PathBuf> {
 
 impl EditorApp {
     /// An editor on `gpu` (the device egui renders with too), with node kinds from `paths`,
-    /// showing `graph` if given.
+    /// showing `graph` if given, keeping its recent files in `recent_list` (none: not kept).
     pub fn new(
         cc: &eframe::CreationContext<'_>,
         gpu: Arc<GpuContext>,
         paths: LibraryPaths,
         graph: Option<&Path>,
+        recent_list: Option<PathBuf>,
     ) -> EditorApp {
         let library = Arc::new(NodeLibrary::load(&paths));
         let engine = Engine::new(gpu.clone(), library.clone());
@@ -193,7 +197,8 @@ impl EditorApp {
                 ),
             dialog_purpose: None,
             pending: None,
-            recent: load_recent(),
+            recent: load_recent(recent_list.as_deref()),
+            recent_list,
             brush: Brush::default(),
             library_filter: String::new(),
             clipboard: None,
@@ -217,6 +222,11 @@ impl EditorApp {
             app.open(path);
         }
         app
+    }
+
+    /// The recent files, newest first.
+    pub fn recent_files(&self) -> &[PathBuf] {
+        &self.recent
     }
 
     pub fn engine(&self) -> &Engine {
@@ -295,7 +305,7 @@ impl EditorApp {
         self.recent.retain(|p| p != &path);
         self.recent.insert(0, path);
         self.recent.truncate(10);
-        if let Some(file) = recent_file() {
+        if let Some(file) = &self.recent_list {
             let text: String = self
                 .recent
                 .iter()
@@ -304,7 +314,8 @@ impl EditorApp {
             if let Some(dir) = file.parent() {
                 let _ = std::fs::create_dir_all(dir);
             }
-            let _ = warpgraph_graph::atomic_write(&file, text.as_bytes());
+            // Losing the recent list is no reason to bother the user.
+            let _ = warpgraph_graph::atomic_write(file, text.as_bytes());
         }
     }
 

@@ -62,6 +62,7 @@ fn main() -> ExitCode {
                 gpu,
                 paths,
                 graph.as_deref(),
+                warpgraph_editor::app::default_recent_list(),
             )))
         }),
     );

@@ -12,6 +12,15 @@ use warpgraph_runtime::testing::shared_gpu;
 use warpgraph_runtime::{LibraryPaths, project_root};
 
 fn harness_with(paths: LibraryPaths, graph: Option<PathBuf>) -> Harness<'static, EditorApp> {
+    harness_keeping_recent_in(paths, graph, None)
+}
+
+/// An editor whose recent-files list is kept in `recent_list` (tests never touch the user's).
+fn harness_keeping_recent_in(
+    paths: LibraryPaths,
+    graph: Option<PathBuf>,
+    recent_list: Option<PathBuf>,
+) -> Harness<'static, EditorApp> {
     let gpu = shared_gpu();
     let renderer = WgpuTestRenderer::from_setup(warpgraph_editor::wgpu_setup(&gpu));
     Harness::builder()
@@ -19,7 +28,9 @@ fn harness_with(paths: LibraryPaths, graph: Option<PathBuf>) -> Harness<'static,
         // Opening a graph takes a few frames: node sizes settle, then the view fits them.
         .with_max_steps(16)
         .renderer(renderer)
-        .build_eframe(move |cc| EditorApp::new(cc, gpu.clone(), paths, graph.as_deref()))
+        .build_eframe(move |cc| {
+            EditorApp::new(cc, gpu.clone(), paths, graph.as_deref(), recent_list)
+        })
 }
 
 fn project_paths() -> LibraryPaths {
@@ -596,4 +607,46 @@ fn a_dropped_graph_asks_before_losing_unsaved_changes_and_a_dropped_mask_binds_t
             .ends_with("blur.ron")
     );
     assert!(!harness.state().doc.title().contains("(modified)"));
+}
+
+#[test]
+fn opened_and_saved_files_are_remembered_newest_first_across_sessions() {
+    let dir = scratch("recent");
+    let list = dir.join("recent.txt");
+    let blur = project_root().join("graphs/blur.ron");
+    let mut harness =
+        harness_keeping_recent_in(project_paths(), Some(blur.clone()), Some(list.clone()));
+    harness.run();
+    let copy = dir.join("copy.ron");
+    harness.state_mut().save_as(&copy);
+    harness.state_mut().open(&blur);
+    let expected = vec![blur.canonicalize().unwrap(), copy.canonicalize().unwrap()];
+    assert_eq!(harness.state().recent_files(), expected);
+
+    // A new session reads the same list.
+    let next = harness_keeping_recent_in(project_paths(), None, Some(list));
+    assert_eq!(next.state().recent_files(), expected);
+}
+
+#[test]
+fn closing_the_window_with_unsaved_changes_asks_first() {
+    let mut harness = flow_warp();
+    assert!(harness.state().doc.is_modified());
+    harness
+        .input_mut()
+        .viewports
+        .entry(egui::ViewportId::ROOT)
+        .or_default()
+        .events
+        .push(egui::ViewportEvent::Close);
+    harness.run();
+    harness.get_by_label("The graph has unsaved changes.");
+    harness.get_by_label("Cancel").click();
+    harness.run();
+    assert!(
+        harness
+            .query_by_label("The graph has unsaved changes.")
+            .is_none()
+    );
+    assert!(harness.state().doc.is_modified(), "nothing was lost");
 }
