@@ -251,6 +251,11 @@ impl EditorApp {
         self.doc.maps().get(node).map(|m| &**m)
     }
 
+    /// Where a frame's label is on screen, as last drawn.
+    pub fn frame_label_position(&self, frame: usize) -> Option<Pos2> {
+        self.view.frame_label_position(&self.doc.graph, frame)
+    }
+
     /// Where a port's pin is on screen (`input` picks the input side), as last drawn.
     pub fn pin_position(&self, port: &PortRef, input: bool) -> Option<Pos2> {
         self.view.pin_position(port, input)

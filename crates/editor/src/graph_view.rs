@@ -48,6 +48,8 @@ pub struct GraphView {
     to_screen: TSTransform,
     /// The screen rect the graph was drawn in last.
     view_rect: Rect,
+    /// The frame (index in the graph's frames) being dragged by its label.
+    dragged_frame: Option<usize>,
     /// Fit the whole graph into the view once the node sizes are known.
     fit_requested: bool,
     pending_fit: Option<TSTransform>,
@@ -91,6 +93,7 @@ impl GraphView {
             pins: HashMap::new(),
             to_screen: TSTransform::IDENTITY,
             view_rect: Rect::ZERO,
+            dragged_frame: None,
             fit_requested: true,
             pending_fit: None,
             id: egui::Id::new("warpgraph-graph"),
@@ -152,6 +155,66 @@ impl GraphView {
         self.to_screen.inverse() * self.view_rect.center()
     }
 
+    /// Where a frame's label is on screen, as last drawn: dragging there moves the frame.
+    pub fn frame_label_position(&self, graph: &Graph, frame: usize) -> Option<Pos2> {
+        let strip = frame_label_strip(graph.frames.get(frame)?, &self.rects)?;
+        Some(self.to_screen * (strip.left_center() + egui::vec2(FRAME_MARGIN, 0.0)))
+    }
+
+    /// Starts, continues or ends dragging a frame by its label: its nodes move together, the
+    /// view stays put, and the document gets the new positions when the drag ends. Returns
+    /// whether a frame is being dragged.
+    fn drag_frames(&mut self, ui: &Ui, graph: &Graph) -> bool {
+        let (pressed_at, down, delta, hover) = ui.input(|i| {
+            (
+                i.pointer
+                    .primary_pressed()
+                    .then(|| i.pointer.press_origin())
+                    .flatten(),
+                i.pointer.primary_down(),
+                i.pointer.delta(),
+                i.pointer.hover_pos(),
+            )
+        });
+        let from_screen = self.to_screen.inverse();
+        let over_node = |p: Pos2| self.rects.values().any(|r| r.contains(from_screen * p));
+        let label_at = |p: Pos2| {
+            graph.frames.iter().position(|f| {
+                frame_label_strip(f, &self.rects).is_some_and(|s| s.contains(from_screen * p))
+            })
+        };
+        if let Some(p) = pressed_at
+            && self.view_rect.contains(p)
+            && !over_node(p)
+        {
+            self.dragged_frame = label_at(p);
+        }
+        if !down {
+            self.dragged_frame = None;
+        }
+        if let Some(p) = hover
+            && self.dragged_frame.is_none()
+            && self.view_rect.contains(p)
+            && !over_node(p)
+            && label_at(p).is_some()
+        {
+            ui.ctx().set_cursor_icon(egui::CursorIcon::Grab);
+        }
+        let Some(frame) = self.dragged_frame.and_then(|i| graph.frames.get(i)) else {
+            return false;
+        };
+        ui.ctx().set_cursor_icon(egui::CursorIcon::Grabbing);
+        let step = delta / self.to_screen.scaling;
+        for id in &frame.nodes {
+            if let Some(node) = self.node_id(id)
+                && let Some(info) = self.snarl.get_node_info_mut(node)
+            {
+                info.pos += step;
+            }
+        }
+        true
+    }
+
     /// Asks to show the whole graph on the next frame (done when a graph is opened).
     pub fn request_fit(&mut self) {
         self.fit_requested = true;
@@ -177,7 +240,12 @@ impl GraphView {
         self.sync(&doc.graph, catalog);
         let view_rect = ui.available_rect_before_wrap();
         self.view_rect = view_rect;
-        let fit = self.pending_fit.take();
+        // While a frame is dragged the view must not pan with the pointer.
+        let fit = if self.drag_frames(ui, &doc.graph) {
+            Some(self.to_screen)
+        } else {
+            self.pending_fit.take()
+        };
         let mut viewer = Viewer {
             doc,
             catalog,
@@ -255,16 +323,36 @@ fn fit_transform(rects: &HashMap<String, Rect>, view: Rect) -> Option<TSTransfor
     ))
 }
 
+/// Space around a frame's nodes, and above them for its label (graph space).
+const FRAME_MARGIN: f32 = 16.0;
+const FRAME_LABEL_HEIGHT: f32 = 36.0;
+
+/// The union of a frame's node rects (graph space), if any of them is drawn.
+fn frame_bounds(frame: &warpgraph_graph::Frame, rects: &HashMap<String, Rect>) -> Option<Rect> {
+    frame
+        .nodes
+        .iter()
+        .filter_map(|id| rects.get(id).copied())
+        .reduce(|a, b| a.union(b))
+}
+
+/// The strip above a frame's nodes that holds its label: dragging it moves the frame.
+fn frame_label_strip(
+    frame: &warpgraph_graph::Frame,
+    rects: &HashMap<String, Rect>,
+) -> Option<Rect> {
+    let nodes = frame_bounds(frame, rects)?;
+    Some(Rect::from_min_max(
+        nodes.min - egui::vec2(FRAME_MARGIN, FRAME_LABEL_HEIGHT),
+        egui::pos2(nodes.max.x + FRAME_MARGIN, nodes.min.y - 4.0),
+    ))
+}
+
 /// Frames are drawn behind the nodes they group, from last frame's node rects, in graph
 /// space: the label above, the comment (if any) below the nodes.
 fn draw_frames(painter: &egui::Painter, graph: &Graph, rects: &HashMap<String, Rect>) {
     for frame in &graph.frames {
-        let Some(nodes) = frame
-            .nodes
-            .iter()
-            .filter_map(|id| rects.get(id).copied())
-            .reduce(|a, b| a.union(b))
-        else {
+        let Some(nodes) = frame_bounds(frame, rects) else {
             continue;
         };
         let (r, g, b) = frame.color;
@@ -279,8 +367,8 @@ fn draw_frames(painter: &egui::Painter, graph: &Graph, rects: &HashMap<String, R
         });
         let below = comment.as_ref().map_or(0.0, |c| c.size().y + 8.0);
         let outline = Rect::from_min_max(
-            nodes.min - egui::vec2(16.0, 36.0),
-            nodes.max + egui::vec2(16.0, 16.0 + below),
+            nodes.min - egui::vec2(FRAME_MARGIN, FRAME_LABEL_HEIGHT),
+            nodes.max + egui::vec2(FRAME_MARGIN, FRAME_MARGIN + below),
         );
         painter.rect_filled(outline, 8.0, colour.gamma_multiply(0.25));
         painter.text(

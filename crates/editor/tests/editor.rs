@@ -260,6 +260,27 @@ const INVERT_WGSL: &str = "@group(0) @binding(0) var input: texture_2d<f32>;\n\
         textureStore(output, vec2<i32>(id.xy), vec4<f32>(1.0 - c.rgb, c.a));\n\
     }\n";
 
+/// Writes a file as an editor would, with a modification time clearly after the last one
+/// (file systems with coarse timestamps could otherwise hide the change).
+fn edit_on_disk(path: &Path, text: &str) {
+    let before = std::fs::metadata(path).and_then(|m| m.modified()).ok();
+    std::fs::write(path, text).unwrap();
+    if let Some(t) = before {
+        let later = t + std::time::Duration::from_secs(2);
+        std::fs::File::options()
+            .write(true)
+            .open(path)
+            .and_then(|f| f.set_modified(later))
+            .unwrap();
+    }
+}
+
+/// Runs frames for a second of the editor's time: its watch looks at the files every 0.5 s.
+fn wait_for_the_watch(harness: &mut Harness<'_, EditorApp>) {
+    harness.run_steps(4);
+    harness.run();
+}
+
 #[test]
 fn a_broken_shader_shows_its_error_on_its_node_and_the_last_good_version_keeps_running() {
     let dir = scratch("reload");
@@ -289,13 +310,11 @@ fn a_broken_shader_shows_its_error_on_its_node_and_the_last_good_version_keeps_r
             .is_some_and(|s| s.errors.is_empty())
     );
 
-    std::fs::write(
-        dir.join("my_invert.wgsl"),
-        INVERT_WGSL.replace("1.0 - c.rgb", "1.0 - c.rgb +"),
-    )
-    .unwrap();
-    harness.state_mut().check_library(0.0, true);
-    harness.run();
+    edit_on_disk(
+        &dir.join("my_invert.wgsl"),
+        &INVERT_WGSL.replace("1.0 - c.rgb", "1.0 - c.rgb +"),
+    );
+    wait_for_the_watch(&mut harness);
     let status = harness
         .state()
         .status_of("inv")
@@ -322,9 +341,8 @@ fn a_broken_shader_shows_its_error_on_its_node_and_the_last_good_version_keeps_r
     harness.run();
     assert!(harness.state().shown_texture_id().is_some());
     // Fixed again, the error goes.
-    std::fs::write(dir.join("my_invert.wgsl"), INVERT_WGSL).unwrap();
-    harness.state_mut().check_library(0.0, true);
-    harness.run();
+    edit_on_disk(&dir.join("my_invert.wgsl"), INVERT_WGSL);
+    wait_for_the_watch(&mut harness);
     assert!(
         harness
             .state()
@@ -649,4 +667,49 @@ fn closing_the_window_with_unsaved_changes_asks_first() {
             .is_none()
     );
     assert!(harness.state().doc.is_modified(), "nothing was lost");
+}
+
+#[test]
+fn dragging_a_frame_by_its_label_moves_its_nodes_together_in_one_undo_step() {
+    let mut harness = flow_warp();
+    harness.state_mut().doc.end_coalescing();
+    let before = harness.state().doc.graph.clone();
+    let frame = before
+        .frames
+        .iter()
+        .position(|f| f.label.starts_with("Stages 7-8"))
+        .expect("the shipped graph frames the warp stages");
+    let start = harness
+        .state()
+        .frame_label_position(frame)
+        .expect("the frame is drawn");
+    let points: Vec<egui::Pos2> = (0..=5)
+        .map(|i| start + egui::vec2(12.0, 8.0) * i as f32)
+        .collect();
+    stroke(&mut harness, &points);
+
+    let after = &harness.state().doc.graph;
+    let members = &before.frames[frame].nodes;
+    let shift = |id: &str| {
+        let (a, b) = (
+            before.node(id).unwrap().position,
+            after.node(id).unwrap().position,
+        );
+        (b.0 - a.0, b.1 - a.1)
+    };
+    let (dx, dy) = shift(&members[0]);
+    assert!(dx > 20.0 && dy > 10.0, "the frame moved by ({dx}, {dy})");
+    for id in members {
+        let (x, y) = shift(id);
+        assert!(
+            (x - dx).abs() < 0.01 && (y - dy).abs() < 0.01,
+            "{id} moved with the frame"
+        );
+    }
+    for node in before.nodes.iter().filter(|n| !members.contains(&n.id)) {
+        assert_eq!(shift(&node.id), (0.0, 0.0), "{} stayed", node.id);
+    }
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.run();
+    assert_eq!(harness.state().doc.graph, before);
 }

@@ -20,6 +20,7 @@ const SHORTCUTS: &[(&str, &str)] = &[
     ("Delete, Backspace", "delete the selected nodes"),
     ("Home", "fit the graph in view"),
     ("drag a pin", "connect (refusals say why at the pin)"),
+    ("drag a frame's label", "move the frame's nodes"),
     ("right-click the graph", "add a node"),
     ("click an output", "preview it"),
     ("wheel / drag on the preview", "zoom / pan"),
