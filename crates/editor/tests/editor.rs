@@ -713,3 +713,33 @@ fn dragging_a_frame_by_its_label_moves_its_nodes_together_in_one_undo_step() {
     harness.run();
     assert_eq!(harness.state().doc.graph, before);
 }
+
+#[test]
+fn every_shipped_graph_opens_and_previews_without_an_error() {
+    let mut graphs: Vec<PathBuf> = std::fs::read_dir(project_root().join("graphs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    graphs.sort();
+    assert!(graphs.len() >= 7);
+    let mut harness = harness_with(project_paths(), None);
+    for graph in graphs {
+        harness.state_mut().log.clear();
+        harness.state_mut().open(&graph);
+        harness.run();
+        let app = harness.state();
+        let errors: Vec<&str> = app
+            .log
+            .iter()
+            .filter(|l| l.level != warpgraph_editor::app::LogLevel::Info)
+            .map(|l| l.text.as_str())
+            .collect();
+        assert!(errors.is_empty(), "{}: {errors:?}", graph.display());
+        assert!(
+            app.shown_texture_id().is_some(),
+            "{}: its first output is shown",
+            graph.display()
+        );
+    }
+}
