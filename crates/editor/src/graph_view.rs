@@ -2,6 +2,10 @@
 //! rebuilt from it whenever its structure changes, and every user action on the snarl becomes
 //! a document edit (so it can be undone), checked first by the graph crate's edit functions,
 //! which refuse mismatched types, second writers and cycles with a reason.
+//!
+//! Frames are painted in graph space behind the nodes, from the node rects snarl reported the
+//! frame before; dragging a frame's label moves its nodes. Pins note where snarl draws them,
+//! so that a refusal can be shown at the pin and tests can drag wires like a user.
 
 use std::cell::RefCell;
 use std::collections::{BTreeMap, HashMap};
