@@ -90,8 +90,9 @@ pub struct EditorApp {
     /// How long the last evaluation that ran something took: wall clock, and the sum of its
     /// nodes' GPU times where the adapter has timestamps (milliseconds).
     last_timing: Option<(f64, Option<f64>)>,
-    /// Counts evaluations that ran something, for tests and the status bar.
-    pub evaluations: u64,
+    /// Counts evaluations that ran something: the previewed values read for the cursor are
+    /// good until it changes.
+    evaluations: u64,
     synced: Option<(u64, Option<PortRef>)>,
     needs_eval: bool,
     pub log: Vec<LogLine>,
@@ -106,7 +107,9 @@ pub struct EditorApp {
     brush: Brush,
     library_filter: String,
     clipboard: Option<Graph>,
-    hovered_value: Option<(u32, u32, [f32; 4])>,
+    /// The previewed port's raw values, read back the first time the cursor asks after an
+    /// evaluation (tagged with `evaluations` and the port), so moving the cursor reads nothing.
+    port_values: Option<(u64, PortRef, ImageData)>,
     title: String,
     /// Set when the user confirmed quitting.
     quit_confirmed: bool,
@@ -202,7 +205,7 @@ impl EditorApp {
             brush: Brush::default(),
             library_filter: String::new(),
             clipboard: None,
-            hovered_value: None,
+            port_values: None,
             title: String::new(),
             quit_confirmed: false,
             after_save: None,
@@ -235,10 +238,6 @@ impl EditorApp {
 
     pub fn preview_port(&self) -> Option<&PortRef> {
         self.preview.as_ref()
-    }
-
-    pub fn selected_node(&self) -> Option<&str> {
-        self.selected.as_deref()
     }
 
     /// Where the previewed image is on screen (its visible part), as last drawn.
@@ -377,14 +376,6 @@ impl EditorApp {
         if let Err(e) = result {
             self.log(LogLevel::Error, e.to_string());
         }
-    }
-
-    /// Asks to connect two ports, as dragging a wire does; a refusal is reported.
-    pub fn connect(&mut self, from: &PortRef, to: &PortRef) -> Result<(), String> {
-        let catalog = self.library.catalog().clone();
-        self.doc
-            .edit(|g| edit::connect(g, &catalog, from, to))
-            .map_err(|e| e.to_string())
     }
 
     pub fn select(&mut self, node: Option<&str>) {
@@ -846,27 +837,12 @@ impl EditorApp {
         let selected = self.selected.clone();
         let requests = egui::CentralPanel::default()
             .show(ui, |ui| {
-                let status = if self.show_timings {
-                    self.status.clone()
-                } else {
-                    self.status
-                        .iter()
-                        .map(|(k, v)| {
-                            (
-                                k.clone(),
-                                NodeStatus {
-                                    gpu_ms: None,
-                                    ..v.clone()
-                                },
-                            )
-                        })
-                        .collect()
-                };
                 self.view.show(
                     ui,
                     &mut self.doc,
                     self.library.catalog(),
-                    &status,
+                    &self.status,
+                    self.show_timings,
                     selected.as_deref(),
                 )
             })

@@ -237,12 +237,6 @@ impl Document {
         current
     }
 
-    /// Replaces the whole graph as one undoable step (used when node positions change after a
-    /// drag, which the graph view reports as a new graph).
-    pub fn replace(&mut self, graph: Graph) {
-        self.edit(|g| *g = graph);
-    }
-
     pub fn can_undo(&self) -> bool {
         !self.undo.is_empty()
     }

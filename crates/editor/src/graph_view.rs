@@ -239,6 +239,7 @@ impl GraphView {
         doc: &mut Document,
         catalog: &Catalog,
         status: &BTreeMap<String, NodeStatus>,
+        show_timings: bool,
         selected_node: Option<&str>,
     ) -> Vec<ViewRequest> {
         self.sync(&doc.graph, catalog);
@@ -254,6 +255,7 @@ impl GraphView {
             doc,
             catalog,
             status,
+            show_timings,
             selected_node,
             requests: Vec::new(),
             previous_rects: std::mem::take(&mut self.rects),
@@ -284,19 +286,24 @@ impl GraphView {
         // Node moves land in the document when the drag ends, as one undoable step.
         let dragging = ui.input(|i| i.pointer.any_down());
         if !dragging {
-            let mut moved = doc.graph.clone();
-            let mut changed = false;
-            for (_, pos, id) in self.snarl.nodes_pos_ids() {
-                if let Some(node) = moved.node_mut(id) {
-                    let p = (pos.x, pos.y);
-                    if node.position != p {
-                        node.position = p;
-                        changed = true;
+            let moved: Vec<(String, (f32, f32))> = self
+                .snarl
+                .nodes_pos_ids()
+                .filter(|(_, pos, id)| {
+                    doc.graph
+                        .node(id)
+                        .is_some_and(|n| n.position != (pos.x, pos.y))
+                })
+                .map(|(_, pos, id)| (id.clone(), (pos.x, pos.y)))
+                .collect();
+            if !moved.is_empty() {
+                doc.edit(|g| {
+                    for (id, position) in moved {
+                        if let Some(node) = g.node_mut(&id) {
+                            node.position = position;
+                        }
                     }
-                }
-            }
-            if changed {
-                doc.replace(moved);
+                });
                 self.structure = structure_of(&doc.graph);
             }
         }
@@ -393,6 +400,8 @@ struct Viewer<'a> {
     doc: &'a mut Document,
     catalog: &'a Catalog,
     status: &'a BTreeMap<String, NodeStatus>,
+    /// Whether node headers show GPU times (off for reproducible screenshots).
+    show_timings: bool,
     selected_node: Option<&'a str>,
     requests: Vec<ViewRequest>,
     /// Node rects of the last frame, to draw frames behind this frame's nodes.
@@ -533,8 +542,8 @@ impl SnarlViewer<String> for Viewer<'_> {
             }
             if s.ran {
                 let label = match s.gpu_ms {
-                    Some(ms) => format!("ran {ms:.2} ms"),
-                    None => "ran".to_string(),
+                    Some(ms) if self.show_timings => format!("ran {ms:.2} ms"),
+                    _ => "ran".to_string(),
                 };
                 ui.colored_label(Color32::from_rgb(120, 220, 120), label)
                     .on_hover_text(

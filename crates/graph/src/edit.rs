@@ -5,6 +5,7 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 
 use crate::catalog::Catalog;
 use crate::graph::{Edge, Graph, Node, ParamRef, PortRef, is_valid_id};
+use crate::kind::NodeKind;
 use crate::param::{ParamKind, ParamValue};
 use crate::types::PortType;
 
@@ -44,21 +45,31 @@ pub enum EditError {
     WouldCycle { from: PortRef, to: PortRef },
 }
 
-/// The declaration of a node's parameter.
-pub fn param_kind<'a>(
-    graph: &Graph,
-    catalog: &'a Catalog,
-    target: &ParamRef,
-) -> Result<&'a ParamKind, EditError> {
+/// A node of `graph` and the catalog's declaration of its kind.
+fn node_and_kind<'g, 'c>(
+    graph: &'g Graph,
+    catalog: &'c Catalog,
+    id: &str,
+) -> Result<(&'g Node, &'c NodeKind), EditError> {
     let node = graph
-        .node(&target.node)
-        .ok_or_else(|| EditError::UnknownNode(target.node.clone()))?;
+        .node(id)
+        .ok_or_else(|| EditError::UnknownNode(id.to_string()))?;
     let kind = catalog
         .get(&node.kind)
         .ok_or_else(|| EditError::UnknownKind {
             node: node.id.clone(),
             kind: node.kind.clone(),
         })?;
+    Ok((node, kind))
+}
+
+/// The declaration of a node's parameter.
+pub fn param_kind<'a>(
+    graph: &Graph,
+    catalog: &'a Catalog,
+    target: &ParamRef,
+) -> Result<&'a ParamKind, EditError> {
+    let (node, kind) = node_and_kind(graph, catalog, &target.node)?;
     kind.param(&target.param)
         .map(|p| &p.value)
         .ok_or_else(|| EditError::UnknownParam {
@@ -145,15 +156,7 @@ fn port_type(
     port: &PortRef,
     input: bool,
 ) -> Result<PortType, EditError> {
-    let node = graph
-        .node(&port.node)
-        .ok_or_else(|| EditError::UnknownNode(port.node.clone()))?;
-    let kind = catalog
-        .get(&node.kind)
-        .ok_or_else(|| EditError::UnknownKind {
-            node: node.id.clone(),
-            kind: node.kind.clone(),
-        })?;
+    let (_, kind) = node_and_kind(graph, catalog, &port.node)?;
     let ty = if input {
         kind.input(&port.port).map(|p| p.ty)
     } else {

@@ -157,28 +157,15 @@ impl EditorApp {
             Color32::WHITE,
         );
         // The value under the cursor is shown while the cursor is over the image.
-        let over_image = response.hover_pos().is_some_and(|p| image_rect.contains(p));
-        if !over_image {
-            self.hovered_value = None;
-        }
+        let mut hovered_value = None;
         if let Some(pointer) = response.hover_pos() {
             let uv = (pointer - image_rect.min) / shown;
             if (0.0..1.0).contains(&uv.x) && (0.0..1.0).contains(&uv.y) {
                 let (px, py) = ((uv.x * w as f32) as u32, (uv.y * h as f32) as u32);
-                if self
-                    .hovered_value
-                    .is_none_or(|(x, y, _)| (x, y) != (px, py))
-                    && let Some(port) = self.preview.clone()
-                    && let Some(t) = self.engine.texture(&port)
-                {
-                    // The raw value, read at the same relative position of the port's own texture.
-                    let (tx, ty) = (
-                        (uv.x * t.desc.width as f32) as u32,
-                        (uv.y * t.desc.height as f32) as u32,
-                    );
-                    if let Some(v) = self.engine.read_texel(&port, tx, ty) {
-                        self.hovered_value = Some((px, py, v));
-                    }
+                // Not while dragging: a stroke re-evaluates at every dab, and each would need a
+                // fresh read.
+                if !response.dragged() {
+                    hovered_value = self.port_value_at(uv).map(|v| (px, py, v));
                 }
                 if painting && response.dragged() {
                     self.paint(uv);
@@ -200,7 +187,7 @@ impl EditorApp {
                 }
             }
         }
-        if let Some((x, y, v)) = self.hovered_value {
+        if let Some((x, y, v)) = hovered_value {
             ui.painter().text(
                 rect.left_bottom() + egui::vec2(6.0, -6.0),
                 egui::Align2::LEFT_BOTTOM,
@@ -212,6 +199,32 @@ impl EditorApp {
                 Color32::WHITE,
             );
         }
+    }
+
+    /// The previewed port's raw value at relative position `uv` of its own texture (which may
+    /// differ in size from the picture shown).
+    fn port_value_at(&mut self, uv: egui::Vec2) -> Option<[f32; 4]> {
+        let port = self.preview.clone()?;
+        let fresh = self
+            .port_values
+            .as_ref()
+            .is_some_and(|(at, p, _)| *at == self.evaluations && *p == port);
+        if !fresh {
+            self.engine.texture(&port)?;
+            let mut report = self
+                .engine
+                .evaluate(&Request {
+                    read: vec![port.clone()],
+                    ..Request::default()
+                })
+                .ok()?;
+            let values = report.images.remove(&port)?;
+            self.port_values = Some((self.evaluations, port, values));
+        }
+        let (_, _, values) = self.port_values.as_ref()?;
+        let x = ((uv.x * values.width as f32) as u32).min(values.width - 1);
+        let y = ((uv.y * values.height as f32) as u32).min(values.height - 1);
+        Some(values.get(x, y))
     }
 
     /// One brush dab at relative position `uv` of the map being painted.

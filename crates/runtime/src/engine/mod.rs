@@ -358,15 +358,19 @@ impl Engine {
         }
     }
 
+    fn is_image_input(&self, node: &warpgraph_graph::Node) -> bool {
+        self.library
+            .kind(&node.kind)
+            .is_some_and(|k| k.host == Some(HostKind::ImageInput))
+    }
+
     /// Image-input nodes with neither a provided image nor a path.
     fn unbound_inputs(&self) -> Vec<String> {
         self.graph
             .nodes
             .iter()
             .filter(|n| {
-                self.library
-                    .kind(&n.kind)
-                    .is_some_and(|k| k.host == Some(HostKind::ImageInput))
+                self.is_image_input(n)
                     && self.images.get(&n.id).is_none_or(|s| s.provided.is_none())
                     && n.params.get("path").is_none_or(
                         |p| matches!(p, warpgraph_graph::Literal::Str(s) if s.is_empty()),
@@ -381,11 +385,7 @@ impl Engine {
         self.graph
             .nodes
             .iter()
-            .filter(|n| {
-                self.library
-                    .kind(&n.kind)
-                    .is_some_and(|k| k.host == Some(HostKind::ImageInput))
-            })
+            .filter(|n| self.is_image_input(n))
             .filter_map(|n| match n.params.get("path") {
                 Some(warpgraph_graph::Literal::Str(s)) if !s.is_empty() => {
                     Some(self.resolve_path(s))

@@ -29,57 +29,6 @@ pub(super) struct Readback {
 }
 
 impl Engine {
-    /// The value of one texel of a port's current texture (for showing the value under a
-    /// cursor): a one-texel copy, waited for. `None` if the port has no texture or (x, y) is
-    /// outside it.
-    pub fn read_texel(&self, port: &PortRef, x: u32, y: u32) -> Option<[f32; 4]> {
-        let texture = self.outputs.get(&port.node)?.get(&port.port)?;
-        if x >= texture.desc.width || y >= texture.desc.height {
-            return None;
-        }
-        let channels = texture.desc.format.channels();
-        let device = &self.gpu.device;
-        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("read texel"),
-            size: wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64,
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("read texel"),
-        });
-        encoder.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &texture.texture,
-                mip_level: 0,
-                origin: wgpu::Origin3d { x, y, z: 0 },
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT),
-                    rows_per_image: Some(1),
-                },
-            },
-            wgpu::Extent3d {
-                width: 1,
-                height: 1,
-                depth_or_array_layers: 1,
-            },
-        );
-        self.gpu.queue.submit([encoder.finish()]);
-        buffer.slice(..).map_async(wgpu::MapMode::Read, |_| {});
-        device.poll(wgpu::PollType::wait_indefinitely()).ok()?;
-        let view = buffer.slice(..).get_mapped_range().ok()?;
-        let mut out = [0.0f32; 4];
-        for (c, v) in out.iter_mut().enumerate().take(channels) {
-            *v = f32::from_le_bytes(view[4 * c..4 * c + 4].try_into().ok()?);
-        }
-        Some(out)
-    }
-
     /// Decodes (if needed) an image-input node's image and stages it for its output.
     pub(super) fn upload_image(
         &mut self,
