@@ -16,6 +16,17 @@ pub struct Display {
     texture_id: Option<egui::TextureId>,
 }
 
+/// The display shader with the project's colour conversions spliced in where it includes
+/// them, as node shaders do; both files are built into the binary, so the editor needs no
+/// shader folder for its own preview.
+fn display_source() -> String {
+    include_str!("display.wgsl").replacen(
+        "#include \"lib/color.wgsl\"",
+        include_str!("../../../shaders/lib/color.wgsl"),
+        1,
+    )
+}
+
 impl Display {
     /// Builds the conversion pipeline; an error (which would be a bug of the editor's own
     /// shader) is returned rather than left to the device's error handler.
@@ -31,7 +42,7 @@ impl Display {
     fn build(device: &wgpu::Device) -> Display {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("editor display"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("display.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(display_source().into()),
         });
         let texture = |binding| wgpu::BindGroupLayoutEntry {
             binding,

@@ -2,6 +2,7 @@
 // it) converted to sRGB-encoded RGBA8, which egui draws as is. Left of `split` (a fraction of
 // the width) shows `before` instead, read at the same relative position, for before/after
 // comparisons. Transparent pixels are shown over a checkerboard.
+#include "lib/color.wgsl"
 
 struct Params {
     split: f32,
@@ -12,11 +13,6 @@ struct Params {
 @group(0) @binding(1) var shown: texture_2d<f32>;
 @group(0) @binding(2) var before: texture_2d<f32>;
 @group(0) @binding(3) var picture: texture_storage_2d<rgba8unorm, write>;
-
-fn srgb(c: vec3<f32>) -> vec3<f32> {
-    let x = clamp(c, vec3<f32>(0.0), vec3<f32>(1.0));
-    return select(1.055 * pow(x, vec3<f32>(1.0 / 2.4)) - vec3<f32>(0.055), x * 12.92, x <= vec3<f32>(0.0031308));
-}
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -34,5 +30,5 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let checker = select(0.35, 0.55, ((id.x / 8u) + (id.y / 8u)) % 2u == 0u);
     let rgb = mix(vec3<f32>(checker), c.rgb, clamp(c.a, 0.0, 1.0));
-    textureStore(picture, p, vec4<f32>(srgb(rgb), 1.0));
+    textureStore(picture, p, vec4<f32>(linear_to_srgb(rgb), 1.0));
 }
