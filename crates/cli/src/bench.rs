@@ -9,8 +9,9 @@ use warpgraph_runtime::bench::{resample, time_full, time_update};
 use warpgraph_runtime::image_io::{self, Encoding};
 use warpgraph_runtime::{Engine, Request};
 
-use crate::CommonArgs;
+use crate::{CommonArgs, EngineArgs};
 use crate::error::CliError;
+use crate::say::say;
 use crate::session::{self, split_assignment};
 
 #[derive(Args, Debug)]
@@ -39,30 +40,24 @@ pub struct BenchArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
-}
-
-fn parse_size(text: &str) -> Result<(u32, u32), CliError> {
-    let bad = || {
-        CliError::usage(format!(
-            "--size {text}: expected WIDTHxHEIGHT, e.g. 1600x1200"
-        ))
-    };
-    let (w, h) = text.split_once(['x', 'X']).ok_or_else(bad)?;
-    let w: u32 = w.trim().parse().map_err(|_| bad())?;
-    let h: u32 = h.trim().parse().map_err(|_| bad())?;
-    if w == 0 || h == 0 {
-        return Err(bad());
-    }
-    Ok((w, h))
+    #[command(flatten)]
+    pub engine: EngineArgs,
 }
 
 pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
-    let size = args.size.as_deref().map(parse_size).transpose()?;
+    let size = args
+        .size
+        .as_deref()
+        .map(warpgraph_cli::parse::parse_size)
+        .transpose()
+        .map_err(CliError::usage)?;
     let vary = match &args.vary {
         None => None,
         Some(v) => {
             let (name, values) = split_assignment(v, "--vary")?;
-            let values: Vec<String> = values.split(',').map(|s| s.trim().to_string()).collect();
+            let values = warpgraph_cli::parse::list_values(values).map_err(|problems| {
+                CliError::usage(format!("--vary {v}")).with_details(problems)
+            })?;
             if values.len() < 2 {
                 return Err(CliError::usage(format!(
                     "--vary {v}: give at least two values, e.g. alpha=-1,1"
@@ -71,8 +66,9 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
             Some((name.to_string(), values))
         }
     };
-    let library = session::library(common);
+    let library = session::library(common)?;
     let loaded = session::load_graph(&library, &args.graph, &args.inputs, &args.sets)?;
+    session::check_input_files(&loaded, &library)?;
     if loaded.graph.outputs.is_empty() && args.outputs.is_empty() {
         return Err(CliError::usage(format!(
             "{} has no graph outputs to time: name some with --output",
@@ -82,7 +78,14 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
     let gpu = session::gpu(common)?;
     let adapter = gpu.chosen.clone();
     let mut engine = Engine::new(gpu, library.clone());
+    args.engine.apply(&mut engine);
     engine.set_graph(loaded.graph.clone(), &loaded.base_dir);
+    let load_options = engine.load_options();
+    if let Some((w, h)) = size {
+        // Checked before resampling allocates anything.
+        image_io::check_size(w, h, &load_options)
+            .map_err(|e| CliError::usage(format!("--size {w}x{h}: {e}")))?;
+    }
 
     // Decode inputs up front (and resample them) so that file decoding is not timed.
     let mut dims = None;
@@ -99,7 +102,10 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
         if path.is_empty() {
             continue;
         }
-        let ty = kind.outputs[0].ty;
+        let Some(output) = kind.outputs.first() else {
+            continue;
+        };
+        let ty = output.ty;
         let encoding = match node.params.get("encoding") {
             Some(warpgraph_graph::Literal::Str(e)) if e == "linear" => Encoding::Linear,
             Some(_) => Encoding::Srgb,
@@ -107,7 +113,7 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
             None => Encoding::Linear,
         };
         let file = loaded.base_dir.join(path);
-        let image = image_io::load_image(&file, ty, encoding)
+        let image = image_io::load_image_with(&file, ty, encoding, &load_options)
             .map_err(|e| CliError::usage(format!("node `{}`: {e}", node.id)))?;
         let image = match size {
             Some((w, h)) => resample(&image, w, h),
@@ -117,12 +123,14 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
         engine.set_image(&node.id, image);
     }
     let request = Request {
-        ports: loaded
-            .graph
-            .outputs
-            .iter()
-            .map(|o| o.port.clone())
-            .collect(),
+        ports: if args.outputs.is_empty() {
+            loaded.graph.outputs.iter().map(|o| o.port.clone()).collect()
+        } else {
+            args.outputs
+                .iter()
+                .map(|name| crate::run::resolve_port(&loaded.graph, &library, name))
+                .collect::<Result<_, _>>()?
+        },
         read: Vec::new(),
         sinks: false,
     };
@@ -139,7 +147,7 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
     };
     let (width, height) = dims
         .or_else(|| {
-            let port = &request.ports[0];
+            let port = request.ports.first()?;
             engine.texture(port).map(|t| (t.desc.width, t.desc.height))
         })
         .unwrap_or((0, 0));
@@ -162,19 +170,19 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
             object["update_min_ms"] = serde_json::json!(timing.min_ms);
             object["update_nodes"] = serde_json::json!(nodes);
         }
-        println!("{object}");
+        say!("{object}");
     } else {
-        println!(
+        say!(
             "{} on {adapter}, {width}x{height}, {} runs each",
             args.graph.display(),
             args.repeat
         );
-        println!(
+        say!(
             "  full evaluation: median {:.2} ms (min {:.2}), {full_nodes} nodes",
             full.median_ms, full.min_ms
         );
         if let Some(((timing, nodes), (name, _))) = update.zip(vary.as_ref()) {
-            println!(
+            say!(
                 "  after changing {name}: median {:.2} ms (min {:.2}), {nodes} nodes",
                 timing.median_ms, timing.min_ms
             );

@@ -1,5 +1,8 @@
-//! User-facing errors: one line saying what went wrong, details below it, and the exit code
-//! (2 for usage and validation errors, 1 for failures while running).
+//! User-facing errors: one line saying what went wrong, details below it, and the exit code.
+//! One rule for every command: 2 when what the user gave is at fault (the command line, the
+//! graph, a file it names: missing, unreadable, corrupt, or a path that is refused), found
+//! before or during the run; 1 when the run fails for another reason (the GPU, memory, a
+//! time-out, an output that cannot be written).
 
 use warpgraph_runtime::EngineError;
 
@@ -50,9 +53,17 @@ impl From<EngineError> for CliError {
             EngineError::Edit(_) | EngineError::UnknownPort(_) | EngineError::UnknownOutput(_) => {
                 CliError::usage(e.to_string())
             }
-            EngineError::UnboundInput { .. } | EngineError::WouldOverwriteInput { .. } => {
-                CliError::usage(e.to_string())
-            }
+            EngineError::UnboundInput { .. }
+            | EngineError::WouldOverwriteInput { .. }
+            | EngineError::SinkOutside { .. }
+            | EngineError::SameSinkFile { .. }
+            | EngineError::Size { .. }
+            | EngineError::Image {
+                error:
+                    warpgraph_runtime::image_io::ImageError::Read { .. }
+                    | warpgraph_runtime::image_io::ImageError::UnsupportedType { .. },
+                ..
+            } => CliError::usage(e.to_string()),
             other => CliError::failure(other.to_string()),
         }
     }

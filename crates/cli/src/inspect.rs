@@ -7,12 +7,34 @@ use warpgraph_runtime::project_root;
 
 use crate::CommonArgs;
 use crate::error::CliError;
+use crate::say::say;
 use crate::session;
 
-pub fn validate(common: &CommonArgs, graph: &Path) -> Result<(), CliError> {
-    let library = session::library(common);
+/// Everything `run` would refuse before starting the GPU: the graph, its input files and
+/// where its image-output nodes would write.
+pub fn validate(
+    common: &CommonArgs,
+    graph: &Path,
+    out_dir: &Path,
+    allow_outside_out_dir: bool,
+) -> Result<(), CliError> {
+    let library = session::library(common)?;
     let loaded = session::load_graph(&library, graph, &[], &[])?;
-    println!(
+    session::check_input_files(&loaded, &library)?;
+    let mut protected: Vec<std::path::PathBuf> = loaded
+        .input_files(&library)
+        .into_iter()
+        .map(|(_, p)| p)
+        .collect();
+    protected.push(loaded.path.clone());
+    warpgraph_runtime::engine::resolve_sinks(
+        &loaded.graph,
+        &library,
+        out_dir,
+        allow_outside_out_dir,
+        &protected,
+    )?;
+    say!(
         "{}: valid ({} nodes, {} edges, {} inputs, {} outputs, {} exposed parameters)",
         graph.display(),
         loaded.graph.nodes.len(),
@@ -27,8 +49,8 @@ pub fn validate(common: &CommonArgs, graph: &Path) -> Result<(), CliError> {
 pub fn fmt(graphs: &[std::path::PathBuf], check: bool) -> Result<(), CliError> {
     let mut unformatted = Vec::new();
     for path in graphs {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| CliError::usage(format!("{}: {e}", path.display())))?;
+        let text = warpgraph_files::read_text(path, warpgraph_files::FileRole::Graph)
+            .map_err(|e| CliError::usage(e.to_string()))?;
         let graph = warpgraph_graph::Graph::from_ron(&text, path)
             .map_err(|e| CliError::usage(e.to_string()))?;
         let canonical = graph
@@ -43,7 +65,7 @@ pub fn fmt(graphs: &[std::path::PathBuf], check: bool) -> Result<(), CliError> {
             graph
                 .save(path)
                 .map_err(|e| CliError::failure(e.to_string()))?;
-            println!("formatted {}", path.display());
+            say!("formatted {}", path.display());
         }
     }
     if unformatted.is_empty() {
@@ -54,7 +76,7 @@ pub fn fmt(graphs: &[std::path::PathBuf], check: bool) -> Result<(), CliError> {
 }
 
 pub fn nodes(common: &CommonArgs, only: Option<&str>) -> Result<(), CliError> {
-    let library = session::library(common);
+    let library = session::library(common)?;
     let catalog = library.catalog();
     if let Some(name) = only {
         let kind = catalog.get(name).ok_or_else(|| {
@@ -72,7 +94,7 @@ pub fn nodes(common: &CommonArgs, only: Option<&str>) -> Result<(), CliError> {
     categories.sort();
     categories.dedup();
     for category in categories {
-        println!(
+        say!(
             "{}",
             if category.is_empty() {
                 "Other"
@@ -81,11 +103,11 @@ pub fn nodes(common: &CommonArgs, only: Option<&str>) -> Result<(), CliError> {
             }
         );
         for kind in catalog.iter().filter(|k| k.category == category) {
-            println!("  {:20} {}", kind.name, first_sentence(&kind.description));
+            say!("  {:20} {}", kind.name, first_sentence(&kind.description));
         }
-        println!();
+        say!();
     }
-    println!("`warpgraph nodes KIND` shows a kind's ports and parameters.");
+    say!("`warpgraph nodes KIND` shows a kind's ports and parameters.");
     for e in library.errors() {
         eprintln!("warning: refused: {e}");
     }
@@ -114,7 +136,7 @@ fn first_sentence(text: &str) -> &str {
 }
 
 fn print_kind(kind: &NodeKind) {
-    println!(
+    say!(
         "{} ({})",
         kind.name,
         if kind.category.is_empty() {
@@ -124,18 +146,18 @@ fn print_kind(kind: &NodeKind) {
         }
     );
     if !kind.description.is_empty() {
-        println!("  {}", kind.description);
+        say!("  {}", kind.description);
     }
-    println!("  defined in {}", kind.origin.display());
+    say!("  defined in {}", kind.origin.display());
     if !kind.inputs.is_empty() {
-        println!("inputs:");
+        say!("inputs:");
         for p in &kind.inputs {
             let optional = if p.optional { ", optional" } else { "" };
-            println!("  {:16} {}{optional}  {}", p.name, p.ty, p.description);
+            say!("  {:16} {}{optional}  {}", p.name, p.ty, p.description);
         }
     }
     if !kind.outputs.is_empty() {
-        println!("outputs:");
+        say!("outputs:");
         for p in &kind.outputs {
             let size = match &p.size {
                 Some(SizeRule::Like(other)) => format!("size of `{other}`"),
@@ -143,21 +165,21 @@ fn print_kind(kind: &NodeKind) {
                 Some(SizeRule::Fixed { width, height }) => format!("{width:?} x {height:?}"),
                 None => "size of the file".to_string(),
             };
-            println!("  {:16} {} ({size})  {}", p.name, p.ty, p.description);
+            say!("  {:16} {} ({size})  {}", p.name, p.ty, p.description);
         }
     }
     if !kind.params.is_empty() {
-        println!("parameters:");
+        say!("parameters:");
         for p in &kind.params {
-            println!("  {:16} {}  {}", p.name, p.value.summary(), p.description);
+            say!("  {:16} {}  {}", p.name, p.value.summary(), p.description);
         }
     }
 }
 
 pub fn info(common: &CommonArgs) -> Result<(), CliError> {
-    let library = session::library(common);
-    println!("project: {}", project_root().display());
-    println!(
+    let library = session::library(common)?;
+    say!("project: {}", project_root().display());
+    say!(
         "node kinds: {} loaded from {}",
         library.catalog().len(),
         library
@@ -169,21 +191,21 @@ pub fn info(common: &CommonArgs) -> Result<(), CliError> {
             .join(", ")
     );
     for e in library.errors() {
-        println!("  refused: {e}");
+        say!("  refused: {e}");
     }
     let gpu = session::gpu(common)?;
-    println!("adapters found (best first):");
+    say!("adapters found (best first):");
     for c in &gpu.candidates {
         let mark = if c.name == gpu.chosen.name && c.backend == gpu.chosen.backend {
             "*"
         } else {
             " "
         };
-        println!("  {mark} {c}");
+        say!("  {mark} {c}");
     }
-    println!("using: {}", gpu.chosen);
-    println!("  because: {}", gpu.reason);
-    println!(
+    say!("using: {}", gpu.chosen);
+    say!("  because: {}", gpu.reason);
+    say!(
         "  per-node GPU timing: {}",
         if gpu.timestamps {
             "yes (timestamp queries)"
@@ -192,10 +214,10 @@ pub fn info(common: &CommonArgs) -> Result<(), CliError> {
         }
     );
     let limits = gpu.device.limits();
-    println!(
+    say!(
         "  largest texture: {} pixels a side",
         limits.max_texture_dimension_2d
     );
-    println!("override with --backend / WGPU_BACKEND and --adapter / WGPU_ADAPTER_NAME");
+    say!("override with --backend / WGPU_BACKEND and --adapter / WGPU_ADAPTER_NAME");
     Ok(())
 }

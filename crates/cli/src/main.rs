@@ -4,6 +4,7 @@ mod bench;
 mod error;
 mod inspect;
 mod run;
+mod say;
 mod session;
 
 use std::path::PathBuf;
@@ -40,6 +41,44 @@ pub struct CommonArgs {
     pub adapter: Option<String>,
 }
 
+/// How evaluations treat input files and slow GPUs (`run` and `bench`).
+#[derive(Args, Clone, Debug)]
+pub struct EngineArgs {
+    /// Give up when the GPU has not finished an evaluation after this many seconds (the
+    /// error names the nodes in flight); 0 waits forever.
+    #[arg(long, value_name = "SECONDS", default_value_t = 300.0, value_parser = warpgraph_cli::parse::parse_seconds)]
+    pub timeout: f64,
+    /// What to do with NaN and infinite values in float image files: error (the default),
+    /// zero, or clamp (to the largest finite value).
+    #[arg(long, value_name = "POLICY", default_value = "error")]
+    pub nonfinite: warpgraph_runtime::image_io::NonFinitePolicy,
+    /// Accept JPEG files that end before their end-of-image marker.
+    #[arg(long)]
+    pub accept_truncated: bool,
+    /// The most GPU memory (MB) the evaluation's textures may take; a graph that needs more
+    /// is refused before anything runs. Default: half the system memory on a CPU adapter,
+    /// no limit of ours elsewhere (the GPU's own out-of-memory errors are reported).
+    #[arg(long, value_name = "MB")]
+    pub gpu_memory: Option<u64>,
+}
+
+impl EngineArgs {
+    pub fn apply(&self, engine: &mut warpgraph_runtime::Engine) {
+        engine.set_gpu_timeout(
+            (self.timeout > 0.0).then(|| std::time::Duration::from_secs_f64(self.timeout)),
+        );
+        let mut options = engine.load_options();
+        options.non_finite = self.nonfinite;
+        options.accept_truncated = self.accept_truncated;
+        engine.set_load_options(options);
+        if let Some(mb) = self.gpu_memory {
+            let mut budget = engine.pool_budget();
+            budget.device_bytes = mb.saturating_mul(1 << 20);
+            engine.set_pool_budget(budget);
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Evaluate a graph and write its outputs.
@@ -48,6 +87,12 @@ enum Command {
     Validate {
         /// The graph file.
         graph: PathBuf,
+        /// The output folder a run would use (image-output paths are checked against it).
+        #[arg(long, value_name = "DIR", default_value = "out")]
+        out_dir: PathBuf,
+        /// As for `run`: let image-output nodes write outside OUT_DIR.
+        #[arg(long)]
+        allow_outside_out_dir: bool,
     },
     /// List the node kinds: ports, parameters, descriptions.
     Nodes {
@@ -73,20 +118,33 @@ enum Command {
 fn main() -> ExitCode {
     // SAFETY: first thing in main, before any other thread exists.
     unsafe { warpgraph_runtime::gpu::quiet_headless_wayland_probe() };
+    if let Err(e) = warpgraph_files::cleanup::remove_temporaries_on_signals(|_| {
+        eprintln!("interrupted: no partial file is left");
+    }) {
+        eprintln!("warning: cannot watch for Ctrl-C ({e}); an interrupted write may leave a temporary file");
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run::run(&cli.common, &args),
-        Command::Validate { graph } => inspect::validate(&cli.common, &graph),
+        Command::Validate {
+            graph,
+            out_dir,
+            allow_outside_out_dir,
+        } => inspect::validate(&cli.common, &graph, &out_dir, allow_outside_out_dir),
         Command::Nodes { kind } => inspect::nodes(&cli.common, kind.as_deref()),
         Command::Info => inspect::info(&cli.common),
         Command::Fmt { graphs, check } => inspect::fmt(&graphs, check),
         Command::Bench(args) => bench::bench(&cli.common, &args),
     };
+    say::flush();
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             error.print();
-            ExitCode::from(error.code)
+            // Exit now, without dropping the GPU device: after a GPU time-out its teardown
+            // would wait for the very work that did not finish. Files are all closed and
+            // temporaries removed by this point.
+            std::process::exit(error.code.into())
         }
     }
 }

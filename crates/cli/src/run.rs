@@ -1,16 +1,24 @@
 //! `warpgraph run`: evaluate a graph and write the requested outputs.
+//!
+//! Where files go: `--output NAME=PATH` writes where the user says (relative to the
+//! current folder). Without it, every graph output goes to `OUT_DIR/NAME.png`. The graph's
+//! own image-output nodes write inside `OUT_DIR` too: their paths are relative to it, and
+//! one that is absolute or leaves it is refused unless `--allow-outside-out-dir`. Whatever
+//! the source, no file this run reads (the graph, an input image) is ever written, no two
+//! outputs share a file, and every path is checked before the GPU starts.
 
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use warpgraph_graph::{HostKind, PortRef};
-use warpgraph_runtime::engine::canonical_or_self;
-use warpgraph_runtime::image_io::{self, SaveOptions};
+use warpgraph_graph::PortRef;
+use warpgraph_runtime::engine::resolve_sinks;
+use warpgraph_runtime::image_io::{self, Encoding, SaveOptions};
 use warpgraph_runtime::{Engine, Report, Request};
 
-use crate::CommonArgs;
 use crate::error::CliError;
+use crate::say::say;
 use crate::session::{self, cli_path, split_assignment};
+use crate::{CommonArgs, EngineArgs};
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
@@ -27,80 +35,150 @@ pub struct RunArgs {
     /// OUT_DIR/NAME.png.
     #[arg(long = "output", value_name = "NAME=PATH")]
     pub outputs: Vec<String>,
-    /// Where outputs go when no --output is given.
+    /// Where graph outputs go when no --output is given, and the folder the graph's
+    /// image-output nodes write in.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out_dir: PathBuf,
+    /// Let the graph's image-output nodes write outside OUT_DIR (absolute paths, `..`).
+    /// Inputs and the graph file stay protected.
+    #[arg(long)]
+    pub allow_outside_out_dir: bool,
     /// Bits per channel of PNG and TIFF outputs (8 or 16).
-    #[arg(long, value_name = "BITS", default_value_t = 8, value_parser = parse_bits)]
+    #[arg(long, value_name = "BITS", default_value_t = 8, value_parser = warpgraph_cli::parse::parse_bits)]
     pub bits: u8,
     /// Evaluate once per value of a parameter (`alpha=-1,1`), writing each output as
     /// NAME_PARAMVALUE.EXT. Only what the parameter affects re-runs between values.
     #[arg(long, value_name = "NAME=V1,V2,...")]
     pub sweep: Option<String>,
-    /// Print which nodes ran, why, and how long they took.
+    /// Print which nodes ran, why, and how long they took, and the GPU memory held.
     #[arg(long)]
     pub stats: bool,
+    #[command(flatten)]
+    pub engine: EngineArgs,
 }
 
-fn parse_bits(text: &str) -> Result<u8, String> {
-    match text {
-        "8" => Ok(8),
-        "16" => Ok(16),
-        _ => Err("PNG and TIFF outputs take 8 or 16 bits".to_string()),
-    }
-}
-
+/// One file to write.
+#[derive(Clone, Debug)]
 struct Target {
-    name: String,
+    /// What asked for it, for messages: `--output result`, `output result`, `node save`.
+    origin: String,
     port: PortRef,
     path: PathBuf,
+    options: SaveOptions,
+    /// Inside the output folder, which is created as needed; other files need their folder.
+    in_out_dir: bool,
 }
 
 pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
-    let library = session::library(common);
+    let library = session::library(common)?;
     let loaded = session::load_graph(&library, &args.graph, &args.inputs, &args.sets)?;
+    session::check_input_files(&loaded, &library)?;
+    let sweep = parse_sweep(args.sweep.as_deref(), &loaded, &library)?;
+    let runs = plan_writes(&loaded, &library, args, sweep.as_ref())?;
 
+    let gpu = session::gpu(common)?;
+    let mut engine = Engine::new(gpu, library);
+    args.engine.apply(&mut engine);
+    engine.set_graph(loaded.graph, &loaded.base_dir);
+    engine.set_output_folder(&args.out_dir, args.allow_outside_out_dir);
+    engine.protect(&loaded.path);
+    for (index, targets) in runs.iter().enumerate() {
+        if let Some((name, values)) = &sweep {
+            engine.set_param_text(name, &values[index])?;
+            say!("{name} = {}", values[index]);
+        }
+        let mut read: Vec<PortRef> = Vec::new();
+        for t in targets {
+            if !read.contains(&t.port) {
+                read.push(t.port.clone());
+            }
+        }
+        let request = Request {
+            ports: Vec::new(),
+            read,
+            // The image-output nodes are among the targets, written below like the others.
+            sinks: false,
+        };
+        let report = engine.evaluate(&request)?;
+        write_targets(&engine, &report, targets)?;
+        if args.stats {
+            print_stats(&engine, &report);
+        }
+    }
+    Ok(())
+}
+
+/// Every file of every run (one per sweep value), checked before any GPU work.
+fn plan_writes(
+    loaded: &session::LoadedGraph,
+    library: &warpgraph_runtime::NodeLibrary,
+    args: &RunArgs,
+    sweep: Option<&(String, Vec<String>)>,
+) -> Result<Vec<Vec<Target>>, CliError> {
+    let options = SaveOptions {
+        bits: args.bits,
+        encoding: Encoding::Srgb,
+    };
     let mut targets = Vec::new();
+    let mut problems = Vec::new();
     for output in &args.outputs {
         let (name, file) = split_assignment(output, "--output")?;
-        targets.push(Target {
-            name: name.to_string(),
-            port: resolve_port(&loaded.graph, &library, name)?,
-            path: cli_path(file),
-        });
+        match resolve_port(&loaded.graph, library, name) {
+            Ok(port) => targets.push(Target {
+                origin: format!("--output {name}"),
+                port,
+                path: cli_path(file),
+                options,
+                in_out_dir: false,
+            }),
+            Err(e) => problems.push(e.message),
+        }
     }
-    let has_sinks = loaded.graph.nodes.iter().any(|n| {
-        library
-            .kind(&n.kind)
-            .is_some_and(|k| k.host == Some(HostKind::ImageOutput))
-    });
-    if targets.is_empty() {
+    if !problems.is_empty() {
+        return Err(CliError::usage("--output names ports that do not exist").with_details(problems));
+    }
+    if args.outputs.is_empty() {
         for output in &loaded.graph.outputs {
             targets.push(Target {
-                name: output.name.clone(),
+                origin: format!("graph output `{}`", output.name),
                 port: output.port.clone(),
                 path: args.out_dir.join(format!("{}.png", output.name)),
+                options,
+                in_out_dir: true,
             });
         }
-        if targets.is_empty() && !has_sinks {
-            return Err(CliError::usage(format!(
-                "{} has no graph outputs and no image-output nodes: name what to write with --output NODE.PORT=FILE",
-                args.graph.display()
-            )));
-        }
     }
-    let inputs = input_files(&loaded, &library);
-    for (node, file) in &inputs {
-        if !file.is_file() {
-            return Err(CliError::usage(format!(
-                "node `{node}`: the input file {} does not exist",
-                file.display()
-            )));
-        }
+    let mut protected: Vec<PathBuf> = loaded
+        .input_files(library)
+        .into_iter()
+        .map(|(_, p)| p)
+        .collect();
+    protected.push(loaded.path.clone());
+    let sinks = resolve_sinks(
+        &loaded.graph,
+        library,
+        &args.out_dir,
+        args.allow_outside_out_dir,
+        &protected,
+    )?;
+    for sink in sinks {
+        let Some(port) = sink.port else { continue };
+        targets.push(Target {
+            origin: format!("node `{}`", sink.node),
+            port,
+            in_out_dir: warpgraph_files::paths::identity(&sink.path)
+                .starts_with(warpgraph_files::paths::identity(&args.out_dir)),
+            path: sink.path,
+            options: sink.options,
+        });
     }
-    let input_paths: Vec<PathBuf> = inputs.into_iter().map(|(_, p)| p).collect();
-    let sweep = parse_sweep(args.sweep.as_deref(), &loaded, &library)?;
-    let runs: Vec<Vec<Target>> = match &sweep {
+    if targets.is_empty() {
+        return Err(CliError::usage(format!(
+            "{} has no graph outputs and no image-output nodes: name what to write with --output NODE.PORT=FILE",
+            args.graph.display()
+        )));
+    }
+    let runs: Vec<Vec<Target>> = match sweep {
         None => vec![targets],
         Some((name, values)) => values
             .iter()
@@ -108,36 +186,8 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
             .collect(),
     };
     let all: Vec<&Target> = runs.iter().flatten().collect();
-    check_targets(&all, &loaded.path, &input_paths)?;
-
-    let gpu = session::gpu(common)?;
-    let mut engine = Engine::new(gpu, library);
-    engine.set_graph(loaded.graph, &loaded.base_dir);
-    if args.outputs.is_empty() && !all.is_empty() {
-        std::fs::create_dir_all(&args.out_dir).map_err(|e| {
-            CliError::failure(format!("cannot create {}: {e}", args.out_dir.display()))
-        })?;
-    }
-    for (index, targets) in runs.iter().enumerate() {
-        if let Some((name, values)) = &sweep {
-            engine.set_param_text(name, &values[index])?;
-            println!("{name} = {}", values[index]);
-        }
-        let request = Request {
-            ports: Vec::new(),
-            read: targets.iter().map(|t| t.port.clone()).collect(),
-            sinks: true,
-        };
-        let report = engine.evaluate(&request)?;
-        write_targets(&engine, &report, targets, args.bits)?;
-        for path in &report.written {
-            println!("wrote {}", path.display());
-        }
-        if args.stats {
-            print_stats(&engine, &report);
-        }
-    }
-    Ok(())
+    check_targets(&all, &protected)?;
+    Ok(runs)
 }
 
 impl Target {
@@ -159,14 +209,14 @@ impl Target {
             file = format!("{file}.{}", ext.to_string_lossy());
         }
         Target {
-            name: self.name.clone(),
-            port: self.port.clone(),
             path: self.path.with_file_name(file),
+            ..self.clone()
         }
     }
 }
 
-/// `NAME=V1,V2,...`, each value checked against the parameter before any GPU work.
+/// `NAME=V1,V2,...`, each value checked against the parameter before any GPU work; a value
+/// given twice is refused (both runs would write the same files).
 fn parse_sweep(
     text: Option<&str>,
     loaded: &session::LoadedGraph,
@@ -176,13 +226,19 @@ fn parse_sweep(
         return Ok(None);
     };
     let (name, values) = split_assignment(text, "--sweep")?;
-    let values: Vec<String> = values.split(',').map(|v| v.trim().to_string()).collect();
-    if values.iter().any(String::is_empty) {
-        return Err(CliError::usage(format!("--sweep {text}: a value is empty")));
-    }
+    let values = warpgraph_cli::parse::list_values(values)
+        .map_err(|problems| CliError::usage(format!("--sweep {text}")).with_details(problems))?;
+    let mut problems = Vec::new();
     for value in &values {
         let mut scratch = loaded.graph.clone();
-        warpgraph_graph::edit::set_param_text(&mut scratch, library.catalog(), name, value)?;
+        if let Err(e) =
+            warpgraph_graph::edit::set_param_text(&mut scratch, library.catalog(), name, value)
+        {
+            problems.push(format!("`{value}`: {e}"));
+        }
+    }
+    if !problems.is_empty() {
+        return Err(CliError::usage(format!("--sweep {text}")).with_details(problems));
     }
     Ok(Some((name.to_string(), values)))
 }
@@ -191,7 +247,6 @@ fn write_targets(
     engine: &Engine,
     report: &Report,
     targets: &[Target],
-    bits: u8,
 ) -> Result<(), CliError> {
     for target in targets {
         let image = report
@@ -199,17 +254,20 @@ fn write_targets(
             .get(&target.port)
             .expect("every target port was read back");
         let ty = engine.port_type(&target.port).expect("validated port");
-        image_io::save_image(
-            &target.path,
-            image,
-            ty,
-            SaveOptions {
-                bits,
-                ..SaveOptions::default()
-            },
-        )
-        .map_err(|e| CliError::failure(format!("output `{}`: {e}", target.name)))?;
-        println!(
+        if target.in_out_dir
+            && let Some(folder) = target.path.parent()
+        {
+            std::fs::create_dir_all(folder).map_err(|e| {
+                CliError::failure(format!(
+                    "{}: cannot create the output folder {}: {e}",
+                    target.origin,
+                    folder.display()
+                ))
+            })?;
+        }
+        image_io::save_image(&target.path, image, ty, target.options)
+            .map_err(|e| CliError::failure(format!("{}: {e}", target.origin)))?;
+        say!(
             "wrote {} ({}x{}, {})",
             target.path.display(),
             image.width,
@@ -261,69 +319,57 @@ pub fn resolve_port(
     Ok(port)
 }
 
-/// The files the graph's image-input nodes read, by node.
-fn input_files(
-    loaded: &session::LoadedGraph,
-    library: &warpgraph_runtime::NodeLibrary,
-) -> Vec<(String, PathBuf)> {
-    let reads_files = |kind: &str| {
-        library
-            .kind(kind)
-            .is_some_and(|k| k.host == Some(HostKind::ImageInput))
-    };
-    loaded
-        .graph
-        .nodes
-        .iter()
-        .filter(|n| reads_files(&n.kind))
-        .filter_map(|n| match n.params.get("path") {
-            Some(warpgraph_graph::Literal::Str(s)) if !s.is_empty() => {
-                Some((n.id.clone(), loaded.base_dir.join(s)))
-            }
-            _ => None,
-        })
-        .collect()
-}
-
-/// Refuses unsupported file types, and any output that would overwrite an input, the graph
-/// file or another output, before any GPU work.
-fn check_targets(
-    targets: &[&Target],
-    graph_path: &Path,
-    inputs: &[PathBuf],
-) -> Result<(), CliError> {
-    let protected: Vec<PathBuf> = inputs
-        .iter()
-        .chain(std::iter::once(&graph_path.to_path_buf()))
-        .map(|p| canonical_or_self(p))
-        .collect();
-    let mut seen: Vec<PathBuf> = Vec::new();
-    for t in targets {
-        let canonical = canonical_or_self(&t.path);
-        if protected.contains(&canonical) {
-            return Err(CliError::usage(format!(
-                "output `{}`: refusing to overwrite {}, which this run reads",
-                t.name,
-                t.path.display()
-            )));
-        }
+/// Refuses, before any GPU work: unsupported file types, a file this run reads (through any
+/// spelling or link), two outputs on one file, something other than a regular file where
+/// an output goes, and an output whose folder (outside OUT_DIR) does not exist.
+fn check_targets(targets: &[&Target], protected: &[PathBuf]) -> Result<(), CliError> {
+    use warpgraph_files::paths::same_file;
+    let mut problems = Vec::new();
+    for (i, t) in targets.iter().enumerate() {
+        let shown = t.path.display();
         if !image_io::is_supported_output(&t.path) {
-            return Err(CliError::usage(format!(
-                "output `{}`: {} has an unsupported file type (use .png, .jpg, .tif or .exr)",
-                t.name,
-                t.path.display()
-            )));
+            problems.push(format!(
+                "{}: {shown} has an unsupported file type (use .png, .jpg, .tif or .exr)",
+                t.origin
+            ));
         }
-        if seen.contains(&canonical) {
-            return Err(CliError::usage(format!(
-                "output `{}`: {} is written by another --output too",
-                t.name,
-                t.path.display()
-            )));
+        if let Some(p) = protected.iter().find(|p| same_file(p, &t.path)) {
+            problems.push(format!(
+                "{}: refusing to write {shown}: it is {}, which this run reads",
+                t.origin,
+                p.display()
+            ));
         }
-        seen.push(canonical);
+        if let Some(other) = targets[..i].iter().find(|o| same_file(&o.path, &t.path)) {
+            problems.push(format!(
+                "{}: {shown} is written by {} too",
+                t.origin, other.origin
+            ));
+        }
+        if let Ok(meta) = std::fs::metadata(&t.path)
+            && !meta.is_file()
+        {
+            problems.push(format!("{}: {shown} exists and is not a regular file", t.origin));
+        }
+        if !t.in_out_dir {
+            let folder = match t.path.parent() {
+                Some(f) if !f.as_os_str().is_empty() => f,
+                _ => Path::new("."),
+            };
+            if !folder.is_dir() {
+                problems.push(format!(
+                    "{}: the folder {} does not exist",
+                    t.origin,
+                    folder.display()
+                ));
+            }
+        }
     }
-    Ok(())
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError::usage("some outputs cannot be written").with_details(problems))
+    }
 }
 
 pub fn print_stats(engine: &Engine, report: &Report) {
@@ -332,14 +378,22 @@ pub fn print_stats(engine: &Engine, report: &Report) {
         Some(ms) => format!("{ms:.2} ms"),
         None => "not measured (no timestamp queries)".to_string(),
     };
-    println!(
+    say!(
         "ran {} of {} nodes: {:.2} ms in all, {:.2} ms recording; GPU time {gpu}",
         report.ran.len(),
         total_nodes,
         report.total_ms,
         report.record_ms
     );
-    println!("adapter: {}", engine.gpu().chosen);
+    say!("adapter: {}", engine.gpu().chosen);
+    let memory = engine.memory_stats();
+    say!(
+        "GPU memory: {:.1} MB in node outputs, {:.1} MB free in the pool ({} textures; budget {:.0} MB)",
+        memory.live_bytes as f64 / 1e6,
+        memory.pool.free_bytes as f64 / 1e6,
+        memory.pool.free,
+        memory.pool.budget_bytes as f64 / 1e6
+    );
     if report.ran.is_empty() {
         return;
     }
@@ -357,7 +411,7 @@ pub fn print_stats(engine: &Engine, report: &Report) {
         .max()
         .unwrap_or(4)
         .max(4);
-    println!(
+    say!(
         "  {:id_width$}  {:kind_width$}  {:>10}  {:>9}  why",
         "node", "kind", "dispatches", "GPU ms"
     );
@@ -368,7 +422,7 @@ pub fn print_stats(engine: &Engine, report: &Report) {
             warpgraph_graph::RunReason::SettingsChanged => "settings changed".to_string(),
             warpgraph_graph::RunReason::InputChanged { port } => format!("input `{port}` changed"),
         };
-        println!(
+        say!(
             "  {:id_width$}  {:kind_width$}  {:>10}  {:>9}  {why}",
             r.id, r.kind, r.dispatches, gpu
         );

@@ -4,19 +4,31 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use warpgraph_files::FileRole;
 use warpgraph_graph::validate::has_errors;
 use warpgraph_graph::{Graph, Severity, edit, validate};
+use warpgraph_runtime::engine::graph_input_files;
 use warpgraph_runtime::{AdapterRequest, GpuContext, LibraryPaths, NodeLibrary, project_root};
 
 use crate::CommonArgs;
 use crate::error::CliError;
 
-pub fn library(common: &CommonArgs) -> Arc<NodeLibrary> {
+/// The node library: the project's kinds, then each `--nodes` folder. A `--nodes` folder
+/// that cannot be read is an error of the command line, not a list of unknown kinds later.
+pub fn library(common: &CommonArgs) -> Result<Arc<NodeLibrary>, CliError> {
     let mut paths = LibraryPaths::project(&project_root());
+    let mut problems = Vec::new();
     for dir in &common.node_dirs {
-        paths.add_node_dir(dir.clone());
+        match std::fs::metadata(dir) {
+            Ok(meta) if meta.is_dir() => paths.add_node_dir(dir.clone()),
+            Ok(_) => problems.push(format!("--nodes {}: not a folder", dir.display())),
+            Err(e) => problems.push(format!("--nodes {}: {e}", dir.display())),
+        }
     }
-    Arc::new(NodeLibrary::load(&paths))
+    if !problems.is_empty() {
+        return Err(CliError::usage("cannot read the node folders").with_details(problems));
+    }
+    Ok(Arc::new(NodeLibrary::load(&paths)))
 }
 
 pub fn gpu(common: &CommonArgs) -> Result<Arc<GpuContext>, CliError> {
@@ -29,22 +41,13 @@ pub fn gpu(common: &CommonArgs) -> Result<Arc<GpuContext>, CliError> {
 
 /// Splits `NAME=VALUE`.
 pub fn split_assignment<'a>(text: &'a str, flag: &str) -> Result<(&'a str, &'a str), CliError> {
-    text.split_once('=')
-        .filter(|(name, _)| !name.is_empty())
-        .ok_or_else(|| CliError::usage(format!("`{flag} {text}`: expected NAME=VALUE")))
+    warpgraph_cli::parse::split_assignment(text, flag).map_err(CliError::usage)
 }
 
 /// A path given on the command line, made absolute so that it does not get resolved against
 /// the graph's folder.
 pub fn cli_path(text: &str) -> PathBuf {
-    let p = Path::new(text);
-    if p.is_absolute() {
-        p.to_path_buf()
-    } else {
-        std::env::current_dir()
-            .map(|d| d.join(p))
-            .unwrap_or_else(|_| p.to_path_buf())
-    }
+    warpgraph_files::paths::absolute(Path::new(text))
 }
 
 /// A graph loaded from a file with `--input` and `--set` applied and validated; warnings are
@@ -55,6 +58,15 @@ pub struct LoadedGraph {
     pub base_dir: PathBuf,
 }
 
+impl LoadedGraph {
+    /// The files the graph's image-input nodes read, by node.
+    pub fn input_files(&self, library: &NodeLibrary) -> Vec<(String, PathBuf)> {
+        graph_input_files(&self.graph, library, &self.base_dir)
+    }
+}
+
+/// Loads the graph, applies every `--input` and `--set`, and validates it. Every problem
+/// of the command line is reported at once, then every problem of the graph.
 pub fn load_graph(
     library: &NodeLibrary,
     path: &Path,
@@ -63,20 +75,41 @@ pub fn load_graph(
 ) -> Result<LoadedGraph, CliError> {
     let mut graph = Graph::load(path).map_err(|e| CliError::usage(e.to_string()))?;
     let catalog = library.catalog();
+    let mut problems: Vec<String> = Vec::new();
     for input in inputs {
-        let (name, file) = split_assignment(input, "--input")?;
+        let (name, file) = match split_assignment(input, "--input") {
+            Ok(pair) => pair,
+            Err(e) => {
+                problems.push(e.message);
+                continue;
+            }
+        };
         let file = cli_path(file);
-        if !file.is_file() {
-            return Err(CliError::usage(format!(
-                "input `{name}`: {} is not a file",
-                file.display()
-            )));
+        if let Err(e) = warpgraph_files::open_regular(&file, FileRole::Image) {
+            problems.push(format!("--input {name}: {e}"));
+            continue;
         }
-        edit::bind_input(&mut graph, catalog, name, &file.to_string_lossy())?;
+        if let Err(e) = edit::bind_input(&mut graph, catalog, name, &file.to_string_lossy()) {
+            problems.push(format!("--input {name}: {e}"));
+        }
     }
     for set in sets {
-        let (name, value) = split_assignment(set, "--set")?;
-        edit::set_param_text(&mut graph, catalog, name, value)?;
+        match split_assignment(set, "--set") {
+            Ok((name, value)) => {
+                if let Err(e) = edit::set_param_text(&mut graph, catalog, name, value) {
+                    problems.push(format!("--set {set}: {e}"));
+                }
+            }
+            Err(e) => problems.push(e.message),
+        }
+    }
+    if !problems.is_empty() {
+        return Err(CliError::usage(if problems.len() == 1 {
+            "the command line has a problem".to_string()
+        } else {
+            format!("the command line has {} problems", problems.len())
+        })
+        .with_details(problems));
     }
     let diagnostics = validate(&graph, catalog);
     for d in diagnostics
@@ -91,7 +124,8 @@ pub fn load_graph(
             .filter(|d| d.severity == Severity::Error)
             .map(|d| d.to_string())
             .collect();
-        // A kind that is unknown because its files were refused: say why.
+        // A kind that is unknown because its files were refused, or its folder unreadable:
+        // say why.
         for node in &graph.nodes {
             if catalog.get(&node.kind).is_none() {
                 details.extend(
@@ -101,6 +135,13 @@ pub fn load_graph(
                         .map(|e| format!("because: {e}")),
                 );
             }
+        }
+        if graph.nodes.iter().any(|n| catalog.get(&n.kind).is_none()) {
+            details.extend(
+                library
+                    .folder_errors()
+                    .map(|e| format!("because: {e}")),
+            );
         }
         details.dedup();
         return Err(
@@ -118,4 +159,23 @@ pub fn load_graph(
         path: path.to_path_buf(),
         base_dir,
     })
+}
+
+/// Every image file the graph reads must be a regular, readable file: checked before any
+/// GPU work, by `run`, `bench` and `validate` alike.
+pub fn check_input_files(loaded: &LoadedGraph, library: &NodeLibrary) -> Result<(), CliError> {
+    let problems: Vec<String> = loaded
+        .input_files(library)
+        .iter()
+        .filter_map(|(node, file)| {
+            warpgraph_files::open_regular(file, FileRole::Image)
+                .err()
+                .map(|e| format!("node `{node}`: {e}"))
+        })
+        .collect();
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError::usage("input files cannot be read").with_details(problems))
+    }
 }

@@ -251,7 +251,7 @@ fn an_input_file_or_the_graph_is_never_overwritten() {
 }
 
 #[test]
-fn a_corrupt_input_fails_at_run_time_with_exit_1_and_no_partial_output() {
+fn a_corrupt_input_is_the_users_fault_exit_2_and_no_partial_output() {
     let dir = scratch("corrupt");
     let bad = dir.join("bad.png");
     std::fs::write(&bad, b"\x89PNG\r\n\x1a\nbroken").unwrap();
@@ -266,7 +266,7 @@ fn a_corrupt_input_fails_at_run_time_with_exit_1_and_no_partial_output() {
         .arg(format!("blurred={}", out.display()))
         .output()
         .unwrap();
-    assert_exit(&o, 1);
+    assert_exit(&o, 2);
     assert!(stderr(&o).contains("node `photo`"), "{}", stderr(&o));
     assert!(!out.exists());
     let leftovers: Vec<_> = std::fs::read_dir(&dir)

@@ -137,7 +137,7 @@ pub fn default_recent_list() -> Option<PathBuf> {
 }
 
 fn load_recent(list: Option<&Path>) -> Vec<PathBuf> {
-    list.and_then(|f| std::fs::read_to_string(f).ok())
+    list.and_then(|f| warpgraph_files::read_text(f, warpgraph_files::FileRole::Settings).ok())
         .map(|t| {
             t.lines()
                 .filter(|l| !l.is_empty())
@@ -319,7 +319,7 @@ impl EditorApp {
                 let _ = std::fs::create_dir_all(dir);
             }
             // Losing the recent list is no reason to bother the user.
-            let _ = warpgraph_graph::atomic_write(file, text.as_bytes());
+            let _ = warpgraph_files::write_atomic(file, text.as_bytes());
         }
     }
 

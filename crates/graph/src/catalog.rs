@@ -59,13 +59,10 @@ impl Catalog {
         let mut report = CatalogReport::default();
         for dir in dirs {
             for path in manifest_files(dir, &mut report.errors) {
-                let text = match std::fs::read_to_string(&path) {
+                let text = match read_manifest(&path) {
                     Ok(t) => t,
                     Err(e) => {
-                        report.errors.push(ManifestError {
-                            file: path.clone(),
-                            message: e.to_string(),
-                        });
+                        report.errors.push(e);
                         continue;
                     }
                 };
@@ -86,14 +83,35 @@ impl Catalog {
     }
 }
 
+/// A manifest's text, through the checked reader (regular file, size cap, UTF-8).
+pub fn read_manifest(path: &Path) -> Result<String, ManifestError> {
+    warpgraph_files::read_text(path, warpgraph_files::FileRole::Manifest).map_err(|e| {
+        ManifestError {
+            file: path.to_path_buf(),
+            message: strip_path_prefix(&e.to_string(), path),
+        }
+    })
+}
+
+/// File errors start with the path; manifest errors print it already.
+fn strip_path_prefix(message: &str, path: &Path) -> String {
+    let prefix = format!("{}: ", path.display());
+    message.strip_prefix(&prefix).unwrap_or(message).to_string()
+}
+
 /// The manifest files of a folder, sorted by name so that loading is deterministic.
 pub fn manifest_files(dir: &Path, errors: &mut Vec<ManifestError>) -> Vec<PathBuf> {
     let entries = match std::fs::read_dir(dir) {
         Ok(e) => e,
         Err(e) => {
+            let why = match e.kind() {
+                std::io::ErrorKind::NotFound => "it does not exist".to_string(),
+                std::io::ErrorKind::NotADirectory => "it is not a folder".to_string(),
+                _ => e.to_string(),
+            };
             errors.push(ManifestError {
                 file: dir.to_path_buf(),
-                message: format!("cannot read the node folder: {e}"),
+                message: format!("cannot read the node folder: {why}"),
             });
             return Vec::new();
         }

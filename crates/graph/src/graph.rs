@@ -209,12 +209,8 @@ serde_as_string!(ParamRef);
 /// Why a graph file could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum GraphFileError {
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    File(#[from] warpgraph_files::FileError),
     #[error("{}: {source}", path.display())]
     Syntax {
         path: PathBuf,
@@ -272,10 +268,7 @@ impl Graph {
     }
 
     pub fn load(path: &Path) -> Result<Graph, GraphFileError> {
-        let text = std::fs::read_to_string(path).map_err(|source| GraphFileError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = warpgraph_files::read_text(path, warpgraph_files::FileRole::Graph)?;
         Graph::from_ron(&text, path)
     }
 
@@ -286,10 +279,7 @@ impl Graph {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
-        crate::atomic_write(path, text.as_bytes()).map_err(|source| GraphFileError::Io {
-            path: path.to_path_buf(),
-            source,
-        })
+        Ok(warpgraph_files::write_atomic(path, text.as_bytes())?)
     }
 
     pub fn node(&self, id: &str) -> Option<&Node> {

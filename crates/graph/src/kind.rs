@@ -36,6 +36,10 @@ pub struct NodeKind {
     /// Set for the few kinds the runtime implements in Rust (file input and output).
     #[serde(default)]
     pub host: Option<HostKind>,
+    /// Pairs of number parameters whose first may not exceed the second (`("s_min",
+    /// "s_max")`): validation refuses a node that sets them the other way round.
+    #[serde(default)]
+    pub ordered: Vec<(String, String)>,
     /// The manifest file this kind was read from.
     #[serde(skip)]
     pub origin: PathBuf,
@@ -149,6 +153,12 @@ fn default_entry() -> String {
     "main".to_string()
 }
 
+/// The most inputs a node kind may have.
+pub const MAX_INPUTS: usize = 32;
+
+/// The most times a pass may repeat.
+pub const MAX_REPEAT: u32 = 4096;
+
 /// Where a manifest is wrong.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{}: {message}", file.display())]
@@ -199,6 +209,79 @@ impl NodeKind {
             .map(|p| p.ty)
             .or_else(|| self.output(name).map(|p| p.ty))
             .or_else(|| self.temporary(name).map(|p| p.ty))
+    }
+
+    /// A repeat count must be bounded: a constant up to [`MAX_REPEAT`], or an integer
+    /// parameter whose `max` is at most that (a `u32` count from any value would be 4 billion
+    /// dispatches).
+    fn check_repeat_bound(&self, n: &Num, what: &str, problems: &mut Vec<String>) {
+        match n {
+            Num::Const(c) if !(0.0..=MAX_REPEAT as f64).contains(c) => problems.push(format!(
+                "{what} is {c}; it must be from 0 to {MAX_REPEAT}"
+            )),
+            Num::Param(name) => match self.param(name).map(|p| &p.value) {
+                Some(ParamKind::Int { max: Some(max), min, .. }) => {
+                    if *max > MAX_REPEAT as i64 || min.is_none_or(|m| m < 0) {
+                        problems.push(format!(
+                            "{what} reads `{name}`, whose range must lie within 0..={MAX_REPEAT} (give it `min` and `max`)"
+                        ));
+                    }
+                }
+                Some(ParamKind::Int { max: None, .. }) => problems.push(format!(
+                    "{what} reads `{name}`, which has no `max`; give it one of at most {MAX_REPEAT}"
+                )),
+                Some(_) => problems.push(format!("{what} reads `{name}`, which is not an integer")),
+                None => {}
+            },
+            _ => {}
+        }
+    }
+
+    /// Host kinds are implemented in Rust and read their ports and parameters by shape, so
+    /// a manifest must give exactly the shape the code expects.
+    fn check_host_shape(&self, host: HostKind, problems: &mut Vec<String>) {
+        let mut wrong = |what: String| problems.push(format!("a {host:?} host kind {what}"));
+        match self.params.iter().find(|p| p.name == "path").map(|p| &p.value) {
+            Some(ParamKind::Path { .. }) => {}
+            _ => wrong("needs a `path` parameter of type Path".to_string()),
+        }
+        let enum_within = |name: &str, allowed: &[&str]| match self.param(name).map(|p| &p.value) {
+            None => true,
+            Some(ParamKind::Enum { choices, .. }) => {
+                choices.iter().all(|c| allowed.contains(&c.as_str()))
+            }
+            Some(_) => false,
+        };
+        if !enum_within("encoding", &["srgb", "linear"]) {
+            wrong("may have an `encoding` parameter only as an Enum of \"srgb\" and \"linear\"".to_string());
+        }
+        match host {
+            HostKind::ImageInput => {
+                if !self.inputs.is_empty() {
+                    wrong("takes no inputs".to_string());
+                }
+                if self.outputs.len() != 1 {
+                    wrong(format!("has exactly one output, not {}", self.outputs.len()));
+                }
+                if self.outputs.iter().any(|o| o.size.is_some() || o.levels != Levels::Single) {
+                    wrong("output takes the file's size: no `size` or `levels`".to_string());
+                }
+                if !self.temporaries.is_empty() {
+                    wrong("has no temporaries".to_string());
+                }
+            }
+            HostKind::ImageOutput => {
+                if self.inputs.len() != 1 {
+                    wrong(format!("has exactly one input, not {}", self.inputs.len()));
+                }
+                if !self.outputs.is_empty() || !self.temporaries.is_empty() {
+                    wrong("has no outputs or temporaries".to_string());
+                }
+                if !enum_within("bits", &["8", "16"]) {
+                    wrong("may have a `bits` parameter only as an Enum of \"8\" and \"16\"".to_string());
+                }
+            }
+        }
     }
 
     /// Everything wrong with the manifest on its own, without looking at shaders.
@@ -308,6 +391,25 @@ impl NodeKind {
             }
             known.insert(tex.name.as_str());
         }
+        for (low, high) in &self.ordered {
+            for name in [low, high] {
+                match self.param(name).map(|p| &p.value) {
+                    Some(ParamKind::Float { .. } | ParamKind::Int { .. }) => {}
+                    _ => problems.push(format!(
+                        "`ordered` names `{name}`, which is not a number parameter"
+                    )),
+                }
+            }
+        }
+        if self.inputs.len() > MAX_INPUTS {
+            problems.push(format!(
+                "{} inputs; a node may have at most {MAX_INPUTS} (shaders see which are connected as bits of one u32)",
+                self.inputs.len()
+            ));
+        }
+        if let Some(host) = self.host {
+            self.check_host_shape(host, &mut problems);
+        }
         match self.host {
             Some(_) if !self.passes.is_empty() => {
                 problems.push("host nodes have no passes".to_string())
@@ -328,7 +430,9 @@ impl NodeKind {
                 }
             }
             if let Some(n) = &pass.repeat {
-                check_num(n, &format!("the repeat count of {what}"), &mut problems);
+                let what = format!("the repeat count of {what}");
+                check_num(n, &what, &mut problems);
+                self.check_repeat_bound(n, &what, &mut problems);
             }
             if pass.ping_pong.is_some() && pass.repeat.is_none() {
                 problems.push(format!("{what} has `ping_pong` but no `repeat`"));

@@ -186,7 +186,8 @@ impl ParamKind {
     /// Checks a typed value against this declaration's type and range.
     pub fn check(&self, value: &ParamValue) -> Result<(), ParamError> {
         let range_f = |v: f64, min: &Option<f64>, max: &Option<f64>| -> Result<(), ParamError> {
-            if !v.is_finite() {
+            // Shaders see 32-bit floats: 1e300 is finite here and infinite there.
+            if !v.is_finite() || !(v as f32).is_finite() {
                 return Err(ParamError::NotFinite);
             }
             if min.is_some_and(|m| v < m) || max.is_some_and(|m| v > m) {
@@ -200,6 +201,12 @@ impl ParamKind {
         match (self, value) {
             (ParamKind::Float { min, max, .. }, ParamValue::Float(v)) => range_f(*v, min, max),
             (ParamKind::Int { min, max, .. }, ParamValue::Int(v)) => {
+                if i32::try_from(*v).is_err() {
+                    return Err(ParamError::OutOfRange {
+                        value: v.to_string(),
+                        range: "of 32-bit integers, which shaders use".to_string(),
+                    });
+                }
                 if min.is_some_and(|m| *v < m) || max.is_some_and(|m| *v > m) {
                     return Err(ParamError::OutOfRange {
                         value: v.to_string(),
@@ -350,6 +357,9 @@ fn describe_range(min: Option<String>, max: Option<String>) -> String {
 pub fn format_number(v: f64) -> String {
     if v.is_finite() && v.fract() == 0.0 && v.abs() < 1e15 {
         format!("{v:.1}")
+    } else if v.is_finite() && v != 0.0 && !(1e-4..1e15).contains(&v.abs()) {
+        // 1e300, not a line of 301 digits.
+        format!("{v:e}")
     } else {
         format!("{v}")
     }
@@ -367,7 +377,7 @@ pub enum ParamError {
     OutOfRange { value: String, range: String },
     #[error("`{value}` is not one of: {}", choices.join(", "))]
     UnknownChoice { value: String, choices: Vec<String> },
-    #[error("value is not a finite number")]
+    #[error("value is not a finite number (as a 32-bit float, which shaders use)")]
     NotFinite,
     #[error("cannot read `{text}` as a {expected} value")]
     Unparsable {

@@ -9,7 +9,7 @@ use petgraph::graph::DiGraph;
 use crate::catalog::Catalog;
 use crate::graph::{GRAPH_VERSION, Graph, ParamRef, PortRef, is_valid_id};
 use crate::kind::HostKind;
-use crate::param::{ParamError, ParamKind};
+use crate::param::{ParamError, ParamKind, ParamValue};
 use crate::types::PortType;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -78,6 +78,14 @@ pub enum Problem {
         param: ParamRef,
         error: ParamError,
     },
+    /// Two parameters the kind orders (`ordered` in its manifest) set the other way round.
+    ParamsOutOfOrder {
+        node: String,
+        low: String,
+        low_value: f64,
+        high: String,
+        high_value: f64,
+    },
     DuplicateName {
         what: &'static str,
         name: String,
@@ -113,7 +121,8 @@ impl Problem {
             Problem::InvalidNodeId { node }
             | Problem::DuplicateNode { node }
             | Problem::UnknownKind { node, .. }
-            | Problem::InputNotImageSource { node, .. } => Some(node),
+            | Problem::InputNotImageSource { node, .. }
+            | Problem::ParamsOutOfOrder { node, .. } => Some(node),
             Problem::UnknownPort { port, .. }
             | Problem::MissingInput { port }
             | Problem::RequiredFromOptional { port, .. } => Some(&port.node),
@@ -134,10 +143,18 @@ impl fmt::Display for Problem {
                 f,
                 "graph version {found} is not supported (this build reads version {GRAPH_VERSION})"
             ),
-            Problem::InvalidNodeId { node } => write!(
-                f,
-                "node `{node}`: ids may use only letters, digits, `_` and `-`"
-            ),
+            Problem::InvalidNodeId { node } => match node
+                .chars()
+                .enumerate()
+                .find(|(_, c)| !(c.is_ascii_alphanumeric() || *c == '_' || *c == '-'))
+            {
+                None => write!(f, "a node has an empty id"),
+                Some((i, c)) => write!(
+                    f,
+                    "node id {node:?}: character {} is {c:?}; ids may use only ASCII letters, digits, `_` and `-`",
+                    i + 1
+                ),
+            },
             Problem::DuplicateNode { node } => write!(f, "node `{node}`: the id is used twice"),
             Problem::UnknownKind { node, kind } => {
                 write!(f, "node `{node}`: unknown node kind `{kind}`")
@@ -200,6 +217,18 @@ impl fmt::Display for Problem {
                 "node `{}`: unknown parameter `{}`",
                 param.node, param.param
             ),
+            Problem::ParamsOutOfOrder {
+                node,
+                low,
+                low_value,
+                high,
+                high_value,
+            } => write!(
+                f,
+                "node `{node}`: `{low}` ({}) is greater than `{high}` ({}); it may not be",
+                crate::param::format_number(*low_value),
+                crate::param::format_number(*high_value)
+            ),
             Problem::BadParam { param, error } => write!(
                 f,
                 "node `{}`, parameter `{}`: {error}",
@@ -248,6 +277,13 @@ pub fn has_errors(diagnostics: &[Diagnostic]) -> bool {
 /// Checks a graph against the node kinds of `catalog` and returns every problem found.
 pub fn validate(graph: &Graph, catalog: &Catalog) -> Vec<Diagnostic> {
     let mut problems = Vec::new();
+    // Every lookup by id goes through this index, so validation stays linear in the size
+    // of the graph (a search per edge made 50,000 nodes take most of a minute).
+    let mut by_id: HashMap<&str, &crate::Node> = HashMap::with_capacity(graph.nodes.len());
+    for node in &graph.nodes {
+        by_id.entry(node.id.as_str()).or_insert(node);
+    }
+    let node_of = |id: &str| by_id.get(id).copied();
     if graph.version != GRAPH_VERSION {
         problems.push(Problem::UnsupportedVersion {
             found: graph.version,
@@ -274,6 +310,31 @@ pub fn validate(graph: &Graph, catalog: &Catalog) -> Vec<Diagnostic> {
             });
             continue;
         };
+        let number = |name: &str| -> Option<f64> {
+            let spec = kind.param(name)?;
+            let value = match node.params.get(name) {
+                Some(literal) => spec.value.coerce(literal).ok()?,
+                None => spec.value.default_value(),
+            };
+            match value {
+                ParamValue::Float(v) => Some(v),
+                ParamValue::Int(v) => Some(v as f64),
+                _ => None,
+            }
+        };
+        for (low, high) in &kind.ordered {
+            if let (Some(low_value), Some(high_value)) = (number(low), number(high))
+                && low_value > high_value
+            {
+                problems.push(Problem::ParamsOutOfOrder {
+                    node: node.id.clone(),
+                    low: low.clone(),
+                    low_value,
+                    high: high.clone(),
+                    high_value,
+                });
+            }
+        }
         for (name, literal) in &node.params {
             let param = ParamRef::new(&node.id, name);
             match kind.param(name) {
@@ -290,7 +351,7 @@ pub fn validate(graph: &Graph, catalog: &Catalog) -> Vec<Diagnostic> {
     // Port types as far as nodes and kinds are known: `Ok(None)` when the node or its kind
     // is missing (reported elsewhere), `Err` when the kind has no such port.
     let port_type = |port: &PortRef, direction: Direction| -> Result<Option<PortType>, Direction> {
-        let Some(kind) = graph.node(&port.node).and_then(|n| catalog.get(&n.kind)) else {
+        let Some(kind) = node_of(&port.node).and_then(|n| catalog.get(&n.kind)) else {
             return Ok(None);
         };
         let ty = match direction {
@@ -311,7 +372,7 @@ pub fn validate(graph: &Graph, catalog: &Catalog) -> Vec<Diagnostic> {
         let context = format!("edge `{} -> {}`", edge.from, edge.to);
         let mut endpoints_ok = true;
         for node in [&edge.from.node, &edge.to.node] {
-            if graph.node(node).is_none() {
+            if node_of(node).is_none() {
                 problems.push(Problem::UnknownNode {
                     node: node.clone(),
                     context: context.clone(),
@@ -361,7 +422,7 @@ pub fn validate(graph: &Graph, catalog: &Catalog) -> Vec<Diagnostic> {
                 name: input.name.clone(),
             });
         }
-        match graph.node(&input.node) {
+        match node_of(&input.node) {
             None => problems.push(Problem::UnknownNode {
                 node: input.node.clone(),
                 context: format!("graph input `{}`", input.name),
@@ -414,7 +475,7 @@ pub fn validate(graph: &Graph, catalog: &Catalog) -> Vec<Diagnostic> {
             });
         }
         let context = format!("graph output `{}`", output.name);
-        if graph.node(&output.port.node).is_none() {
+        if node_of(&output.port.node).is_none() {
             problems.push(Problem::UnknownNode {
                 node: output.port.node.clone(),
                 context,
@@ -435,7 +496,7 @@ pub fn validate(graph: &Graph, catalog: &Catalog) -> Vec<Diagnostic> {
         }
         let mut first: Option<(&ParamRef, &ParamKind, crate::param::ParamValue)> = None;
         for target in &exposed.targets {
-            let Some(node) = graph.node(&target.node) else {
+            let Some(node) = node_of(&target.node) else {
                 problems.push(Problem::UnknownNode {
                     node: target.node.clone(),
                     context: format!("exposed parameter `{}`", exposed.name),
@@ -478,7 +539,7 @@ pub fn validate(graph: &Graph, catalog: &Catalog) -> Vec<Diagnostic> {
     }
 
     for frame in &graph.frames {
-        for node in frame.nodes.iter().filter(|n| graph.node(n).is_none()) {
+        for node in frame.nodes.iter().filter(|n| node_of(n).is_none()) {
             problems.push(Problem::UnknownNode {
                 node: node.clone(),
                 context: format!("frame `{}`", frame.label),

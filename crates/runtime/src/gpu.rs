@@ -2,7 +2,7 @@
 //! chosen and why.
 
 use std::fmt;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// Mesa's Vulkan drivers probe for a Wayland display and print an "error:" line to stderr
 /// when `XDG_RUNTIME_DIR` is unset, as on headless servers and in CI. Headless programs call
@@ -88,6 +88,9 @@ pub struct GpuContext {
     pub candidates: Vec<AdapterSummary>,
     /// Whether per-pass GPU timestamps are available.
     pub timestamps: bool,
+    /// GPU errors that escaped every error scope, and the device's loss, as they happened;
+    /// [`GpuContext::take_escaped_errors`] hands them to the evaluation that raised them.
+    escaped: Arc<Mutex<Vec<String>>>,
 }
 
 impl fmt::Debug for GpuContext {
@@ -149,6 +152,23 @@ fn summary(info: &wgpu::AdapterInfo) -> AdapterSummary {
 }
 
 impl GpuContext {
+    /// The GPU memory an engine on this device may use, where it can be known: a CPU
+    /// adapter (llvmpipe, WARP) takes its textures from system memory, so it gets half of
+    /// it. Other adapters do not say how much they have; their out-of-memory errors are
+    /// caught and reported instead.
+    pub fn memory_budget(&self) -> Option<u64> {
+        if self.adapter.get_info().device_type == wgpu::DeviceType::Cpu {
+            return system_memory_bytes().map(|b| b / 2);
+        }
+        None
+    }
+
+    /// GPU errors raised outside any error scope (and the device's loss) since the last
+    /// call.
+    pub fn take_escaped_errors(&self) -> Vec<String> {
+        std::mem::take(&mut *self.escaped.lock().unwrap_or_else(|e| e.into_inner()))
+    }
+
     /// Picks the best adapter (discrete, then integrated, then virtual, then CPU), unless
     /// the request or the environment names a backend or an adapter, and creates a device.
     pub fn new(request: &AdapterRequest) -> Result<Arc<GpuContext>, GpuError> {
@@ -226,10 +246,23 @@ impl GpuContext {
             message: e.to_string(),
         })?;
         // Errors are caught by error scopes around each evaluation; anything that escapes
-        // them is logged rather than aborting the process.
-        device.on_uncaptured_error(Arc::new(|error: wgpu::Error| {
-            log::error!("uncaptured GPU error: {error}");
+        // them (or the device's loss) is logged and kept, and the next check of the
+        // evaluation in progress returns it as its error, instead of aborting the process.
+        let escaped: Arc<Mutex<Vec<String>>> = Arc::default();
+        let sink = escaped.clone();
+        device.on_uncaptured_error(Arc::new(move |error: wgpu::Error| {
+            log::error!("GPU error outside an evaluation's scopes: {error}");
+            sink.lock().unwrap_or_else(|e| e.into_inner()).push(error.to_string());
         }));
+        let sink = escaped.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            if reason != wgpu::DeviceLostReason::Destroyed {
+                log::error!("the GPU device was lost ({reason:?}): {message}");
+                sink.lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .push(format!("the GPU device was lost ({reason:?}): {message}"));
+            }
+        });
         Ok(Arc::new(GpuContext {
             instance,
             adapter,
@@ -239,6 +272,19 @@ impl GpuContext {
             reason,
             candidates,
             timestamps,
+            escaped,
         }))
     }
+}
+
+/// Physical memory, from `/proc/meminfo` where there is one.
+fn system_memory_bytes() -> Option<u64> {
+    let text = warpgraph_files::read_text(
+        std::path::Path::new("/proc/meminfo"),
+        warpgraph_files::FileRole::Settings,
+    )
+    .ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }

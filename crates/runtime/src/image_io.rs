@@ -128,27 +128,105 @@ pub fn luminance(rgb: [f32; 3]) -> f32 {
     0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
 }
 
+/// What to do with NaN and infinite values in a float image file.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum NonFinitePolicy {
+    /// Refuse the file, saying how many values are not finite (the default: they would
+    /// spread through every filter that reads them).
+    #[default]
+    Error,
+    /// Replace them by 0.
+    Zero,
+    /// NaN becomes 0, +/-infinity the largest finite f32 of its sign.
+    Clamp,
+}
+
+impl std::str::FromStr for NonFinitePolicy {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "error" => Ok(NonFinitePolicy::Error),
+            "zero" => Ok(NonFinitePolicy::Zero),
+            "clamp" => Ok(NonFinitePolicy::Clamp),
+            _ => Err(format!("`{s}`: expected error, zero or clamp")),
+        }
+    }
+}
+
+/// Limits and policies for reading image files.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LoadOptions {
+    /// The largest width and height accepted, checked from the file's header before any
+    /// pixel is decoded (the adapter's texture limit).
+    pub max_side: u32,
+    /// The most pixels accepted (width x height), also checked from the header.
+    pub max_pixels: u64,
+    pub non_finite: NonFinitePolicy,
+    /// Accept a JPEG that ends before its end-of-image marker (its missing part decodes
+    /// grey). Refused by default.
+    pub accept_truncated: bool,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        LoadOptions {
+            max_side: 16384,
+            // 16k x 16k: 4 GiB as RGBA float, the size of the largest texture most adapters take.
+            max_pixels: 16384 * 16384,
+            non_finite: NonFinitePolicy::Error,
+            accept_truncated: false,
+        }
+    }
+}
+
+/// Decodes an image file for a port of type `ty`, with default [`LoadOptions`].
+pub fn load_image(path: &Path, ty: PortType, encoding: Encoding) -> Result<ImageData, ImageError> {
+    load_image_with(path, ty, encoding, &LoadOptions::default())
+}
+
 /// Decodes an image file for a port of type `ty`. PNG, JPEG and TIFF at 8 or 16 bits are
 /// decoded with `encoding` (alpha is always linear); EXR and other float files are taken as
 /// linear. Colour ports get RGBA; scalar and mask ports the luminance; vector and warp ports
-/// the first two channels.
-pub fn load_image(path: &Path, ty: PortType, encoding: Encoding) -> Result<ImageData, ImageError> {
+/// the first two channels. The file is opened through the checked reader, its size checked
+/// from the header against `options` before decoding, and decoded straight into the port's
+/// channel count.
+pub fn load_image_with(
+    path: &Path,
+    ty: PortType,
+    encoding: Encoding,
+    options: &LoadOptions,
+) -> Result<ImageData, ImageError> {
     let read_err = |message: String| ImageError::Read {
         path: path.to_path_buf(),
         message,
     };
-    let decoded = image::ImageReader::open(path)
-        .map_err(|e| read_err(e.to_string()))?
-        .with_guessed_format()
-        .map_err(|e| read_err(e.to_string()))?
-        .decode()
-        .map_err(|e| read_err(e.to_string()))?;
+    let bytes = warpgraph_files::read_bytes(path, warpgraph_files::FileRole::Image)
+        .map_err(|e| read_err(without_path(&e, path)))?;
+    let format = image::guess_format(&bytes).map_err(|_| {
+        read_err("not a PNG, JPEG, TIFF or OpenEXR file (its first bytes say otherwise)".into())
+    })?;
+    if format == ImageFormat::Jpeg && !options.accept_truncated && !jpeg_is_complete(&bytes) {
+        return Err(read_err(
+            "the JPEG file is truncated (no end-of-image marker); its missing part would \
+             decode grey (pass --accept-truncated to use it anyway)"
+                .into(),
+        ));
+    }
+    let mut reader = image::ImageReader::with_format(Cursor::new(&bytes[..]), format);
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(options.max_side);
+    limits.max_image_height = Some(options.max_side);
+    // The decoder's own buffer: up to 16 bytes a pixel (RGBA float) for the accepted size.
+    limits.max_alloc = Some(options.max_pixels.saturating_mul(16));
+    reader.limits(limits);
+    let decoder = reader.into_decoder().map_err(|e| read_err(e.to_string()))?;
+    let (width, height) = image::ImageDecoder::dimensions(&decoder);
+    check_size(width, height, options).map_err(read_err)?;
+    let decoded = DynamicImage::from_decoder(decoder).map_err(|e| read_err(e.to_string()))?;
     let is_float = matches!(
         decoded,
         DynamicImage::ImageRgb32F(_) | DynamicImage::ImageRgba32F(_)
     );
-    let rgba = decoded.to_rgba32f();
-    let (width, height) = rgba.dimensions();
     let decode = |c: f32| {
         if !is_float && encoding == Encoding::Srgb {
             srgb_to_linear(c)
@@ -158,17 +236,128 @@ pub fn load_image(path: &Path, ty: PortType, encoding: Encoding) -> Result<Image
     };
     let channels = ty.storage_format().map_or(4, |f| f.channels());
     let mut out = ImageData::new(width, height, channels);
-    for (i, px) in rgba.pixels().enumerate() {
-        let [r, g, b, a] = px.0;
-        let rgb = [decode(r), decode(g), decode(b)];
-        let o = i * channels;
-        match channels {
-            1 => out.pixels[o] = luminance(rgb),
-            2 => out.pixels[o..o + 2].copy_from_slice(&[rgb[0], rgb[1]]),
-            _ => out.pixels[o..o + 4].copy_from_slice(&[rgb[0], rgb[1], rgb[2], a]),
+    {
+        let mut put = |i: usize, [r, g, b, a]: [f32; 4]| {
+            let rgb = [decode(r), decode(g), decode(b)];
+            let o = i * channels;
+            match channels {
+                1 => out.pixels[o] = luminance(rgb),
+                2 => out.pixels[o..o + 2].copy_from_slice(&[rgb[0], rgb[1]]),
+                _ => out.pixels[o..o + 4].copy_from_slice(&[rgb[0], rgb[1], rgb[2], a]),
+            }
+        };
+        // Float files are read in place; others through one 8/16-bit to float conversion
+        // per pixel, never a whole-image float copy.
+        match &decoded {
+            DynamicImage::ImageRgba32F(buf) => {
+                buf.pixels().enumerate().for_each(|(i, p)| put(i, p.0))
+            }
+            DynamicImage::ImageRgb32F(buf) => buf
+                .pixels()
+                .enumerate()
+                .for_each(|(i, p)| put(i, [p.0[0], p.0[1], p.0[2], 1.0])),
+            DynamicImage::ImageRgba8(buf) => buf
+                .pixels()
+                .enumerate()
+                .for_each(|(i, p)| put(i, p.0.map(|c| c as f32 / 255.0))),
+            DynamicImage::ImageRgb8(buf) => buf.pixels().enumerate().for_each(|(i, p)| {
+                let [r, g, b] = p.0.map(|c| c as f32 / 255.0);
+                put(i, [r, g, b, 1.0])
+            }),
+            DynamicImage::ImageLuma8(buf) => buf.pixels().enumerate().for_each(|(i, p)| {
+                let v = p.0[0] as f32 / 255.0;
+                put(i, [v, v, v, 1.0])
+            }),
+            DynamicImage::ImageLuma16(buf) => buf.pixels().enumerate().for_each(|(i, p)| {
+                let v = p.0[0] as f32 / 65535.0;
+                put(i, [v, v, v, 1.0])
+            }),
+            DynamicImage::ImageRgb16(buf) => buf.pixels().enumerate().for_each(|(i, p)| {
+                let [r, g, b] = p.0.map(|c| c as f32 / 65535.0);
+                put(i, [r, g, b, 1.0])
+            }),
+            DynamicImage::ImageRgba16(buf) => buf
+                .pixels()
+                .enumerate()
+                .for_each(|(i, p)| put(i, p.0.map(|c| c as f32 / 65535.0))),
+            other => other
+                .to_rgba32f()
+                .pixels()
+                .enumerate()
+                .for_each(|(i, p)| put(i, p.0)),
         }
     }
+    drop(decoded);
+    apply_non_finite_policy(&mut out, options.non_finite).map_err(read_err)?;
     Ok(out)
+}
+
+/// A file error's text without the path in front ([`ImageError`] names the path).
+fn without_path(e: &warpgraph_files::FileError, path: &Path) -> String {
+    let text = e.to_string();
+    let prefix = format!("{}: ", path.display());
+    text.strip_prefix(&prefix).unwrap_or(&text).to_string()
+}
+
+/// Refuses sizes beyond `options` before anything is allocated for them.
+pub fn check_size(width: u32, height: u32, options: &LoadOptions) -> Result<(), String> {
+    if width == 0 || height == 0 {
+        return Err(format!("the image is {width}x{height}: it has no pixels"));
+    }
+    if width > options.max_side || height > options.max_side {
+        return Err(format!(
+            "the image is {width}x{height}; at most {} pixels a side are accepted (the adapter's texture limit)",
+            options.max_side
+        ));
+    }
+    if width as u64 * height as u64 > options.max_pixels {
+        return Err(format!(
+            "the image is {width}x{height}, {} pixels; at most {} are accepted",
+            width as u64 * height as u64,
+            options.max_pixels
+        ));
+    }
+    Ok(())
+}
+
+/// Whether a JPEG stream ends with its end-of-image marker (FF D9), allowing the padding
+/// some writers put after it. A stream cut short (a partial download, a full disk) lacks it.
+fn jpeg_is_complete(bytes: &[u8]) -> bool {
+    let end = bytes
+        .iter()
+        .rposition(|&b| b != 0 && b != 0xFF)
+        .map_or(0, |i| i + 1);
+    // The marker's D9 is the last byte that is neither padding nor fill.
+    end >= 2 && bytes[end - 1] == 0xD9 && bytes[..end - 1].ends_with(&[0xFF])
+}
+
+/// Counts NaN and infinite values and applies `policy` to them.
+pub fn apply_non_finite_policy(
+    image: &mut ImageData,
+    policy: NonFinitePolicy,
+) -> Result<(), String> {
+    let nan = image.pixels.iter().filter(|v| v.is_nan()).count();
+    let inf = image.pixels.iter().filter(|v| v.is_infinite()).count();
+    if nan + inf == 0 {
+        return Ok(());
+    }
+    match policy {
+        NonFinitePolicy::Error => Err(format!(
+            "{nan} NaN and {inf} infinite values (pass --nonfinite zero or clamp to replace them)"
+        )),
+        NonFinitePolicy::Zero => {
+            for v in image.pixels.iter_mut().filter(|v| !v.is_finite()) {
+                *v = 0.0;
+            }
+            Ok(())
+        }
+        NonFinitePolicy::Clamp => {
+            for v in image.pixels.iter_mut().filter(|v| !v.is_finite()) {
+                *v = if v.is_nan() { 0.0 } else { v.clamp(f32::MIN, f32::MAX) };
+            }
+            Ok(())
+        }
+    }
 }
 
 /// Options for writing 8/16-bit files.
@@ -231,7 +420,8 @@ pub fn save_image(
     encoded
         .write_to(&mut bytes, format)
         .map_err(|e| write_err(e.to_string()))?;
-    warpgraph_graph::atomic_write(path, bytes.get_ref()).map_err(|e| write_err(e.to_string()))
+    warpgraph_files::write_atomic(path, bytes.get_ref())
+        .map_err(|e| write_err(without_path(&e, path)))
 }
 
 /// Raw values in an RGBA float image; single-channel data is repeated in R, G and B.

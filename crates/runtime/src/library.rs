@@ -125,11 +125,7 @@ impl NodeLibrary {
         for dir in &paths.node_dirs {
             let mut manifest_errors = Vec::new();
             for file in manifest_files(dir, &mut manifest_errors) {
-                let loaded = std::fs::read_to_string(&file)
-                    .map_err(|e| ManifestError {
-                        file: file.clone(),
-                        message: e.to_string(),
-                    })
+                let loaded = warpgraph_graph::catalog::read_manifest(&file)
                     .and_then(|text| NodeKind::from_ron(&text, &file).map(|k| (k, text)));
                 let (mut kind, text) = match loaded {
                     Ok(k) => k,
@@ -167,6 +163,14 @@ impl NodeLibrary {
                 .extend(manifest_errors.into_iter().map(LibraryError::Manifest));
         }
         library
+    }
+
+    /// Errors about node folders themselves (missing, not a folder, unreadable).
+    pub fn folder_errors(&self) -> impl Iterator<Item = &LibraryError> {
+        self.errors.iter().filter(|e| match e {
+            LibraryError::Manifest(m) => self.paths.node_dirs.contains(&m.file),
+            LibraryError::Shader { .. } => false,
+        })
     }
 
     pub fn catalog(&self) -> &Catalog {
@@ -253,13 +257,10 @@ impl NodeLibrary {
     }
 }
 
-/// Where a pass's shader file is: beside the manifest, in a sibling `shaders/`, or in a root.
+/// Where a pass's shader file is: beside the manifest, in a sibling `shaders/`, or in a root;
+/// never outside those folders.
 fn find_shader(name: &str, manifest: &Path, paths: &LibraryPaths) -> Option<PathBuf> {
-    let dir = manifest.parent().unwrap_or(Path::new("."));
-    [dir.join(name), dir.join("..").join("shaders").join(name)]
-        .into_iter()
-        .chain(paths.shader_roots.iter().map(|r| r.join(name)))
-        .find(|p| p.is_file())
+    shader::find_in_roots(name, None, &include_roots(manifest, paths))
         // `nodes/../shaders/x.wgsl` reads better as `shaders/x.wgsl` in messages.
         .map(|p| p.canonicalize().unwrap_or(p))
 }

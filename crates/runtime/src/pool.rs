@@ -1,7 +1,7 @@
 //! GPU textures: one wrapper holding the views every binding needs, and a pool that hands
-//! out reference-counted textures and takes them back for reuse.
+//! out reference-counted textures, takes them back for reuse, and keeps what it holds
+//! within a budget.
 
-use std::collections::HashMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -57,6 +57,8 @@ pub struct GpuTexture {
     pub texture: wgpu::Texture,
     pub all_levels: wgpu::TextureView,
     pub level_views: Vec<wgpu::TextureView>,
+    /// The pool's count of the bytes its textures hold, decreased when this one goes.
+    accounting: Option<Arc<AtomicU64>>,
 }
 
 impl GpuTexture {
@@ -98,17 +100,69 @@ impl GpuTexture {
             texture,
             all_levels,
             level_views,
+            accounting: None,
         }
     }
 }
 
-/// Free textures by description. Textures in use are owned by their users (node outputs,
-/// bind groups); the pool only holds the ones handed back.
-#[derive(Debug, Default)]
+impl Drop for GpuTexture {
+    fn drop(&mut self) {
+        if let Some(counter) = &self.accounting {
+            counter.fetch_sub(self.desc.bytes(), Ordering::Relaxed);
+        }
+    }
+}
+
+/// How much the pool may hold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PoolBudget {
+    /// The most bytes of free textures kept for reuse; beyond it the least recently used
+    /// are dropped.
+    pub free_bytes: u64,
+    /// A free texture unused for this many evaluations is dropped.
+    pub idle_evaluations: u64,
+    /// The most bytes all textures of the pool (in use and free) may hold: a texture that
+    /// would go beyond it is refused before it is created. `u64::MAX`: no limit.
+    pub device_bytes: u64,
+}
+
+impl Default for PoolBudget {
+    fn default() -> Self {
+        PoolBudget {
+            free_bytes: 256 << 20,
+            idle_evaluations: 8,
+            device_bytes: u64::MAX,
+        }
+    }
+}
+
+struct FreeTexture {
+    texture: Arc<GpuTexture>,
+    /// The evaluation it was handed back in.
+    released: u64,
+}
+
+/// Textures for node outputs and temporaries. Textures in use are owned by their users
+/// (node outputs, bind groups); the pool holds the ones handed back, for reuse, within a
+/// byte budget and for a bounded number of evaluations, least recently used first out.
+#[derive(Default)]
 pub struct TexturePool {
-    free: HashMap<TextureDesc, Vec<Arc<GpuTexture>>>,
+    free: Vec<FreeTexture>,
+    /// Bytes held by every live texture the pool created, in use or free.
+    allocated: Arc<AtomicU64>,
+    budget: PoolBudget,
+    evaluation: u64,
     created: u64,
     reused: u64,
+    evicted: u64,
+}
+
+impl std::fmt::Debug for TexturePool {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TexturePool")
+            .field("stats", &self.stats())
+            .finish()
+    }
 }
 
 /// Counters of a pool, for reports and tests.
@@ -116,42 +170,133 @@ pub struct TexturePool {
 pub struct PoolStats {
     pub created: u64,
     pub reused: u64,
+    /// Free textures dropped for the budget or for being unused.
+    pub evicted: u64,
     pub free: usize,
     pub free_bytes: u64,
+    /// Bytes of every live texture the pool made, in use or free.
+    pub allocated_bytes: u64,
+    pub budget_bytes: u64,
+}
+
+/// A texture the budget has no room for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OverBudget {
+    pub needed: u64,
+    pub allocated: u64,
+    pub budget: u64,
 }
 
 impl TexturePool {
-    /// A texture of `desc`: a free one if there is one, else a new one.
+    /// A pool whose textures may take at most `device_bytes` (none: no limit).
+    pub fn with_device_budget(device_bytes: Option<u64>) -> TexturePool {
+        TexturePool {
+            budget: PoolBudget {
+                device_bytes: device_bytes.unwrap_or(u64::MAX),
+                ..PoolBudget::default()
+            },
+            ..TexturePool::default()
+        }
+    }
+
+    pub fn set_budget(&mut self, budget: PoolBudget) {
+        self.budget = budget;
+        self.evict_over_budget();
+    }
+
+    pub fn budget(&self) -> PoolBudget {
+        self.budget
+    }
+
+    /// A texture of `desc`: a free one if there is one, else a new one, if the device
+    /// budget has room for it (free textures are dropped first to make room).
     pub fn acquire(
         &mut self,
         device: &wgpu::Device,
         desc: TextureDesc,
         label: &str,
-    ) -> Arc<GpuTexture> {
-        if let Some(tex) = self.free.get_mut(&desc).and_then(Vec::pop) {
+    ) -> Result<Arc<GpuTexture>, OverBudget> {
+        if let Some(i) = self.free.iter().rposition(|f| f.texture.desc == desc) {
             self.reused += 1;
-            return tex;
+            return Ok(self.free.swap_remove(i).texture);
+        }
+        let needed = desc.bytes();
+        while self.allocated_bytes().saturating_add(needed) > self.budget.device_bytes
+            && !self.free.is_empty()
+        {
+            self.evict_oldest();
+        }
+        let allocated = self.allocated_bytes();
+        if allocated.saturating_add(needed) > self.budget.device_bytes {
+            return Err(OverBudget {
+                needed,
+                allocated,
+                budget: self.budget.device_bytes,
+            });
         }
         self.created += 1;
-        Arc::new(GpuTexture::new(device, desc, label))
+        let mut texture = GpuTexture::new(device, desc, label);
+        self.allocated.fetch_add(needed, Ordering::Relaxed);
+        texture.accounting = Some(self.allocated.clone());
+        Ok(Arc::new(texture))
     }
 
     /// Hands a texture back for reuse by a later acquire.
     pub fn release(&mut self, texture: Arc<GpuTexture>) {
-        self.free.entry(texture.desc).or_default().push(texture);
+        self.free.push(FreeTexture {
+            texture,
+            released: self.evaluation,
+        });
+        self.evict_over_budget();
+    }
+
+    /// Marks the end of an evaluation: free textures unused for too long are dropped.
+    pub fn end_evaluation(&mut self) {
+        self.evaluation += 1;
+        let oldest_kept = self
+            .evaluation
+            .saturating_sub(self.budget.idle_evaluations);
+        let before = self.free.len();
+        self.free.retain(|f| f.released >= oldest_kept);
+        self.evicted += (before - self.free.len()) as u64;
     }
 
     /// Drops every free texture.
     pub fn trim(&mut self) {
+        self.evicted += self.free.len() as u64;
         self.free.clear();
+    }
+
+    fn free_bytes(&self) -> u64 {
+        self.free.iter().map(|f| f.texture.desc.bytes()).sum()
+    }
+
+    fn allocated_bytes(&self) -> u64 {
+        self.allocated.load(Ordering::Relaxed)
+    }
+
+    fn evict_oldest(&mut self) {
+        if let Some(i) = (0..self.free.len()).min_by_key(|&i| self.free[i].released) {
+            self.free.remove(i);
+            self.evicted += 1;
+        }
+    }
+
+    fn evict_over_budget(&mut self) {
+        while self.free_bytes() > self.budget.free_bytes {
+            self.evict_oldest();
+        }
     }
 
     pub fn stats(&self) -> PoolStats {
         PoolStats {
             created: self.created,
             reused: self.reused,
-            free: self.free.values().map(Vec::len).sum(),
-            free_bytes: self.free.values().flatten().map(|t| t.desc.bytes()).sum(),
+            evicted: self.evicted,
+            free: self.free.len(),
+            free_bytes: self.free_bytes(),
+            allocated_bytes: self.allocated_bytes(),
+            budget_bytes: self.budget.free_bytes,
         }
     }
 }

@@ -78,13 +78,28 @@ impl ShaderSource {
             segments: Vec::new(),
         };
         let mut seen = BTreeSet::new();
-        source.splice(path, roots, &mut seen)?;
+        source.splice(path, None, roots, &mut seen)?;
+        Ok(source)
+    }
+
+    /// As [`ShaderSource::load`], for a main file whose text is given (includes are still
+    /// read from the roots). Used by the fuzz targets of the preprocessor.
+    pub fn from_text(path: &Path, text: &str, roots: &[PathBuf]) -> Result<ShaderSource, ShaderError> {
+        let mut source = ShaderSource {
+            path: path.to_path_buf(),
+            text: String::new(),
+            files: Vec::new(),
+            segments: Vec::new(),
+        };
+        let mut seen = BTreeSet::new();
+        source.splice(path, Some(text.to_string()), roots, &mut seen)?;
         Ok(source)
     }
 
     fn splice(
         &mut self,
         path: &Path,
+        given: Option<String>,
         roots: &[PathBuf],
         seen: &mut BTreeSet<PathBuf>,
     ) -> Result<(), ShaderError> {
@@ -92,12 +107,17 @@ impl ShaderSource {
         if !seen.insert(canonical) {
             return Ok(());
         }
-        let text = std::fs::read_to_string(path).map_err(|e| ShaderError {
-            file: path.to_path_buf(),
-            line: 0,
-            column: 0,
-            message: format!("cannot read the shader: {e}"),
-        })?;
+        let text = match given {
+            Some(text) => text,
+            None => warpgraph_files::read_text(path, warpgraph_files::FileRole::Shader).map_err(
+                |e| ShaderError {
+                    file: path.to_path_buf(),
+                    line: 0,
+                    column: 0,
+                    message: format!("cannot read the shader: {}", without_path(&e)),
+                },
+            )?,
+        };
         self.files.push(path.to_path_buf());
         let mut pending_start: Option<u32> = None;
         for (i, line) in text.lines().enumerate() {
@@ -120,14 +140,14 @@ impl ShaderSource {
                         message: "expected `#include \"file.wgsl\"`".to_string(),
                     });
                 }
-                let found = resolve_include(name, path, roots).ok_or_else(|| ShaderError {
+                let found = resolve_include(name, path, roots).map_err(|message| ShaderError {
                     file: path.to_path_buf(),
                     line: file_line,
                     column: (line.len() - trimmed.len()) as u32 + 1,
-                    message: format!("cannot find the included file `{name}`"),
+                    message,
                 })?;
                 pending_start = None;
-                self.splice(&found, roots, seen)?;
+                self.splice(&found, None, roots, seen)?;
                 // Keep line numbers honest: the include line itself becomes a blank line.
                 self.push_line(path, file_line, "", &mut pending_start);
                 continue;
@@ -190,11 +210,52 @@ impl ShaderSource {
     }
 }
 
-fn resolve_include(name: &str, from: &Path, roots: &[PathBuf]) -> Option<PathBuf> {
-    let beside = from.parent().map(|d| d.join(name));
-    beside
+/// A file error's message without the path in front (the shader error names the file).
+fn without_path(e: &warpgraph_files::FileError) -> String {
+    let text = e.to_string();
+    let prefix = format!("{}: ", e.path().display());
+    text.strip_prefix(&prefix).unwrap_or(&text).to_string()
+}
+
+/// Where `#include "name"` is: beside the including file, then in each root. Only `.wgsl`
+/// files inside the node folders' shader roots can be included, so a shader (or a graph
+/// someone sent with it) cannot pull in, and have an error message quote, any other file.
+fn resolve_include(name: &str, from: &Path, roots: &[PathBuf]) -> Result<PathBuf, String> {
+    find_in_roots(name, from.parent(), roots).ok_or_else(|| {
+        if !name.ends_with(".wgsl") {
+            format!("`#include \"{name}\"`: only .wgsl files can be included")
+        } else {
+            format!(
+                "cannot find the included file `{name}` inside the shader folders ({})",
+                roots
+                    .iter()
+                    .map(|r| warpgraph_files::paths::normalize(r).display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        }
+    })
+}
+
+/// The first existing `.wgsl` file named `name` in `first` (when that folder is itself
+/// inside a root) or in a root, never outside the roots (no absolute names, no `..` out, no
+/// link out).
+pub fn find_in_roots(name: &str, first: Option<&Path>, roots: &[PathBuf]) -> Option<PathBuf> {
+    if !name.ends_with(".wgsl") {
+        return None;
+    }
+    let inside_roots = |p: &Path| {
+        let id = warpgraph_files::paths::identity(p);
+        roots
+            .iter()
+            .any(|r| id.starts_with(warpgraph_files::paths::identity(r)))
+    };
+    first
+        .filter(|d| inside_roots(d))
         .into_iter()
-        .chain(roots.iter().map(|r| r.join(name)))
+        .chain(roots.iter().map(PathBuf::as_path))
+        .filter_map(|base| warpgraph_files::paths::confine(base, Path::new(name), false).ok())
+        .filter(|p| inside_roots(p))
         .find(|p| p.is_file())
 }
 

@@ -5,7 +5,7 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use warpgraph_graph::edit;
 use warpgraph_graph::plan::node_fingerprint;
@@ -16,7 +16,7 @@ use warpgraph_graph::{
 };
 
 use crate::gpu::GpuContext;
-use crate::image_io::{ImageData, ImageError};
+use crate::image_io::{ImageData, ImageError, LoadOptions};
 use crate::library::{LibraryError, NodeLibrary};
 use crate::pool::{GpuTexture, TexturePool};
 
@@ -24,6 +24,8 @@ mod record;
 mod timing;
 mod transfer;
 mod uniforms;
+
+pub use transfer::{Sink, resolve_sinks};
 
 use record::Pipeline;
 use timing::TimestampResources;
@@ -98,8 +100,21 @@ pub enum EngineError {
     UnboundInput { node: String, hint: String },
     #[error("node `{node}`: {error}")]
     Image { node: String, error: ImageError },
-    #[error("node `{node}`: refusing to write {}: it is an input of this graph", path.display())]
+    #[error("node `{node}`: refusing to write {}: this run reads it", path.display())]
     WouldOverwriteInput { node: String, path: PathBuf },
+    #[error(
+        "node `{node}`: its path {escape}; image-output paths are relative to the output folder (allow others with --allow-outside-out-dir)"
+    )]
+    SinkOutside {
+        node: String,
+        escape: warpgraph_files::paths::Escape,
+    },
+    #[error("node `{node}`: {} is written by node `{other}` too", path.display())]
+    SameSinkFile {
+        node: String,
+        other: String,
+        path: PathBuf,
+    },
     #[error("node `{node}`, texture `{texture}`: {message}")]
     Size {
         node: String,
@@ -114,6 +129,21 @@ pub enum EngineError {
     },
     #[error("GPU error during evaluation: {0}")]
     Gpu(String),
+    #[error(
+        "the GPU did not finish within {seconds} s (nodes in flight: {}); raise --timeout if the graph is just slow",
+        nodes.join(", ")
+    )]
+    GpuTimeout { seconds: f64, nodes: Vec<String> },
+    #[error("the GPU ran out of memory during the evaluation ({0})")]
+    OutOfMemory(String),
+    #[error(
+        "the graph needs about {needed_mb} MB of GPU memory, more than this adapter's budget of {budget_mb} MB ({detail})"
+    )]
+    TooMuchMemory {
+        needed_mb: u64,
+        budget_mb: u64,
+        detail: String,
+    },
 }
 
 fn list(diagnostics: &[Diagnostic]) -> String {
@@ -135,13 +165,23 @@ struct ImageSlot {
     revision: u64,
 }
 
+/// How long an evaluation may keep the GPU busy before it is given up, by default: far
+/// beyond any sane graph on a software renderer, short enough to end an endless shader.
+pub const DEFAULT_GPU_TIMEOUT: Duration = Duration::from_secs(300);
+
 /// A graph bound to a device, with every node's outputs cached on the GPU.
 pub struct Engine {
     gpu: Arc<GpuContext>,
     library: Arc<NodeLibrary>,
     graph: Graph,
-    /// Relative paths in the graph are resolved against this folder (the graph file's).
+    /// Relative input paths in the graph are resolved against this folder (the graph
+    /// file's).
     base_dir: PathBuf,
+    /// Image-output nodes write inside this folder.
+    output_folder: PathBuf,
+    allow_outside_output_folder: bool,
+    /// Files no image-output node may write (the graph file, say), besides the inputs.
+    protected: Vec<PathBuf>,
     state: EvalState,
     outputs: HashMap<String, BTreeMap<String, Arc<GpuTexture>>>,
     images: HashMap<String, ImageSlot>,
@@ -149,32 +189,68 @@ pub struct Engine {
     pipelines: HashMap<(String, u64, usize), Arc<Pipeline>>,
     defaults: HashMap<(StorageFormat, [u64; 4]), Arc<GpuTexture>>,
     uniform_buffer: Option<(wgpu::Buffer, u64)>,
-    timestamps: Option<TimestampResources>,
+    timestamps: Vec<TimestampResources>,
+    /// How long to wait for the GPU to finish an evaluation; `None` waits forever.
+    gpu_timeout: Option<Duration>,
+    load_options: LoadOptions,
+}
+
+/// GPU memory held by an engine, by what holds it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MemoryStats {
+    /// Node outputs kept for the next evaluation.
+    pub live_bytes: u64,
+    pub live_textures: usize,
+    pub pool: crate::pool::PoolStats,
 }
 
 impl Engine {
     pub fn new(gpu: Arc<GpuContext>, library: Arc<NodeLibrary>) -> Engine {
+        let pool = TexturePool::with_device_budget(gpu.memory_budget());
         Engine {
             gpu,
             library,
             graph: Graph::new(),
             base_dir: PathBuf::from("."),
+            output_folder: PathBuf::from("."),
+            allow_outside_output_folder: false,
+            protected: Vec::new(),
             state: EvalState::new(),
             outputs: HashMap::new(),
             images: HashMap::new(),
-            pool: TexturePool::default(),
+            pool,
             pipelines: HashMap::new(),
             defaults: HashMap::new(),
             uniform_buffer: None,
-            timestamps: None,
+            timestamps: Vec::new(),
+            gpu_timeout: Some(DEFAULT_GPU_TIMEOUT),
+            load_options: LoadOptions::default(),
         }
     }
 
     /// Replaces the graph. Nodes that keep their id, settings and inputs keep their outputs.
+    /// Input paths resolve against `base_dir`; image-output nodes write there too unless
+    /// [`Engine::set_output_folder`] says otherwise.
     pub fn set_graph(&mut self, graph: Graph, base_dir: &Path) {
+        if self.output_folder == self.base_dir {
+            self.output_folder = base_dir.to_path_buf();
+        }
         self.graph = graph;
         self.base_dir = base_dir.to_path_buf();
         self.drop_removed_nodes();
+    }
+
+    /// The folder image-output nodes write in: their paths are relative to it and may not
+    /// leave it (by `..`, an absolute path or a link) unless `allow_outside`.
+    pub fn set_output_folder(&mut self, folder: &Path, allow_outside: bool) {
+        self.output_folder = folder.to_path_buf();
+        self.allow_outside_output_folder = allow_outside;
+    }
+
+    /// A file image-output nodes must never write (the graph file, for one). Inputs are
+    /// always protected.
+    pub fn protect(&mut self, path: &Path) {
+        self.protected.push(path.to_path_buf());
     }
 
     pub fn graph(&self) -> &Graph {
@@ -305,6 +381,43 @@ impl Engine {
         self.pool.stats()
     }
 
+    /// What the node outputs and the pool hold.
+    pub fn memory_stats(&self) -> MemoryStats {
+        let live = self.outputs.values().flat_map(|o| o.values());
+        MemoryStats {
+            live_bytes: live.clone().map(|t| t.desc.bytes()).sum(),
+            live_textures: live.count(),
+            pool: self.pool.stats(),
+        }
+    }
+
+    /// What the texture pool may hold: free bytes kept for reuse, evaluations a free
+    /// texture survives unused, and the bytes all textures together may take.
+    pub fn set_pool_budget(&mut self, budget: crate::pool::PoolBudget) {
+        self.pool.set_budget(budget);
+    }
+
+    pub fn pool_budget(&self) -> crate::pool::PoolBudget {
+        self.pool.budget()
+    }
+
+    /// How long to wait for the GPU to finish an evaluation before giving up with
+    /// [`EngineError::GpuTimeout`]; `None` waits forever.
+    pub fn set_gpu_timeout(&mut self, timeout: Option<Duration>) {
+        self.gpu_timeout = timeout;
+    }
+
+    pub fn load_options(&self) -> LoadOptions {
+        self.load_options
+    }
+
+    /// Limits and policies for image files read by image-input nodes. The largest side is
+    /// always capped at the adapter's texture limit.
+    pub fn set_load_options(&mut self, options: LoadOptions) {
+        self.load_options = options;
+        self.reload_inputs();
+    }
+
     /// Validates the graph against the library: every problem, errors first.
     pub fn validate(&self) -> Vec<Diagnostic> {
         validate(&self.graph, self.library.catalog())
@@ -344,18 +457,29 @@ impl Engine {
         self.images.retain(|id, _| graph.node(id).is_some());
     }
 
+    /// Waits for the GPU to finish `submission` (or all submitted work), at most the
+    /// engine's timeout. On a time-out the caller names the nodes in flight.
+    pub(super) fn wait_for_gpu(
+        &self,
+        submission: Option<wgpu::SubmissionIndex>,
+    ) -> Result<(), EngineError> {
+        let poll = self.gpu.device.poll(wgpu::PollType::Wait {
+            submission_index: submission,
+            timeout: self.gpu_timeout,
+        });
+        match poll {
+            Ok(_) => Ok(()),
+            Err(wgpu::PollError::Timeout) => Err(EngineError::GpuTimeout {
+                seconds: self.gpu_timeout.map_or(0.0, |d| d.as_secs_f64()),
+                nodes: Vec::new(),
+            }),
+            Err(e) => Err(EngineError::Gpu(e.to_string())),
+        }
+    }
+
     fn kind_of(&self, node: &str) -> Option<Arc<NodeKind>> {
         let n = self.graph.node(node)?;
         self.library.kind(&n.kind).cloned()
-    }
-
-    fn resolve_path(&self, text: &str) -> PathBuf {
-        let p = Path::new(text);
-        if p.is_absolute() {
-            p.to_path_buf()
-        } else {
-            self.base_dir.join(p)
-        }
     }
 
     fn is_image_input(&self, node: &warpgraph_graph::Node) -> bool {
@@ -382,16 +506,9 @@ impl Engine {
 
     /// Files read by the graph's image-input nodes.
     pub fn input_files(&self) -> Vec<PathBuf> {
-        self.graph
-            .nodes
-            .iter()
-            .filter(|n| self.is_image_input(n))
-            .filter_map(|n| match n.params.get("path") {
-                Some(warpgraph_graph::Literal::Str(s)) if !s.is_empty() => {
-                    Some(self.resolve_path(s))
-                }
-                _ => None,
-            })
+        graph_input_files(&self.graph, &self.library, &self.base_dir)
+            .into_iter()
+            .map(|(_, path)| path)
             .collect()
     }
 
@@ -408,6 +525,10 @@ impl Engine {
             ));
         }
         self.drop_removed_nodes();
+        if request.sinks {
+            // Paths are checked before any GPU work, so a refused one costs nothing.
+            self.sinks()?;
+        }
 
         // Optional graph inputs left unbound drop out, with their edges.
         let unbound = self.unbound_inputs();
@@ -475,30 +596,77 @@ impl Engine {
         }
 
         let device = self.gpu.device.clone();
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        self.gpu.take_escaped_errors();
+        // Every kind of GPU error is caught around the recording and the submission. The
+        // scopes are read before the recording's own result: when a command is invalid, the
+        // submission fails too, and its error only says so; the scope has the cause.
+        let out_of_memory = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let internal = device.push_error_scope(wgpu::ErrorFilter::Internal);
+        let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let recorded = self.record(&effective, &plan, request, started);
-        let gpu_error = pollster::block_on(scope.pop());
-        let (mut report, readbacks, timestamp_count, sinks) = recorded?;
-        if let Some(error) = gpu_error {
-            // Outputs may be partly written: make sure everything that ran runs again.
-            for run in &report.ran {
-                self.state.forget(&run.id);
+        let validation = pollster::block_on(validation.pop());
+        let internal = pollster::block_on(internal.pop());
+        let out_of_memory = pollster::block_on(out_of_memory.pop());
+        let scoped = match (out_of_memory, validation, internal) {
+            (Some(e), _, _) => Some(EngineError::OutOfMemory(e.to_string())),
+            (None, Some(e), _) | (None, None, Some(e)) => Some(EngineError::Gpu(e.to_string())),
+            (None, None, None) => self
+                .gpu
+                .take_escaped_errors()
+                .into_iter()
+                .next()
+                .map(EngineError::Gpu),
+        };
+        if let Some(error) = scoped {
+            // Outputs may be partly written: make sure everything that was planned runs
+            // again.
+            for planned in &plan.run {
+                self.state.forget(&planned.id);
             }
-            return Err(EngineError::Gpu(error.to_string()));
+            return Err(error);
         }
+        let (mut report, readbacks, timestamp_count, sinks) = match recorded {
+            Ok(r) => r,
+            Err(error) => {
+                for planned in &plan.run {
+                    self.state.forget(&planned.id);
+                }
+                return Err(error);
+            }
+        };
 
         self.finish_readbacks(readbacks, &mut report)?;
         if timestamp_count > 0 {
             self.read_timestamps(&mut report, timestamp_count);
         }
         self.state.commit(&effective, &plan, &fingerprints);
+        self.pool.end_evaluation();
         self.write_sinks(&sinks, &mut report)?;
         report.total_ms = started.elapsed().as_secs_f64() * 1e3;
         Ok(report)
     }
 }
 
-/// The canonical form of a path, or the path itself if it does not exist yet.
-pub fn canonical_or_self(path: &Path) -> PathBuf {
-    path.canonicalize().unwrap_or_else(|_| path.to_path_buf())
+/// The files a graph's image-input nodes read, by node, relative paths resolved against
+/// `base_dir`. Needs no GPU.
+pub fn graph_input_files(
+    graph: &Graph,
+    library: &NodeLibrary,
+    base_dir: &Path,
+) -> Vec<(String, PathBuf)> {
+    graph
+        .nodes
+        .iter()
+        .filter(|n| {
+            library
+                .kind(&n.kind)
+                .is_some_and(|k| k.host == Some(HostKind::ImageInput))
+        })
+        .filter_map(|n| match n.params.get("path") {
+            Some(warpgraph_graph::Literal::Str(s)) if !s.is_empty() => {
+                Some((n.id.clone(), base_dir.join(s)))
+            }
+            _ => None,
+        })
+        .collect()
 }

@@ -168,7 +168,7 @@ impl Engine {
         if timed_nodes > 0 {
             self.ensure_timestamps(timed_nodes * 2);
         }
-        let mut i = 0;
+        let mut i: u32 = 0;
         for step in &steps {
             let node = match step {
                 Step::Upload(upload) => {
@@ -177,14 +177,16 @@ impl Engine {
                 }
                 Step::Dispatches(node) => node,
             };
+            // Two timestamps a node; a set holds an even number, so both land in one set.
+            let (set, index) = super::timing::slot(2 * i);
             let timestamp_writes = self
                 .timestamps
-                .as_ref()
+                .get(set)
                 .filter(|_| timed_nodes > 0)
                 .map(|t| wgpu::ComputePassTimestampWrites {
                     query_set: &t.query_set,
-                    beginning_of_pass_write_index: Some(2 * i as u32),
-                    end_of_pass_write_index: Some(2 * i as u32 + 1),
+                    beginning_of_pass_write_index: Some(index),
+                    end_of_pass_write_index: Some(index + 1),
                 });
             let label = &report.ran[node.index_in_report].id;
             let bind_groups: Vec<wgpu::BindGroup> =
@@ -222,10 +224,7 @@ impl Engine {
         }
 
         if timed_nodes > 0 {
-            let t = self.timestamps.as_ref().expect("ensured");
-            let count = timed_nodes * 2;
-            encoder.resolve_query_set(&t.query_set, 0..count, &t.resolve, 0);
-            encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.read, 0, count as u64 * 8);
+            self.resolve_timestamps(&mut encoder, timed_nodes * 2);
         }
         report.record_ms = started.elapsed().as_secs_f64() * 1e3;
         if report.ran.is_empty() && readbacks.is_empty() {
@@ -233,12 +232,18 @@ impl Engine {
             return Ok((report, readbacks, 0, sinks));
         }
         let submission = queue.submit([encoder.finish()]);
-        device
-            .poll(wgpu::PollType::Wait {
-                submission_index: Some(submission),
-                timeout: None,
-            })
-            .map_err(|e| EngineError::Gpu(e.to_string()))?;
+        self.wait_for_gpu(Some(submission)).map_err(|e| match e {
+            EngineError::GpuTimeout { seconds, .. } => EngineError::GpuTimeout {
+                seconds,
+                nodes: report
+                    .ran
+                    .iter()
+                    .filter(|r| r.dispatches > 0)
+                    .map(|r| r.id.clone())
+                    .collect(),
+            },
+            other => other,
+        })?;
         Ok((report, readbacks, timed_nodes * 2, sinks))
     }
 
@@ -248,22 +253,45 @@ impl Engine {
         node: &str,
         port: &str,
         desc: TextureDesc,
-    ) -> Arc<GpuTexture> {
+    ) -> Result<Arc<GpuTexture>, EngineError> {
         let outputs = self.outputs.entry(node.to_string()).or_default();
         if let Some(existing) = outputs.get(port) {
             if existing.desc == desc {
-                return existing.clone();
+                return Ok(existing.clone());
             }
             let old = outputs.remove(port).expect("present");
             self.pool.release(old);
         }
         let label = format!("{node}.{port}");
-        let texture = self.pool.acquire(&self.gpu.device, desc, &label);
+        let texture = self.acquire(desc, &label, node)?;
         self.outputs
             .get_mut(node)
             .expect("inserted above")
             .insert(port.to_string(), texture.clone());
-        texture
+        Ok(texture)
+    }
+
+    /// A texture from the pool, or the error that says the device budget has no room for it
+    /// (before anything is created or submitted).
+    pub(super) fn acquire(
+        &mut self,
+        desc: TextureDesc,
+        label: &str,
+        node: &str,
+    ) -> Result<Arc<GpuTexture>, EngineError> {
+        self.pool
+            .acquire(&self.gpu.device, desc, label)
+            .map_err(|over| EngineError::TooMuchMemory {
+                needed_mb: (over.allocated + over.needed).div_ceil(1 << 20),
+                budget_mb: over.budget >> 20,
+                detail: format!(
+                    "node `{node}` asks for a {}x{} {:?} texture of {} MB; see --gpu-memory",
+                    desc.width,
+                    desc.height,
+                    desc.format,
+                    over.needed.div_ceil(1 << 20)
+                ),
+            })
     }
 
     /// A 1x1 texture holding an unconnected optional input's default value.
@@ -512,13 +540,9 @@ impl Engine {
                 levels,
             };
             let texture = if is_output {
-                self.output_texture(id, &spec.name, desc)
+                self.output_texture(id, &spec.name, desc)?
             } else {
-                let t = self.pool.acquire(
-                    &self.gpu.device,
-                    desc,
-                    &format!("{id} temporary {}", spec.name),
-                );
+                let t = self.acquire(desc, &format!("{id} temporary {}", spec.name), id)?;
                 temporaries.push(t.clone());
                 t
             };
@@ -560,11 +584,7 @@ impl Engine {
                     _ => unreachable!("checked by the library"),
                 };
                 let spare = if iterations > 1 {
-                    let t = self.pool.acquire(
-                        &self.gpu.device,
-                        write_tex.desc,
-                        &format!("{id} ping-pong"),
-                    );
+                    let t = self.acquire(write_tex.desc, &format!("{id} ping-pong"), id)?;
                     temporaries.push(t.clone());
                     Some(t)
                 } else {

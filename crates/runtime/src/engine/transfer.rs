@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use warpgraph_graph::{NodeKind, ParamValue, PortRef, PortType};
 
-use super::{Engine, EngineError, Report, canonical_or_self};
+use super::{Engine, EngineError, Report};
 use crate::image_io::{self, Encoding, ImageData, SaveOptions};
 use crate::library::resolve_params;
 use crate::pool::{GpuTexture, TextureDesc};
@@ -67,13 +67,17 @@ impl Engine {
                             _ if output.ty == PortType::Color => Encoding::Srgb,
                             _ => Encoding::Linear,
                         };
-                        let image =
-                            Arc::new(image_io::load_image(&path, output.ty, encoding).map_err(
-                                |error| EngineError::Image {
+                        let mut options = self.load_options;
+                        options.max_side = options
+                            .max_side
+                            .min(self.gpu.device.limits().max_texture_dimension_2d);
+                        let image = Arc::new(
+                            image_io::load_image_with(&path, output.ty, encoding, &options)
+                                .map_err(|error| EngineError::Image {
                                     node: id.to_string(),
                                     error,
-                                },
-                            )?);
+                                })?,
+                        );
                         slot.decoded = Some((path, image.clone()));
                         image
                     }
@@ -97,11 +101,15 @@ impl Engine {
             format,
             levels: 1,
         };
-        let texture = self.output_texture(id, &output.name, desc);
-        let data = if image.channels == format.channels() {
-            image.pixels.clone()
+        let texture = self.output_texture(id, &output.name, desc)?;
+        // Decoded images already have the port's channel count; an image provided from memory
+        // may not, and only then is it converted.
+        let converted;
+        let data: &[f32] = if image.channels == format.channels() {
+            &image.pixels
         } else {
-            image.with_channels(format.channels()).pixels
+            converted = image.with_channels(format.channels()).pixels;
+            &converted
         };
         let row = image.width * 4 * format.channels() as u32;
         let padded_row =
@@ -112,7 +120,7 @@ impl Engine {
             usage: wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: true,
         });
-        let bytes = bytes_of(&data);
+        let bytes = bytes_of(data);
         {
             let mut mapped = staging
                 .slice(..)
@@ -121,13 +129,13 @@ impl Engine {
             if padded_row == row {
                 mapped.copy_from_slice(bytes);
             } else {
-                let mut padded = vec![0u8; padded_row as usize * image.height as usize];
+                // Row by row straight into the mapped buffer, padding left as it is.
                 for y in 0..image.height as usize {
                     let (src, dst) = (y * row as usize, y * padded_row as usize);
-                    padded[dst..dst + row as usize]
+                    mapped
+                        .slice(dst..dst + row as usize)
                         .copy_from_slice(&bytes[src..src + row as usize]);
                 }
-                mapped.copy_from_slice(&padded);
             }
         }
         staging.unmap();
@@ -194,10 +202,7 @@ impl Engine {
         for rb in &readbacks {
             rb.buffer.slice(..).map_async(wgpu::MapMode::Read, |_| {});
         }
-        self.gpu
-            .device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| EngineError::Gpu(e.to_string()))?;
+        self.wait_for_gpu(None)?;
         for rb in readbacks {
             let channels = rb.desc.format.channels();
             let row = rb.desc.width as usize * channels * 4;
@@ -230,50 +235,136 @@ impl Engine {
         Ok(())
     }
 
+    /// The files the graph's image-output nodes write, resolved inside the output folder
+    /// ([`Engine::set_output_folder`]) and checked: none may leave it (unless allowed), none
+    /// may be an input, a protected file ([`Engine::protect`]) or another sink's file.
+    /// Sinks with no path are left out.
+    pub fn sinks(&self) -> Result<Vec<Sink>, EngineError> {
+        let mut protected: Vec<PathBuf> = self.input_files();
+        protected.extend(self.protected.iter().cloned());
+        resolve_sinks(
+            &self.graph,
+            &self.library,
+            &self.output_folder,
+            self.allow_outside_output_folder,
+            &protected,
+        )
+    }
+
     pub(super) fn write_sinks(
         &self,
-        sinks: &[(String, PortRef)],
+        ran: &[(String, PortRef)],
         report: &mut Report,
     ) -> Result<(), EngineError> {
-        let inputs: Vec<PathBuf> = self
-            .input_files()
-            .iter()
-            .map(|p| canonical_or_self(p))
-            .collect();
-        for (node_id, port) in sinks {
-            let node = self.graph.node(node_id).expect("sink exists");
-            let kind = self.library.kind(&node.kind).expect("validated");
-            let params = resolve_params(kind, node);
-            let Some(ParamValue::Path(text)) = params.get("path") else {
+        let sinks = self.sinks()?;
+        for (node_id, port) in ran {
+            let Some(sink) = sinks.iter().find(|s| &s.node == node_id) else {
                 continue;
-            };
-            let path = self.resolve_path(text);
-            if inputs.contains(&canonical_or_self(&path)) {
-                return Err(EngineError::WouldOverwriteInput {
-                    node: node_id.clone(),
-                    path,
-                });
-            }
-            let bits = match params.get("bits") {
-                Some(ParamValue::Enum(b)) if b == "16" => 16,
-                _ => 8,
-            };
-            let encoding = match params.get("encoding") {
-                Some(ParamValue::Enum(e)) if e == "linear" => Encoding::Linear,
-                _ => Encoding::Srgb,
             };
             let image = report.images.get(port).expect("sink inputs are read back");
             let ty = self.port_type(port).unwrap_or(PortType::Color);
-            image_io::save_image(&path, image, ty, SaveOptions { bits, encoding }).map_err(
-                |error| EngineError::Image {
+            image_io::save_image(&sink.path, image, ty, sink.options).map_err(|error| {
+                EngineError::Image {
                     node: node_id.clone(),
                     error,
-                },
-            )?;
-            report.written.push(path);
+                }
+            })?;
+            report.written.push(sink.path.clone());
         }
         Ok(())
     }
+}
+
+/// The files a graph's image-output nodes write: their paths resolved inside
+/// `output_folder` and checked (see [`Engine::sinks`]). Needs no GPU, so a command can check
+/// every path before it starts one.
+pub fn resolve_sinks(
+    graph: &warpgraph_graph::Graph,
+    library: &crate::NodeLibrary,
+    output_folder: &Path,
+    allow_outside: bool,
+    protected: &[PathBuf],
+) -> Result<Vec<Sink>, EngineError> {
+    let mut sinks: Vec<Sink> = Vec::new();
+    for node in &graph.nodes {
+        let Some(kind) = library.kind(&node.kind) else {
+            continue;
+        };
+        if kind.host != Some(warpgraph_graph::HostKind::ImageOutput) {
+            continue;
+        }
+        let params = resolve_params(kind, node);
+        let Some(ParamValue::Path(text)) = params.get("path") else {
+            continue;
+        };
+        if text.is_empty() {
+            continue;
+        }
+        let path = warpgraph_files::paths::confine(
+            output_folder,
+            Path::new(text),
+            allow_outside,
+        )
+        .map_err(|escape| EngineError::SinkOutside {
+            node: node.id.clone(),
+            escape,
+        })?;
+        if !image_io::is_supported_output(&path) {
+            return Err(EngineError::Image {
+                node: node.id.clone(),
+                error: image_io::ImageError::UnsupportedType { path },
+            });
+        }
+        if let Some(p) = protected
+            .iter()
+            .find(|p| warpgraph_files::paths::same_file(p, &path))
+        {
+            return Err(EngineError::WouldOverwriteInput {
+                node: node.id.clone(),
+                path: p.clone(),
+            });
+        }
+        if let Some(other) = sinks
+            .iter()
+            .find(|s| warpgraph_files::paths::same_file(&s.path, &path))
+        {
+            return Err(EngineError::SameSinkFile {
+                node: node.id.clone(),
+                other: other.node.clone(),
+                path,
+            });
+        }
+        let bits = match params.get("bits") {
+            Some(ParamValue::Enum(b)) if b == "16" => 16,
+            _ => 8,
+        };
+        let encoding = match params.get("encoding") {
+            Some(ParamValue::Enum(e)) if e == "linear" => Encoding::Linear,
+            _ => Encoding::Srgb,
+        };
+        let port = graph
+            .edges
+            .iter()
+            .find(|e| e.to.node == node.id)
+            .map(|e| e.from.clone());
+        sinks.push(Sink {
+            node: node.id.clone(),
+            port,
+            path,
+            options: SaveOptions { bits, encoding },
+        });
+    }
+    Ok(sinks)
+}
+
+/// A file an image-output node writes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sink {
+    pub node: String,
+    /// The port feeding it (none when its input is not connected).
+    pub port: Option<PortRef>,
+    pub path: PathBuf,
+    pub options: SaveOptions,
 }
 
 pub(super) fn record_upload(encoder: &mut wgpu::CommandEncoder, upload: &Upload) {

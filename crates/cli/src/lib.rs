@@ -1,0 +1,4 @@
+//! The command line's pure parts, as a library so that the fuzz harness can reach them:
+//! the parsers of the values typed after flags.
+
+pub mod parse;

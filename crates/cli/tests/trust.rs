@@ -1,0 +1,325 @@
+//! The user's files are safe from what a graph or a command line says, and the binary
+//! neither panics nor hangs on hostile input: each case here once destroyed a file, panicked
+//! or hung, and is now refused with a message naming what is at fault.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn warpgraph() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_warpgraph"))
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// Runs to the end, failing the test instead of hanging if it takes more than a minute.
+fn finish(command: &mut Command) -> Output {
+    let mut child = command
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        if started.elapsed() > Duration::from_secs(60) {
+            child.kill().unwrap();
+            panic!("{command:?} hung");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn assert_refused(o: &Output, needle: &str) {
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "stdout:\n{}\nstderr:\n{err}", text(&o.stdout));
+    assert!(err.contains(needle), "expected `{needle}` in:\n{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+/// A folder with a photograph (a copy of the bundled one) and a graph that blurs it into
+/// the image-output paths given.
+struct Scene {
+    dir: tempfile::TempDir,
+}
+
+impl Scene {
+    fn new() -> Scene {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::copy(repo().join("samples/coffee.png"), dir.path().join("photo.png")).unwrap();
+        Scene { dir }
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    /// `g.ron`: photo.png -> resize to 64x48 -> one image_output per path.
+    fn graph(&self, sinks: &[&str]) -> PathBuf {
+        let mut nodes = String::from(
+            r#"(id: "photo", kind: "image_input", params: {"path": "photo.png"}),
+               (id: "small", kind: "resize", params: {"width": 64, "height": 48}),"#,
+        );
+        let mut edges = String::from(r#"(from: "photo.image", to: "small.input"),"#);
+        for (i, sink) in sinks.iter().enumerate() {
+            nodes.push_str(&format!(
+                r#"(id: "save{i}", kind: "image_output", params: {{"path": "{sink}"}}),"#
+            ));
+            edges.push_str(&format!(r#"(from: "small.output", to: "save{i}.image"),"#));
+        }
+        let graph = format!(
+            "(version: 1, nodes: [{nodes}], edges: [{edges}], outputs: [(name: \"small\", port: \"small.output\")])"
+        );
+        let path = self.path("g.ron");
+        std::fs::write(&path, graph).unwrap();
+        path
+    }
+
+    fn photo(&self) -> Vec<u8> {
+        std::fs::read(self.path("photo.png")).unwrap()
+    }
+
+    fn run(&self, args: &[&str]) -> Output {
+        finish(warpgraph().current_dir(self.dir.path()).arg("run").args(args))
+    }
+}
+
+#[test]
+fn a_sink_that_climbs_out_of_the_output_folder_is_refused_and_the_photo_kept() {
+    let scene = Scene::new();
+    let before = scene.photo();
+    scene.graph(&["../photo.png"]);
+    let o = scene.run(&["g.ron"]);
+    assert_refused(&o, "node `save0`: its path `../photo.png` leaves out");
+    assert_eq!(scene.photo(), before);
+    assert!(!scene.path("out").exists(), "nothing is written, not even the folder");
+}
+
+#[test]
+fn an_absolute_sink_path_is_refused_unless_allowed_and_never_over_an_input() {
+    let scene = Scene::new();
+    let elsewhere = tempfile::tempdir().unwrap();
+    let target = elsewhere.path().join("x.png");
+    scene.graph(&[target.to_str().unwrap()]);
+    assert_refused(&scene.run(&["g.ron"]), "is an absolute path");
+    assert!(!target.exists());
+
+    let o = scene.run(&["g.ron", "--allow-outside-out-dir"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert!(target.is_file());
+
+    // Allowed outside, but still not over what the run reads.
+    let before = scene.photo();
+    let photo = scene.path("photo.png");
+    scene.graph(&[photo.to_str().unwrap()]);
+    assert_refused(
+        &scene.run(&["g.ron", "--allow-outside-out-dir"]),
+        "this run reads",
+    );
+    assert_eq!(scene.photo(), before);
+}
+
+#[test]
+fn a_sink_may_not_write_the_graph_file_itself() {
+    let scene = Scene::new();
+    let graph = scene.graph(&["../g.ron.png"]);
+    let graph_text = std::fs::read(&graph).unwrap();
+    // Through `..` even with the flag: the graph is protected like an input.
+    let named = scene.path("g.ron");
+    std::fs::write(
+        &graph,
+        text(&graph_text).replace("../g.ron.png", named.to_str().unwrap()),
+    )
+    .unwrap();
+    let before = std::fs::read(&graph).unwrap();
+    let o = scene.run(&["g.ron", "--allow-outside-out-dir"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert_eq!(std::fs::read(&graph).unwrap(), before);
+}
+
+#[test]
+fn an_out_dir_that_folds_back_onto_an_input_is_refused() {
+    // `newdir/..` does not exist yet, so comparing canonical paths alone misses it.
+    let scene = Scene::new();
+    std::fs::copy(scene.path("photo.png"), scene.path("small.png")).unwrap();
+    let before = std::fs::read(scene.path("small.png")).unwrap();
+    scene.graph(&[]);
+    let graph = std::fs::read_to_string(scene.path("g.ron"))
+        .unwrap()
+        .replace("\"photo.png\"", "\"small.png\"");
+    std::fs::write(scene.path("g.ron"), graph).unwrap();
+    let o = scene.run(&["g.ron", "--out-dir", "newdir/.."]);
+    assert_refused(&o, "which this run reads");
+    assert_eq!(std::fs::read(scene.path("small.png")).unwrap(), before);
+    assert!(!scene.path("newdir").exists());
+}
+
+#[test]
+fn two_writers_of_one_file_are_refused_however_the_path_is_spelled() {
+    let scene = Scene::new();
+    scene.graph(&["a.png", "a.png"]);
+    assert_refused(&scene.run(&["g.ron"]), "is written by node `save0` too");
+
+    scene.graph(&["a.png", "d.png/../a.png"]);
+    assert_refused(&scene.run(&["g.ron"]), "is written by node `save0` too");
+
+    // A sink and an --output on one file.
+    scene.graph(&["a.png"]);
+    assert_refused(
+        &scene.run(&["g.ron", "--output", "small=out/a.png"]),
+        "too",
+    );
+    assert!(!scene.path("out/a.png").exists());
+}
+
+#[test]
+fn sinks_write_inside_the_output_folder() {
+    let scene = Scene::new();
+    scene.graph(&["sub/a.png"]);
+    let o = scene.run(&["g.ron", "--out-dir", "results"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert!(scene.path("results/sub/a.png").is_file());
+    assert!(!scene.path("sub").exists());
+}
+
+#[test]
+fn a_repeated_sweep_value_is_blamed_on_the_sweep() {
+    let o = finish(
+        warpgraph()
+            .current_dir(repo())
+            .args(["run", "graphs/blur.ron", "--sweep", "sigma=1,2,1"]),
+    );
+    assert_refused(&o, "the value `1` is given twice");
+    assert!(text(&o.stderr).contains("--sweep"));
+}
+
+#[test]
+fn every_command_line_problem_is_reported_at_once() {
+    let o = finish(warpgraph().current_dir(repo()).args([
+        "run",
+        "graphs/blur.ron",
+        "--set",
+        "nope=1",
+        "--set",
+        "sigma=abc",
+        "--input",
+        "image=/nonexistent.png",
+    ]));
+    assert_refused(&o, "3 problems");
+    let err = text(&o.stderr);
+    assert!(err.contains("nope") && err.contains("abc") && err.contains("nonexistent"), "{err}");
+}
+
+/// Reads a few bytes of standard output, then closes it, as `| head -c10` does.
+fn with_early_closed_stdout(args: &[&str]) -> Output {
+    let mut child = warpgraph()
+        .current_dir(repo())
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 10];
+    child.stdout.take().unwrap().read_exact(&mut first).unwrap();
+    // The pipe's read end is dropped here.
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn a_closed_pipe_ends_listings_quietly() {
+    for args in [&["nodes"][..], &["validate", "graphs/flow_warp.ron"]] {
+        let o = with_early_closed_stdout(args);
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", text(&o.stderr));
+        assert!(text(&o.stderr).is_empty(), "{args:?}: {}", text(&o.stderr));
+    }
+}
+
+#[test]
+fn a_closed_pipe_does_not_stop_a_run_from_writing_every_output() {
+    let scene = Scene::new();
+    scene.graph(&["a.png", "b.png", "c.png"]);
+    let mut child = warpgraph()
+        .current_dir(scene.dir.path())
+        .args(["run", "g.ron"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    for f in ["out/a.png", "out/b.png", "out/c.png", "out/small.png"] {
+        assert!(scene.path(f).is_file(), "{f}");
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn special_files_are_refused_without_hanging() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("g.ron");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: a valid NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+    assert_refused(
+        &finish(warpgraph().arg("validate").arg(&fifo)),
+        "named pipe",
+    );
+    assert_refused(
+        &finish(warpgraph().args(["validate", "/dev/zero"])),
+        "character device",
+    );
+    // A FIFO as an image, bound on the command line or in a sweep of a path parameter.
+    assert_refused(
+        &finish(warpgraph().current_dir(repo()).args([
+            "run",
+            "graphs/blur.ron",
+            "--input",
+            &format!("image={}", fifo.display()),
+        ])),
+        "named pipe",
+    );
+    assert_refused(
+        &finish(warpgraph().current_dir(repo()).args([
+            "bench",
+            "graphs/blur.ron",
+            "--input",
+            &format!("image={}", fifo.display()),
+        ])),
+        "named pipe",
+    );
+}
+
+#[test]
+fn bench_refuses_a_huge_size_before_resampling() {
+    let o = finish(warpgraph().current_dir(repo()).args([
+        "bench",
+        "graphs/blur.ron",
+        "--size",
+        "20000x20000",
+        "--repeat",
+        "1",
+    ]));
+    assert_refused(&o, "--size 20000x20000");
+}
+
+#[test]
+fn a_missing_nodes_folder_is_named() {
+    let o = finish(
+        warpgraph()
+            .current_dir(repo())
+            .args(["validate", "graphs/blur.ron", "--nodes", "/no/such/folder"]),
+    );
+    assert_refused(&o, "--nodes /no/such/folder");
+}

@@ -1,0 +1,66 @@
+//! Temporaries that must not outlive an interrupted process. A signal ends the process
+//! without running destructors, so every temporary [`crate::write_atomic`] creates is listed
+//! here while it exists, and [`remove_temporaries_on_signals`] removes the listed ones on
+//! SIGINT, SIGTERM or SIGHUP before exiting.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// Runs `create` (which makes a temporary and returns it with its path) with the list held,
+/// so that a signal cannot fall between the creation and the listing.
+pub(crate) fn create_listed<T>(
+    create: impl FnOnce() -> std::io::Result<(T, PathBuf)>,
+) -> std::io::Result<T> {
+    let mut live = LIVE.lock().unwrap_or_else(|e| e.into_inner());
+    let (value, path) = create()?;
+    live.push(path);
+    Ok(value)
+}
+
+/// Takes a temporary off the list once it was renamed into place or removed.
+pub(crate) fn unlist(path: &Path) {
+    let mut live = LIVE.lock().unwrap_or_else(|e| e.into_inner());
+    live.retain(|p| p != path);
+}
+
+/// The temporaries that exist now (for tests and diagnostics).
+pub fn live_temporaries() -> Vec<PathBuf> {
+    LIVE.lock().unwrap_or_else(|e| e.into_inner()).clone()
+}
+
+/// Removes every listed temporary. Holds the list so that none is created meanwhile.
+fn remove_all() {
+    let live = LIVE.lock().unwrap_or_else(|e| e.into_inner());
+    for path in live.iter() {
+        let _ = std::fs::remove_file(path);
+    }
+    // The lock is kept (leaked) on purpose: the process is about to exit, and no new
+    // temporary may appear after the sweep.
+    std::mem::forget(live);
+}
+
+/// Installs a handler thread for SIGINT, SIGTERM and SIGHUP: it removes the temporaries and
+/// exits with 128 + the signal's number, as a shell reports a process killed by it. Call
+/// once, early in `main`; `on_signal` runs first (to print a line, say).
+#[cfg(unix)]
+pub fn remove_temporaries_on_signals(on_signal: fn(i32)) -> std::io::Result<()> {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP])?;
+    std::thread::Builder::new()
+        .name("signal cleanup".to_string())
+        .spawn(move || {
+            if let Some(signal) = signals.forever().next() {
+                on_signal(signal);
+                remove_all();
+                std::process::exit(128 + signal);
+            }
+        })?;
+    Ok(())
+}
+
+#[cfg(not(unix))]
+pub fn remove_temporaries_on_signals(_on_signal: fn(i32)) -> std::io::Result<()> {
+    Ok(())
+}

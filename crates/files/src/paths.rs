@@ -1,0 +1,145 @@
+//! Comparing and confining paths that may not exist yet.
+
+use std::path::{Component, Path, PathBuf};
+
+/// `path` made absolute against the current folder, without touching the file system.
+pub fn absolute(path: &Path) -> PathBuf {
+    std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf())
+}
+
+/// Removes `.` and resolves `..` against the component before it, without looking at the
+/// file system. Leading `..` of a relative path stay.
+pub fn normalize(path: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for component in path.components() {
+        match component {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                let last_is_normal = matches!(out.components().next_back(), Some(Component::Normal(_)));
+                if last_is_normal {
+                    out.pop();
+                } else if !out.has_root() {
+                    out.push("..");
+                }
+                // `/..` is `/`.
+            }
+            other => out.push(other),
+        }
+    }
+    out
+}
+
+/// What a path will name once written: the longest part of it that exists, resolved by the
+/// file system (links, `..` through links), followed by the rest normalised lexically.
+/// Two paths that name the same file, now or after folders are created, have the same
+/// identity; a hard link to a file is caught by [`same_existing_file`] instead.
+pub fn identity(path: &Path) -> PathBuf {
+    let path = absolute(path);
+    let components: Vec<Component> = path.components().collect();
+    for split in (1..=components.len()).rev() {
+        let head: PathBuf = components[..split].iter().collect();
+        if let Ok(resolved) = head.canonicalize() {
+            let tail: PathBuf = components[split..].iter().collect();
+            return normalize(&resolved.join(tail));
+        }
+    }
+    normalize(&path)
+}
+
+/// Whether two paths are one existing file, through links of either kind.
+pub fn same_existing_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        match (std::fs::metadata(a), std::fs::metadata(b)) {
+            (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        match (a.canonicalize(), b.canonicalize()) {
+            (Ok(x), Ok(y)) => x == y,
+            _ => false,
+        }
+    }
+}
+
+/// Whether `a` and `b` name one file: the same identity, or one existing file.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    identity(a) == identity(b) || same_existing_file(a, b)
+}
+
+/// A path that leaves the folder it must stay in.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("`{}` {reason} {}", written.display(), folder.display())]
+pub struct Escape {
+    pub written: PathBuf,
+    pub folder: PathBuf,
+    pub reason: &'static str,
+}
+
+/// `relative` resolved inside `folder`. An absolute path, or one that leaves `folder` (by
+/// `..` or through a link), is refused unless `allow_outside`; then it resolves against
+/// `folder` as written.
+pub fn confine(folder: &Path, relative: &Path, allow_outside: bool) -> Result<PathBuf, Escape> {
+    let joined = normalize(&folder.join(relative));
+    if allow_outside {
+        return Ok(joined);
+    }
+    let escape = |reason| Escape {
+        written: relative.to_path_buf(),
+        folder: folder.to_path_buf(),
+        reason,
+    };
+    if relative.is_absolute() || relative.has_root() {
+        return Err(escape("is an absolute path, outside"));
+    }
+    if !identity(&joined).starts_with(identity(folder)) {
+        return Err(escape("leaves"));
+    }
+    Ok(joined)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normalize_resolves_dots_lexically() {
+        assert_eq!(normalize(Path::new("a/./b/../c")), PathBuf::from("a/c"));
+        assert_eq!(normalize(Path::new("../x/../../y")), PathBuf::from("../../y"));
+        assert_eq!(normalize(Path::new("/../a")), PathBuf::from("/a"));
+        assert_eq!(normalize(Path::new("d.png/../a.png")), PathBuf::from("a.png"));
+    }
+
+    #[test]
+    fn identity_sees_through_folders_that_do_not_exist_yet() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = dir.path().join("a.png");
+        let b = dir.path().join("new/deeper/../../a.png");
+        assert_eq!(identity(&a), identity(&b));
+        assert!(same_file(&a, &b));
+    }
+
+    #[test]
+    fn confine_refuses_escapes_and_accepts_inner_paths() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        assert!(confine(&out, Path::new("x/y.png"), false).is_ok());
+        assert!(confine(&out, Path::new("x/../y.png"), false).is_ok());
+        assert!(confine(&out, Path::new("../photo.png"), false).is_err());
+        assert!(confine(&out, Path::new("/tmp/photo.png"), false).is_err());
+        assert!(confine(&out, Path::new("../photo.png"), true).is_ok());
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn confine_refuses_an_escape_through_a_link() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        std::fs::create_dir(&out).unwrap();
+        std::os::unix::fs::symlink(dir.path(), out.join("up")).unwrap();
+        assert!(confine(&out, Path::new("up/photo.png"), false).is_err());
+    }
+}

@@ -1,0 +1,95 @@
+//! Atomic writes that keep what the user made of the file: its links and its mode.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::{FileError, cleanup, describe};
+
+/// Writes `bytes` to `path` so that readers see either the old file or the whole new one.
+///
+/// - A symbolic link is written through: the file it points to is replaced, the link stays.
+/// - An existing file must be a regular file; its permissions are kept.
+/// - A file with more than one hard link is rewritten in place once the new content is
+///   safely on disk beside it (a rename would detach this name from the other links).
+/// - The temporary has a short random name created exclusively (`O_EXCL`), so a link placed
+///   in advance is never followed and a target name of any allowed length works.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    let target = resolve_link(path)?;
+    let existing = match std::fs::metadata(&target) {
+        Ok(meta) if !meta.is_file() => {
+            return Err(FileError::NotRegular {
+                path: path.to_path_buf(),
+                found: describe(meta.file_type()),
+            });
+        }
+        Ok(meta) => Some(meta),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+        Err(e) => return Err(FileError::io(path, e)),
+    };
+    let dir = match target.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let mut temp = cleanup::create_listed(|| {
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(".wg-").suffix(".tmp").rand_bytes(8);
+        // A new file gets the usual mode, 0666 less the umask (a temporary would be 0600).
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            builder.permissions(std::fs::Permissions::from_mode(0o666));
+        }
+        let temp = builder.tempfile_in(&dir)?;
+        let p = temp.path().to_path_buf();
+        Ok((temp, p))
+    })
+    .map_err(|e| FileError::io(path, e))?;
+    let temp_path = temp.path().to_path_buf();
+    let result = (|| {
+        temp.write_all(bytes)?;
+        temp.as_file().sync_all()?;
+        match &existing {
+            Some(meta) if links(meta) > 1 => {
+                let mut file = std::fs::OpenOptions::new()
+                    .write(true)
+                    .truncate(true)
+                    .open(&target)?;
+                file.write_all(bytes)?;
+                file.sync_all()
+            }
+            Some(meta) => {
+                std::fs::set_permissions(&temp_path, meta.permissions())?;
+                temp.persist(&target).map(drop).map_err(|e| e.error)
+            }
+            None => temp.persist(&target).map(drop).map_err(|e| e.error),
+        }
+    })();
+    // Whatever happened, the temporary is gone now: renamed, or removed when `temp` dropped.
+    cleanup::unlist(&temp_path);
+    result.map_err(|e| FileError::io(path, e))
+}
+
+/// The file a path finally names: links followed, even when the file does not exist yet
+/// (a link to a missing file is refused).
+fn resolve_link(path: &Path) -> Result<PathBuf, FileError> {
+    match std::fs::symlink_metadata(path) {
+        Ok(meta) if meta.file_type().is_symlink() => {
+            std::fs::canonicalize(path).map_err(|e| FileError::Refused {
+                path: path.to_path_buf(),
+                reason: format!("is a symbolic link that does not lead to a file ({e})"),
+            })
+        }
+        _ => Ok(path.to_path_buf()),
+    }
+}
+
+#[cfg(unix)]
+fn links(meta: &std::fs::Metadata) -> u64 {
+    use std::os::unix::fs::MetadataExt;
+    meta.nlink()
+}
+
+#[cfg(not(unix))]
+fn links(_meta: &std::fs::Metadata) -> u64 {
+    1
+}
