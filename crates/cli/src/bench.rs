@@ -9,10 +9,10 @@ use warpgraph_runtime::bench::{resample, time_full, time_update};
 use warpgraph_runtime::image_io::{self, Encoding};
 use warpgraph_runtime::{Engine, Request};
 
-use crate::{CommonArgs, EngineArgs};
 use crate::error::CliError;
 use crate::say::say;
 use crate::session::{self, split_assignment};
+use crate::{CommonArgs, EngineArgs};
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
@@ -124,7 +124,12 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
     }
     let request = Request {
         ports: if args.outputs.is_empty() {
-            loaded.graph.outputs.iter().map(|o| o.port.clone()).collect()
+            loaded
+                .graph
+                .outputs
+                .iter()
+                .map(|o| o.port.clone())
+                .collect()
         } else {
             args.outputs
                 .iter()
@@ -179,12 +184,14 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
         );
         say!(
             "  full evaluation: median {:.2} ms (min {:.2}), {full_nodes} nodes",
-            full.median_ms, full.min_ms
+            full.median_ms,
+            full.min_ms
         );
         if let Some(((timing, nodes), (name, _))) = update.zip(vary.as_ref()) {
             say!(
                 "  after changing {name}: median {:.2} ms (min {:.2}), {nodes} nodes",
-                timing.median_ms, timing.min_ms
+                timing.median_ms,
+                timing.min_ms
             );
         }
     }

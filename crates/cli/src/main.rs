@@ -121,7 +121,9 @@ fn main() -> ExitCode {
     if let Err(e) = warpgraph_files::cleanup::remove_temporaries_on_signals(|_| {
         eprintln!("interrupted: no partial file is left");
     }) {
-        eprintln!("warning: cannot watch for Ctrl-C ({e}); an interrupted write may leave a temporary file");
+        eprintln!(
+            "warning: cannot watch for Ctrl-C ({e}); an interrupted write may leave a temporary file"
+        );
     }
     let cli = Cli::parse();
     let result = match cli.command {

@@ -135,7 +135,9 @@ fn plan_writes(
         }
     }
     if !problems.is_empty() {
-        return Err(CliError::usage("--output names ports that do not exist").with_details(problems));
+        return Err(
+            CliError::usage("--output names ports that do not exist").with_details(problems)
+        );
     }
     if args.outputs.is_empty() {
         for output in &loaded.graph.outputs {
@@ -243,11 +245,7 @@ fn parse_sweep(
     Ok(Some((name.to_string(), values)))
 }
 
-fn write_targets(
-    engine: &Engine,
-    report: &Report,
-    targets: &[Target],
-) -> Result<(), CliError> {
+fn write_targets(engine: &Engine, report: &Report, targets: &[Target]) -> Result<(), CliError> {
     for target in targets {
         let image = report
             .images
@@ -334,10 +332,16 @@ fn check_targets(targets: &[&Target], protected: &[PathBuf]) -> Result<(), CliEr
             ));
         }
         if let Some(p) = protected.iter().find(|p| same_file(p, &t.path)) {
+            let also = if warpgraph_files::paths::normalize(p)
+                == warpgraph_files::paths::normalize(&t.path)
+            {
+                String::new()
+            } else {
+                format!(" (it is {})", p.display())
+            };
             problems.push(format!(
-                "{}: refusing to write {shown}: it is {}, which this run reads",
-                t.origin,
-                p.display()
+                "{}: refusing to overwrite {shown}{also}, which this run reads",
+                t.origin
             ));
         }
         if let Some(other) = targets[..i].iter().find(|o| same_file(&o.path, &t.path)) {
@@ -349,7 +353,10 @@ fn check_targets(targets: &[&Target], protected: &[PathBuf]) -> Result<(), CliEr
         if let Ok(meta) = std::fs::metadata(&t.path)
             && !meta.is_file()
         {
-            problems.push(format!("{}: {shown} exists and is not a regular file", t.origin));
+            problems.push(format!(
+                "{}: {shown} exists and is not a regular file",
+                t.origin
+            ));
         }
         if !t.in_out_dir {
             let folder = match t.path.parent() {
@@ -413,7 +420,10 @@ pub fn print_stats(engine: &Engine, report: &Report) {
         .max(4);
     say!(
         "  {:id_width$}  {:kind_width$}  {:>10}  {:>9}  why",
-        "node", "kind", "dispatches", "GPU ms"
+        "node",
+        "kind",
+        "dispatches",
+        "GPU ms"
     );
     for r in &report.ran {
         let gpu = r.gpu_ms.map_or("-".to_string(), |ms| format!("{ms:.3}"));
@@ -424,7 +434,10 @@ pub fn print_stats(engine: &Engine, report: &Report) {
         };
         say!(
             "  {:id_width$}  {:kind_width$}  {:>10}  {:>9}  {why}",
-            r.id, r.kind, r.dispatches, gpu
+            r.id,
+            r.kind,
+            r.dispatches,
+            gpu
         );
     }
 }

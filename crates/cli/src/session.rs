@@ -137,11 +137,7 @@ pub fn load_graph(
             }
         }
         if graph.nodes.iter().any(|n| catalog.get(&n.kind).is_none()) {
-            details.extend(
-                library
-                    .folder_errors()
-                    .map(|e| format!("because: {e}")),
-            );
+            details.extend(library.folder_errors().map(|e| format!("because: {e}")));
         }
         details.dedup();
         return Err(

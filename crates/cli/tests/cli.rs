@@ -206,9 +206,12 @@ fn unknown_outputs_inputs_and_file_types_are_usage_errors() {
         ),
         (
             vec!["--input".into(), "image=/does/not/exist.png".into()],
-            "input `image`: /does/not/exist.png is not a file",
+            "--input image: /does/not/exist.png: the image does not exist",
         ),
-        (vec!["--input".into(), "picture=x.png".into()], "not a file"),
+        (
+            vec!["--input".into(), "picture=x.png".into()],
+            "x.png: the image does not exist",
+        ),
     ];
     for (args, message) in cases {
         let o = warpgraph()
@@ -443,7 +446,7 @@ fn a_graph_reading_a_missing_file_is_a_usage_error_naming_node_and_file() {
         .unwrap();
     assert_exit(&o, 2);
     assert!(
-        stderr(&o).contains("node `photo`: the input file"),
+        stderr(&o).contains("node `photo`:") && stderr(&o).contains("the image does not exist"),
         "{}",
         stderr(&o)
     );

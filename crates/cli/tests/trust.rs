@@ -42,7 +42,12 @@ fn finish(command: &mut Command) -> Output {
 
 fn assert_refused(o: &Output, needle: &str) {
     let err = text(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "stdout:\n{}\nstderr:\n{err}", text(&o.stdout));
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "stdout:\n{}\nstderr:\n{err}",
+        text(&o.stdout)
+    );
     assert!(err.contains(needle), "expected `{needle}` in:\n{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
@@ -56,7 +61,11 @@ struct Scene {
 impl Scene {
     fn new() -> Scene {
         let dir = tempfile::tempdir().unwrap();
-        std::fs::copy(repo().join("samples/coffee.png"), dir.path().join("photo.png")).unwrap();
+        std::fs::copy(
+            repo().join("samples/coffee.png"),
+            dir.path().join("photo.png"),
+        )
+        .unwrap();
         Scene { dir }
     }
 
@@ -64,11 +73,11 @@ impl Scene {
         self.dir.path().join(name)
     }
 
-    /// `g.ron`: photo.png -> resize to 64x48 -> one image_output per path.
+    /// `g.ron`: photo.png -> resize to a tenth -> one image_output per path.
     fn graph(&self, sinks: &[&str]) -> PathBuf {
         let mut nodes = String::from(
             r#"(id: "photo", kind: "image_input", params: {"path": "photo.png"}),
-               (id: "small", kind: "resize", params: {"width": 64, "height": 48}),"#,
+               (id: "small", kind: "resize", params: {"scale": 0.1}),"#,
         );
         let mut edges = String::from(r#"(from: "photo.image", to: "small.input"),"#);
         for (i, sink) in sinks.iter().enumerate() {
@@ -90,7 +99,12 @@ impl Scene {
     }
 
     fn run(&self, args: &[&str]) -> Output {
-        finish(warpgraph().current_dir(self.dir.path()).arg("run").args(args))
+        finish(
+            warpgraph()
+                .current_dir(self.dir.path())
+                .arg("run")
+                .args(args),
+        )
     }
 }
 
@@ -102,7 +116,10 @@ fn a_sink_that_climbs_out_of_the_output_folder_is_refused_and_the_photo_kept() {
     let o = scene.run(&["g.ron"]);
     assert_refused(&o, "node `save0`: its path `../photo.png` leaves out");
     assert_eq!(scene.photo(), before);
-    assert!(!scene.path("out").exists(), "nothing is written, not even the folder");
+    assert!(
+        !scene.path("out").exists(),
+        "nothing is written, not even the folder"
+    );
 }
 
 #[test]
@@ -175,10 +192,7 @@ fn two_writers_of_one_file_are_refused_however_the_path_is_spelled() {
 
     // A sink and an --output on one file.
     scene.graph(&["a.png"]);
-    assert_refused(
-        &scene.run(&["g.ron", "--output", "small=out/a.png"]),
-        "too",
-    );
+    assert_refused(&scene.run(&["g.ron", "--output", "small=out/a.png"]), "too");
     assert!(!scene.path("out/a.png").exists());
 }
 
@@ -194,11 +208,12 @@ fn sinks_write_inside_the_output_folder() {
 
 #[test]
 fn a_repeated_sweep_value_is_blamed_on_the_sweep() {
-    let o = finish(
-        warpgraph()
-            .current_dir(repo())
-            .args(["run", "graphs/blur.ron", "--sweep", "sigma=1,2,1"]),
-    );
+    let o = finish(warpgraph().current_dir(repo()).args([
+        "run",
+        "graphs/blur.ron",
+        "--sweep",
+        "sigma=1,2,1",
+    ]));
     assert_refused(&o, "the value `1` is given twice");
     assert!(text(&o.stderr).contains("--sweep"));
 }
@@ -217,7 +232,10 @@ fn every_command_line_problem_is_reported_at_once() {
     ]));
     assert_refused(&o, "3 problems");
     let err = text(&o.stderr);
-    assert!(err.contains("nope") && err.contains("abc") && err.contains("nonexistent"), "{err}");
+    assert!(
+        err.contains("nope") && err.contains("abc") && err.contains("nonexistent"),
+        "{err}"
+    );
 }
 
 /// Reads a few bytes of standard output, then closes it, as `| head -c10` does.
@@ -316,10 +334,11 @@ fn bench_refuses_a_huge_size_before_resampling() {
 
 #[test]
 fn a_missing_nodes_folder_is_named() {
-    let o = finish(
-        warpgraph()
-            .current_dir(repo())
-            .args(["validate", "graphs/blur.ron", "--nodes", "/no/such/folder"]),
-    );
+    let o = finish(warpgraph().current_dir(repo()).args([
+        "validate",
+        "graphs/blur.ron",
+        "--nodes",
+        "/no/such/folder",
+    ]));
     assert_refused(&o, "--nodes /no/such/folder");
 }

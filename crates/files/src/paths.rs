@@ -15,7 +15,8 @@ pub fn normalize(path: &Path) -> PathBuf {
         match component {
             Component::CurDir => {}
             Component::ParentDir => {
-                let last_is_normal = matches!(out.components().next_back(), Some(Component::Normal(_)));
+                let last_is_normal =
+                    matches!(out.components().next_back(), Some(Component::Normal(_)));
                 if last_is_normal {
                     out.pop();
                 } else if !out.has_root() {
@@ -108,9 +109,15 @@ mod tests {
     #[test]
     fn normalize_resolves_dots_lexically() {
         assert_eq!(normalize(Path::new("a/./b/../c")), PathBuf::from("a/c"));
-        assert_eq!(normalize(Path::new("../x/../../y")), PathBuf::from("../../y"));
+        assert_eq!(
+            normalize(Path::new("../x/../../y")),
+            PathBuf::from("../../y")
+        );
         assert_eq!(normalize(Path::new("/../a")), PathBuf::from("/a"));
-        assert_eq!(normalize(Path::new("d.png/../a.png")), PathBuf::from("a.png"));
+        assert_eq!(
+            normalize(Path::new("d.png/../a.png")),
+            PathBuf::from("a.png")
+        );
     }
 
     #[test]

@@ -9,14 +9,26 @@ use warpgraph_files::{FileError, FileRole, read_bytes, read_text, write_atomic};
 fn a_folder_is_refused_as_a_file() {
     let dir = tempfile::tempdir().unwrap();
     let err = read_bytes(dir.path(), FileRole::Graph).unwrap_err();
-    assert!(matches!(err, FileError::NotRegular { found: "a folder", .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            FileError::NotRegular {
+                found: "a folder",
+                ..
+            }
+        ),
+        "{err}"
+    );
 }
 
 #[test]
 fn a_missing_file_names_its_role() {
     let dir = tempfile::tempdir().unwrap();
     let err = read_bytes(&dir.path().join("g.ron"), FileRole::Graph).unwrap_err();
-    assert!(err.to_string().contains("the graph file does not exist"), "{err}");
+    assert!(
+        err.to_string().contains("the graph file does not exist"),
+        "{err}"
+    );
 }
 
 #[cfg(unix)]
@@ -107,7 +119,12 @@ mod unix {
         std::fs::write(&real, b"old").unwrap();
         symlink(&real, &link).unwrap();
         write_atomic(&link, b"new").unwrap();
-        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
         assert_eq!(std::fs::read(&real).unwrap(), b"new");
     }
 

@@ -22,7 +22,7 @@ impl Rng {
         Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
     }
 
-    pub fn next(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.0 ^= self.0 >> 12;
         self.0 ^= self.0 << 25;
         self.0 ^= self.0 >> 27;
@@ -31,7 +31,7 @@ impl Rng {
 
     /// A number in `0..n` (`n` > 0).
     pub fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
+        (self.next_u64() % n as u64) as usize
     }
 }
 
@@ -42,13 +42,17 @@ pub const MAX_INPUT: usize = 64 * 1024;
 pub fn mutate(input: &[u8], seeds: &[Vec<u8>], tokens: &[&str], rng: &mut Rng) -> Vec<u8> {
     let mut out = input.to_vec();
     for _ in 0..1 + rng.below(8) {
-        let at = if out.is_empty() { 0 } else { rng.below(out.len() + 1) };
+        let at = if out.is_empty() {
+            0
+        } else {
+            rng.below(out.len() + 1)
+        };
         match rng.below(8) {
             0 if !out.is_empty() => {
                 let i = rng.below(out.len());
                 out[i] ^= 1 << rng.below(8);
             }
-            1 => out.insert(at, rng.next() as u8),
+            1 => out.insert(at, rng.next_u64() as u8),
             2 if !out.is_empty() => {
                 let start = rng.below(out.len());
                 let end = (start + 1 + rng.below(16)).min(out.len());
@@ -79,13 +83,16 @@ pub fn mutate(input: &[u8], seeds: &[Vec<u8>], tokens: &[&str], rng: &mut Rng) -
     out
 }
 
+/// The function a target tests: one input, any outcome but a panic.
+pub type TargetFn = Box<dyn Fn(&[u8])>;
+
 /// What a fuzz target needs: its seeds, the tokens of its format, and the function under
 /// test, which gets one input and may return anything but must not panic.
 pub struct Target {
     pub name: &'static str,
     pub seeds: Vec<Vec<u8>>,
     pub tokens: Vec<&'static str>,
-    pub run: Box<dyn Fn(&[u8])>,
+    pub run: TargetFn,
 }
 
 /// The outcome of fuzzing one target.
@@ -138,9 +145,30 @@ fn files_with(dir: &Path, ext: &str) -> Vec<Vec<u8>> {
 }
 
 const RON_TOKENS: [&str; 24] = [
-    "(", ")", "[", "]", "{", "}", ",", ":", "\"", "version: 1", "nodes: [", "edges: [",
-    "(id: \"a\", kind: \"gaussian_blur\")", "(from: \"a.output\", to: \"b.input\")", "Some(",
-    "1e309", "-0.0", "NaN", "inf", "18446744073709551616", "\u{feff}", "\\u{0}", "//", "/*",
+    "(",
+    ")",
+    "[",
+    "]",
+    "{",
+    "}",
+    ",",
+    ":",
+    "\"",
+    "version: 1",
+    "nodes: [",
+    "edges: [",
+    "(id: \"a\", kind: \"gaussian_blur\")",
+    "(from: \"a.output\", to: \"b.input\")",
+    "Some(",
+    "1e309",
+    "-0.0",
+    "NaN",
+    "inf",
+    "18446744073709551616",
+    "\u{feff}",
+    "\\u{0}",
+    "//",
+    "/*",
 ];
 
 /// Graph files: parsed, then validated against the project's node kinds, then edited by
@@ -168,8 +196,13 @@ pub fn graph_target(catalog: Catalog) -> Target {
 pub fn manifest_target() -> Target {
     let mut tokens = RON_TOKENS.to_vec();
     tokens.extend([
-        "host: ImageInput,", "host: ImageOutput,", "repeat: Param(\"n\"),", "Int(default: 1)",
-        "ordered: [(\"a\", \"b\")],", "size: Like(\"input\"),", "levels: Full,",
+        "host: ImageInput,",
+        "host: ImageOutput,",
+        "repeat: Param(\"n\"),",
+        "Int(default: 1)",
+        "ordered: [(\"a\", \"b\")],",
+        "size: Like(\"input\"),",
+        "levels: Full,",
     ]);
     Target {
         name: "manifest loader",
@@ -196,10 +229,21 @@ pub fn include_target() -> Target {
         name: "WGSL include preprocessor",
         seeds,
         tokens: vec![
-            "#include \"lib/color.wgsl\"\n", "#include \"../../etc/passwd\"\n",
-            "#include \"/etc/passwd\"\n", "#include \"lib/none.wgsl\"\n", "#include \n",
-            "#include \"\n", "#requires A\n", "\n", "fn f() {}", "@compute @workgroup_size(8)",
-            "var<uniform> params: Params;", "}", "{", "\"", "\u{0}",
+            "#include \"lib/color.wgsl\"\n",
+            "#include \"../../etc/passwd\"\n",
+            "#include \"/etc/passwd\"\n",
+            "#include \"lib/none.wgsl\"\n",
+            "#include \n",
+            "#include \"\n",
+            "#requires A\n",
+            "\n",
+            "fn f() {}",
+            "@compute @workgroup_size(8)",
+            "var<uniform> params: Params;",
+            "}",
+            "{",
+            "\"",
+            "\u{0}",
         ],
         run: Box::new(move |bytes| {
             let text = String::from_utf8_lossy(bytes);
@@ -220,13 +264,36 @@ pub fn cli_target(catalog: Catalog) -> Target {
     Target {
         name: "command-line value parsers",
         seeds: [
-            "alpha=-1,1", "1600x1200", "16", "2.5", "sigma=3", "image=photo.jpg", "1,0.5,0",
-            "true", "srgb", "-1e-300", "0x0", "NAME=", "=",
+            "alpha=-1,1",
+            "1600x1200",
+            "16",
+            "2.5",
+            "sigma=3",
+            "image=photo.jpg",
+            "1,0.5,0",
+            "true",
+            "srgb",
+            "-1e-300",
+            "0x0",
+            "NAME=",
+            "=",
         ]
         .iter()
         .map(|s| s.as_bytes().to_vec())
         .collect(),
-        tokens: vec![",", "=", "x", "-", ".", "e", "inf", "nan", "9999999999", " ", "\u{0}"],
+        tokens: vec![
+            ",",
+            "=",
+            "x",
+            "-",
+            ".",
+            "e",
+            "inf",
+            "nan",
+            "9999999999",
+            " ",
+            "\u{0}",
+        ],
         run: Box::new(move |bytes| {
             use warpgraph_cli::parse;
             let text = String::from_utf8_lossy(bytes);

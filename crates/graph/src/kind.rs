@@ -216,17 +216,20 @@ impl NodeKind {
     /// dispatches).
     fn check_repeat_bound(&self, n: &Num, what: &str, problems: &mut Vec<String>) {
         match n {
-            Num::Const(c) if !(0.0..=MAX_REPEAT as f64).contains(c) => problems.push(format!(
-                "{what} is {c}; it must be from 0 to {MAX_REPEAT}"
-            )),
+            Num::Const(c) if !(0.0..=MAX_REPEAT as f64).contains(c) => {
+                problems.push(format!("{what} is {c}; it must be from 0 to {MAX_REPEAT}"))
+            }
             Num::Param(name) => match self.param(name).map(|p| &p.value) {
-                Some(ParamKind::Int { max: Some(max), min, .. }) => {
-                    if *max > MAX_REPEAT as i64 || min.is_none_or(|m| m < 0) {
-                        problems.push(format!(
-                            "{what} reads `{name}`, whose range must lie within 0..={MAX_REPEAT} (give it `min` and `max`)"
-                        ));
-                    }
+                Some(ParamKind::Int {
+                    max: Some(max),
+                    min,
+                    ..
+                }) if *max > MAX_REPEAT as i64 || min.is_none_or(|m| m < 0) => {
+                    problems.push(format!(
+                        "{what} reads `{name}`, whose range must lie within 0..={MAX_REPEAT} (give it `min` and `max`)"
+                    ))
                 }
+                Some(ParamKind::Int { max: Some(_), .. }) => {}
                 Some(ParamKind::Int { max: None, .. }) => problems.push(format!(
                     "{what} reads `{name}`, which has no `max`; give it one of at most {MAX_REPEAT}"
                 )),
@@ -241,7 +244,12 @@ impl NodeKind {
     /// a manifest must give exactly the shape the code expects.
     fn check_host_shape(&self, host: HostKind, problems: &mut Vec<String>) {
         let mut wrong = |what: String| problems.push(format!("a {host:?} host kind {what}"));
-        match self.params.iter().find(|p| p.name == "path").map(|p| &p.value) {
+        match self
+            .params
+            .iter()
+            .find(|p| p.name == "path")
+            .map(|p| &p.value)
+        {
             Some(ParamKind::Path { .. }) => {}
             _ => wrong("needs a `path` parameter of type Path".to_string()),
         }
@@ -253,7 +261,10 @@ impl NodeKind {
             Some(_) => false,
         };
         if !enum_within("encoding", &["srgb", "linear"]) {
-            wrong("may have an `encoding` parameter only as an Enum of \"srgb\" and \"linear\"".to_string());
+            wrong(
+                "may have an `encoding` parameter only as an Enum of \"srgb\" and \"linear\""
+                    .to_string(),
+            );
         }
         match host {
             HostKind::ImageInput => {
@@ -261,9 +272,16 @@ impl NodeKind {
                     wrong("takes no inputs".to_string());
                 }
                 if self.outputs.len() != 1 {
-                    wrong(format!("has exactly one output, not {}", self.outputs.len()));
+                    wrong(format!(
+                        "has exactly one output, not {}",
+                        self.outputs.len()
+                    ));
                 }
-                if self.outputs.iter().any(|o| o.size.is_some() || o.levels != Levels::Single) {
+                if self
+                    .outputs
+                    .iter()
+                    .any(|o| o.size.is_some() || o.levels != Levels::Single)
+                {
                     wrong("output takes the file's size: no `size` or `levels`".to_string());
                 }
                 if !self.temporaries.is_empty() {
@@ -278,7 +296,10 @@ impl NodeKind {
                     wrong("has no outputs or temporaries".to_string());
                 }
                 if !enum_within("bits", &["8", "16"]) {
-                    wrong("may have a `bits` parameter only as an Enum of \"8\" and \"16\"".to_string());
+                    wrong(
+                        "may have a `bits` parameter only as an Enum of \"8\" and \"16\""
+                            .to_string(),
+                    );
                 }
             }
         }

@@ -494,7 +494,7 @@ pub fn validate(graph: &Graph, catalog: &Catalog) -> Vec<Diagnostic> {
                 name: exposed.name.clone(),
             });
         }
-        let mut first: Option<(&ParamRef, &ParamKind, crate::param::ParamValue)> = None;
+        let mut first: Option<(&ParamRef, &ParamKind, ParamValue)> = None;
         for target in &exposed.targets {
             let Some(node) = node_of(&target.node) else {
                 problems.push(Problem::UnknownNode {

@@ -252,7 +252,9 @@ impl GpuContext {
         let sink = escaped.clone();
         device.on_uncaptured_error(Arc::new(move |error: wgpu::Error| {
             log::error!("GPU error outside an evaluation's scopes: {error}");
-            sink.lock().unwrap_or_else(|e| e.into_inner()).push(error.to_string());
+            sink.lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .push(error.to_string());
         }));
         let sink = escaped.clone();
         device.set_device_lost_callback(move |reason, message| {

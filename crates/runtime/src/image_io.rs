@@ -353,7 +353,11 @@ pub fn apply_non_finite_policy(
         }
         NonFinitePolicy::Clamp => {
             for v in image.pixels.iter_mut().filter(|v| !v.is_finite()) {
-                *v = if v.is_nan() { 0.0 } else { v.clamp(f32::MIN, f32::MAX) };
+                *v = if v.is_nan() {
+                    0.0
+                } else {
+                    v.clamp(f32::MIN, f32::MAX)
+                };
             }
             Ok(())
         }

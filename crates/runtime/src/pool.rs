@@ -253,9 +253,7 @@ impl TexturePool {
     /// Marks the end of an evaluation: free textures unused for too long are dropped.
     pub fn end_evaluation(&mut self) {
         self.evaluation += 1;
-        let oldest_kept = self
-            .evaluation
-            .saturating_sub(self.budget.idle_evaluations);
+        let oldest_kept = self.evaluation.saturating_sub(self.budget.idle_evaluations);
         let before = self.free.len();
         self.free.retain(|f| f.released >= oldest_kept);
         self.evicted += (before - self.free.len()) as u64;

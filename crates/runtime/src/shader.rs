@@ -84,7 +84,11 @@ impl ShaderSource {
 
     /// As [`ShaderSource::load`], for a main file whose text is given (includes are still
     /// read from the roots). Used by the fuzz targets of the preprocessor.
-    pub fn from_text(path: &Path, text: &str, roots: &[PathBuf]) -> Result<ShaderSource, ShaderError> {
+    pub fn from_text(
+        path: &Path,
+        text: &str,
+        roots: &[PathBuf],
+    ) -> Result<ShaderSource, ShaderError> {
         let mut source = ShaderSource {
             path: path.to_path_buf(),
             text: String::new(),

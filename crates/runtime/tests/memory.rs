@@ -31,7 +31,9 @@ fn engine() -> warpgraph_runtime::Engine {
     );
     engine.set_image(
         "photo",
-        ImageData::from_fn(64, 48, 4, |x, y| [x as f32 / 64.0, y as f32 / 48.0, 0.5, 1.0]),
+        ImageData::from_fn(64, 48, 4, |x, y| {
+            [x as f32 / 64.0, y as f32 / 48.0, 0.5, 1.0]
+        }),
     );
     engine
 }
@@ -51,7 +53,9 @@ fn the_pool_stays_bounded_over_fifty_size_changes() {
     let mut peak_allocated = 0;
     for i in 0..50u32 {
         // Every evaluation has a width no earlier one had (32 + i): nothing can be reused.
-        engine.set_param_text("size.scale", &((32 + i) as f64 / 64.0).to_string()).unwrap();
+        engine
+            .set_param_text("size.scale", &((32 + i) as f64 / 64.0).to_string())
+            .unwrap();
         engine.evaluate(&request()).unwrap();
         let stats = engine.pool_stats();
         peak_free = peak_free.max(stats.free);
@@ -70,7 +74,10 @@ fn the_pool_stays_bounded_over_fifty_size_changes() {
     assert_eq!(stats.allocated_bytes, live + stats.free_bytes, "{stats:?}");
     // The largest textures are 81x60 RGBA float (78 KB): what the bounds above allow is
     // about 30 of them, 2.3 MB; without eviction it would be 150.
-    assert!(peak_allocated < 3 << 20, "{peak_allocated} bytes at the peak");
+    assert!(
+        peak_allocated < 3 << 20,
+        "{peak_allocated} bytes at the peak"
+    );
 }
 
 #[test]
@@ -81,9 +88,15 @@ fn free_textures_beyond_the_byte_budget_are_dropped_oldest_first() {
         ..PoolBudget::default()
     });
     for i in 0..10u32 {
-        engine.set_param_text("size.scale", &((64 + i) as f64 / 64.0).to_string()).unwrap();
+        engine
+            .set_param_text("size.scale", &((64 + i) as f64 / 64.0).to_string())
+            .unwrap();
         engine.evaluate(&request()).unwrap();
-        assert!(engine.pool_stats().free_bytes <= 200_000, "{:?}", engine.pool_stats());
+        assert!(
+            engine.pool_stats().free_bytes <= 200_000,
+            "{:?}",
+            engine.pool_stats()
+        );
     }
 }
 
@@ -99,7 +112,10 @@ fn a_texture_beyond_the_device_budget_is_refused_before_anything_runs() {
     let err = engine.evaluate(&request()).unwrap_err();
     assert!(matches!(err, EngineError::TooMuchMemory { .. }), "{err}");
     let text = err.to_string();
-    assert!(text.contains("node `size`") && text.contains("1024x768"), "{text}");
+    assert!(
+        text.contains("node `size`") && text.contains("1024x768"),
+        "{text}"
+    );
     // Nothing was half-done: within the budget, the same engine evaluates again.
     engine.set_param_text("size.scale", "0.5").unwrap();
     engine.evaluate(&request()).unwrap();

@@ -100,7 +100,7 @@ pub enum EngineError {
     UnboundInput { node: String, hint: String },
     #[error("node `{node}`: {error}")]
     Image { node: String, error: ImageError },
-    #[error("node `{node}`: refusing to write {}: this run reads it", path.display())]
+    #[error("node `{node}`: refusing to overwrite {}, which this run reads", path.display())]
     WouldOverwriteInput { node: String, path: PathBuf },
     #[error(
         "node `{node}`: its path {escape}; image-output paths are relative to the output folder (allow others with --allow-outside-out-dir)"

@@ -25,7 +25,11 @@ impl Engine {
         let sets = count.div_ceil(SET_SIZE) as usize;
         let last_capacity = count - (sets as u32 - 1) * SET_SIZE;
         for index in 0..sets {
-            let needed = if index + 1 == sets { last_capacity } else { SET_SIZE };
+            let needed = if index + 1 == sets {
+                last_capacity
+            } else {
+                SET_SIZE
+            };
             if self
                 .timestamps
                 .get(index)

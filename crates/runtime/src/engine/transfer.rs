@@ -300,12 +300,8 @@ pub fn resolve_sinks(
         if text.is_empty() {
             continue;
         }
-        let path = warpgraph_files::paths::confine(
-            output_folder,
-            Path::new(text),
-            allow_outside,
-        )
-        .map_err(|escape| EngineError::SinkOutside {
+        let path = warpgraph_files::paths::confine(output_folder, Path::new(text), allow_outside)
+            .map_err(|escape| EngineError::SinkOutside {
             node: node.id.clone(),
             escape,
         })?;
