@@ -229,3 +229,62 @@ fn a_missing_or_corrupt_file_is_an_error_naming_node_and_file() {
         assert!(message.contains(&file.display().to_string()), "{message}");
     }
 }
+
+/// Values of a one-channel test field, known in closed form.
+fn field_value(x: u32, y: u32) -> f32 {
+    x as f32 * 0.25 - y as f32 * 1.5 + 100.0
+}
+
+#[test]
+fn one_channel_exr_and_float_tiff_are_read_as_scalars_and_grey() {
+    let dir = scratch("grey-float");
+    let (w, h) = (7u32, 5u32);
+    let values: Vec<f32> = (0..h)
+        .flat_map(|y| (0..w).map(move |x| field_value(x, y)))
+        .collect();
+
+    // Written by the exr crate directly, one channel named Y (no R, G or B).
+    let exr_path = dir.join("heights.exr");
+    {
+        use exr::prelude::*;
+        let channel = AnyChannel::new("Y", FlatSamples::F32(values.clone()));
+        let image = Image::from_channels(
+            (w as usize, h as usize),
+            AnyChannels::sort(SmallVec::from_vec(vec![channel])),
+        );
+        image.write().to_file(&exr_path).unwrap();
+    }
+    // Written by the tiff crate directly, 32-bit float grey.
+    let tiff_path = dir.join("heights.tif");
+    {
+        let file = std::fs::File::create(&tiff_path).unwrap();
+        let mut encoder = tiff::encoder::TiffEncoder::new(file).unwrap();
+        encoder
+            .write_image::<tiff::encoder::colortype::Gray32Float>(w, h, &values)
+            .unwrap();
+    }
+    for path in [&exr_path, &tiff_path] {
+        let scalar = load_on_gpu(path, "scalar_input", "scalar");
+        assert_eq!(
+            (scalar.width, scalar.height, scalar.channels),
+            (w, h, 1),
+            "{path:?}"
+        );
+        for y in 0..h {
+            for x in 0..w {
+                assert_eq!(
+                    scalar.get(x, y)[0],
+                    field_value(x, y),
+                    "{path:?} at {x},{y}"
+                );
+            }
+        }
+        let colour = image_io::load_image(path, PortType::Color, Encoding::Srgb).unwrap();
+        assert_eq!(colour.get(3, 2), {
+            let v = field_value(3, 2);
+            [v, v, v, 1.0]
+        });
+        let err = image_io::load_image(path, PortType::Vector, Encoding::Linear).unwrap_err();
+        assert!(err.to_string().contains("needs two"), "{err}");
+    }
+}

@@ -143,12 +143,22 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             error.print();
-            // Exit now, without dropping the GPU device: after a GPU time-out its teardown
-            // would wait for the very work that did not finish. Files are all closed and
-            // temporaries removed by this point.
-            std::process::exit(error.code.into())
+            exit_at_once(error.code)
         }
     }
+}
+
+/// Ends the process without dropping the GPU device or running exit handlers: after a GPU
+/// time-out, the driver's teardown would wait for the very work that did not finish. Every
+/// file is closed and every temporary removed by the time an error reaches `main`.
+fn exit_at_once(code: u8) -> ! {
+    #[cfg(unix)]
+    // SAFETY: ends the process; standard error is unbuffered and standard output flushed.
+    unsafe {
+        libc::_exit(code.into())
+    }
+    #[cfg(not(unix))]
+    std::process::exit(code.into())
 }
 
 #[cfg(test)]

@@ -42,7 +42,7 @@ fn remove_all() {
 }
 
 /// Installs a handler thread for SIGINT, SIGTERM and SIGHUP: it removes the temporaries and
-/// exits with 128 + the signal's number, as a shell reports a process killed by it. Call
+/// exits at once with 128 + the signal's number, as a shell reports a process killed by it. Call
 /// once, early in `main`; `on_signal` runs first (to print a line, say).
 #[cfg(unix)]
 pub fn remove_temporaries_on_signals(on_signal: fn(i32)) -> std::io::Result<()> {
@@ -54,7 +54,10 @@ pub fn remove_temporaries_on_signals(on_signal: fn(i32)) -> std::io::Result<()> 
             if let Some(signal) = signals.forever().next() {
                 on_signal(signal);
                 remove_all();
-                std::process::exit(128 + signal);
+                // `_exit`, not `exit`: exit handlers of GPU drivers may wait for the work in
+                // flight, which is what the user is interrupting.
+                // SAFETY: ends the process; nothing runs after it.
+                unsafe { libc::_exit(128 + signal) };
             }
         })?;
     Ok(())

@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 use image::{DynamicImage, ImageFormat};
 use warpgraph_graph::PortType;
 
+mod grey_float;
+
 /// Float pixels, row-major, `channels` values per pixel (1, 2 or 4).
 #[derive(Clone, PartialEq)]
 pub struct ImageData {
@@ -212,6 +214,12 @@ pub fn load_image_with(
                 .into(),
         ));
     }
+    let channels = ty.storage_format().map_or(4, |f| f.channels());
+    if let Some((width, height, values)) =
+        grey_float::decode(&bytes, format, options).map_err(read_err)?
+    {
+        return grey_image(width, height, values, channels, options).map_err(read_err);
+    }
     let mut reader = image::ImageReader::with_format(Cursor::new(&bytes[..]), format);
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(options.max_side);
@@ -234,7 +242,6 @@ pub fn load_image_with(
             c
         }
     };
-    let channels = ty.storage_format().map_or(4, |f| f.channels());
     let mut out = ImageData::new(width, height, channels);
     {
         let mut put = |i: usize, [r, g, b, a]: [f32; 4]| {
@@ -289,6 +296,37 @@ pub fn load_image_with(
     }
     drop(decoded);
     apply_non_finite_policy(&mut out, options.non_finite).map_err(read_err)?;
+    Ok(out)
+}
+
+/// A one-channel float file for a port of `channels` channels: the value itself for scalars
+/// and masks, grey for colour; vector fields need two channels of data.
+fn grey_image(
+    width: u32,
+    height: u32,
+    values: Vec<f32>,
+    channels: usize,
+    options: &LoadOptions,
+) -> Result<ImageData, String> {
+    let mut out = match channels {
+        1 => ImageData {
+            width,
+            height,
+            channels,
+            pixels: values,
+        },
+        4 => ImageData::from_fn(width, height, 4, |x, y| {
+            let v = values[(y as usize) * width as usize + x as usize];
+            [v, v, v, 1.0]
+        }),
+        _ => {
+            return Err(
+                "the file has one channel; a vector or warp field needs two (use an RGB EXR)"
+                    .to_string(),
+            );
+        }
+    };
+    apply_non_finite_policy(&mut out, options.non_finite)?;
     Ok(out)
 }
 
