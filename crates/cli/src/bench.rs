@@ -35,8 +35,8 @@ pub struct BenchArgs {
     #[arg(long = "output", value_name = "NAME")]
     pub outputs: Vec<String>,
     /// Timed evaluations of each kind.
-    #[arg(long, default_value_t = 10)]
-    pub repeat: usize,
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub repeat: u32,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -67,7 +67,15 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
         }
     };
     let library = session::library(common)?;
-    let loaded = session::load_graph(&library, &args.graph, &args.inputs, &args.sets)?;
+    let mut problems = session::Problems::default();
+    let loaded = session::load_graph(
+        &library,
+        &args.graph,
+        &args.inputs,
+        &args.sets,
+        &mut problems,
+    )?;
+    problems.finish()?;
     session::check_input_files(&loaded, &library)?;
     if loaded.graph.outputs.is_empty() && args.outputs.is_empty() {
         return Err(CliError::usage(format!(
@@ -139,14 +147,14 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
         read: Vec::new(),
         sinks: false,
     };
-    let (full, full_nodes) = time_full(&mut engine, &request, args.repeat)?;
+    let (full, full_nodes) = time_full(&mut engine, &request, args.repeat as usize)?;
     let update = match &vary {
         Some((name, values)) => Some(time_update(
             &mut engine,
             &request,
             name,
             values,
-            args.repeat,
+            args.repeat as usize,
         )?),
         None => None,
     };

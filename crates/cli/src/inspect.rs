@@ -19,8 +19,10 @@ pub fn validate(
     allow_outside_out_dir: bool,
 ) -> Result<(), CliError> {
     let library = session::library(common)?;
-    let loaded = session::load_graph(&library, graph, &[], &[])?;
+    let loaded = session::load_graph(&library, graph, &[], &[], &mut session::Problems::default())?;
     session::check_input_files(&loaded, &library)?;
+    warpgraph_files::paths::creatable_folder(out_dir)
+        .map_err(|why| CliError::usage(format!("--out-dir {}: {why}", out_dir.display())))?;
     let mut protected: Vec<std::path::PathBuf> = loaded
         .input_files(&library)
         .into_iter()

@@ -30,11 +30,11 @@ pub fn parse_bits(text: &str) -> Result<u8, String> {
     }
 }
 
-/// A number of seconds from 0 to a million.
+/// A number of seconds: 0 (no limit), or from a millisecond to a million seconds.
 pub fn parse_seconds(text: &str) -> Result<f64, String> {
     match text.trim().parse::<f64>() {
-        Ok(s) if s.is_finite() && (0.0..=1e6).contains(&s) => Ok(s),
-        _ => Err("expected a number of seconds from 0 to 1000000".to_string()),
+        Ok(s) if s == 0.0 || (1e-3..=1e6).contains(&s) => Ok(s),
+        _ => Err("expected 0 (no limit) or a number of seconds from 0.001 to 1000000".to_string()),
     }
 }
 
@@ -68,6 +68,7 @@ mod tests {
         assert!(parse_size("0x5").is_err() && parse_size("5x99999999999").is_err());
         assert!(parse_seconds("inf").is_err() && parse_seconds("-1").is_err());
         assert_eq!(parse_seconds(" 2.5 "), Ok(2.5));
+        assert!(parse_seconds("1e-320").is_err());
         assert_eq!(list_values("1, 2").unwrap(), vec!["1", "2"]);
         assert_eq!(
             list_values("1,,1").unwrap_err(),

@@ -11,13 +11,13 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use warpgraph_graph::PortRef;
-use warpgraph_runtime::engine::resolve_sinks;
+use warpgraph_runtime::engine::{graph_input_files, resolve_sinks};
 use warpgraph_runtime::image_io::{self, Encoding, SaveOptions};
 use warpgraph_runtime::{Engine, Report, Request};
 
 use crate::error::CliError;
 use crate::say::say;
-use crate::session::{self, cli_path, split_assignment};
+use crate::session::{self, Problems, cli_path, split_assignment};
 use crate::{CommonArgs, EngineArgs};
 
 #[derive(Args, Debug)]
@@ -71,10 +71,18 @@ struct Target {
 
 pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
     let library = session::library(common)?;
-    let loaded = session::load_graph(&library, &args.graph, &args.inputs, &args.sets)?;
-    session::check_input_files(&loaded, &library)?;
-    let sweep = parse_sweep(args.sweep.as_deref(), &loaded, &library)?;
-    let runs = plan_writes(&loaded, &library, args, sweep.as_ref())?;
+    let mut problems = Problems::default();
+    let loaded = session::load_graph(
+        &library,
+        &args.graph,
+        &args.inputs,
+        &args.sets,
+        &mut problems,
+    )?;
+    let sweep = parse_sweep(args.sweep.as_deref(), &loaded, &library, &mut problems);
+    let outputs = resolve_outputs(args, &loaded, &library, &mut problems);
+    problems.finish()?;
+    let runs = plan_writes(&loaded, &library, args, sweep.as_ref(), outputs)?;
 
     let gpu = session::gpu(common)?;
     let mut engine = Engine::new(gpu, library);
@@ -108,87 +116,116 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Every file of every run (one per sweep value), checked before any GPU work.
-fn plan_writes(
+/// The `--output` targets (their ports resolved), or every graph output in OUT_DIR.
+fn resolve_outputs(
+    args: &RunArgs,
     loaded: &session::LoadedGraph,
     library: &warpgraph_runtime::NodeLibrary,
-    args: &RunArgs,
-    sweep: Option<&(String, Vec<String>)>,
-) -> Result<Vec<Vec<Target>>, CliError> {
+    problems: &mut Problems,
+) -> Vec<Target> {
     let options = SaveOptions {
         bits: args.bits,
         encoding: Encoding::Srgb,
     };
-    let mut targets = Vec::new();
-    let mut problems = Vec::new();
-    for output in &args.outputs {
-        let (name, file) = split_assignment(output, "--output")?;
-        match resolve_port(&loaded.graph, library, name) {
-            Ok(port) => targets.push(Target {
-                origin: format!("--output {name}"),
-                port,
-                path: cli_path(file),
-                options,
-                in_out_dir: false,
-            }),
-            Err(e) => problems.push(e.message),
-        }
-    }
-    if !problems.is_empty() {
-        return Err(
-            CliError::usage("--output names ports that do not exist").with_details(problems)
-        );
-    }
     if args.outputs.is_empty() {
-        for output in &loaded.graph.outputs {
-            targets.push(Target {
+        return loaded
+            .graph
+            .outputs
+            .iter()
+            .map(|output| Target {
                 origin: format!("graph output `{}`", output.name),
                 port: output.port.clone(),
                 path: args.out_dir.join(format!("{}.png", output.name)),
                 options,
                 in_out_dir: true,
-            });
+            })
+            .collect();
+    }
+    let mut targets = Vec::new();
+    for output in &args.outputs {
+        let resolved = split_assignment(output, "--output").and_then(|(name, file)| {
+            let port = resolve_port(&loaded.graph, library, name)?;
+            Ok(Target {
+                origin: format!("--output {name}"),
+                port,
+                path: cli_path(file),
+                options,
+                in_out_dir: false,
+            })
+        });
+        match resolved {
+            Ok(target) => targets.push(target),
+            Err(e) => problems.push(format!("--output {output}: {}", e.message)),
         }
     }
-    let mut protected: Vec<PathBuf> = loaded
-        .input_files(library)
-        .into_iter()
-        .map(|(_, p)| p)
-        .collect();
-    protected.push(loaded.path.clone());
-    let sinks = resolve_sinks(
-        &loaded.graph,
-        library,
-        &args.out_dir,
-        args.allow_outside_out_dir,
-        &protected,
-    )?;
-    for sink in sinks {
-        let Some(port) = sink.port else { continue };
-        targets.push(Target {
-            origin: format!("node `{}`", sink.node),
-            port,
-            in_out_dir: warpgraph_files::paths::identity(&sink.path)
-                .starts_with(warpgraph_files::paths::identity(&args.out_dir)),
-            path: sink.path,
-            options: sink.options,
-        });
-    }
-    if targets.is_empty() {
-        return Err(CliError::usage(format!(
-            "{} has no graph outputs and no image-output nodes: name what to write with --output NODE.PORT=FILE",
-            args.graph.display()
-        )));
-    }
-    let runs: Vec<Vec<Target>> = match sweep {
-        None => vec![targets],
+    targets
+}
+
+/// Every file of every run (one per sweep value), checked before any GPU work. Each sweep
+/// value is applied to a copy of the graph first, so a sweep over a file path is checked for
+/// every file it names: inputs that must exist, image-output paths that must stay inside
+/// OUT_DIR, and no run writing what any run reads.
+fn plan_writes(
+    loaded: &session::LoadedGraph,
+    library: &warpgraph_runtime::NodeLibrary,
+    args: &RunArgs,
+    sweep: Option<&(String, Vec<String>)>,
+    outputs: Vec<Target>,
+) -> Result<Vec<Vec<Target>>, CliError> {
+    let variants: Vec<(Option<&str>, std::borrow::Cow<warpgraph_graph::Graph>)> = match sweep {
+        None => vec![(None, std::borrow::Cow::Borrowed(&loaded.graph))],
         Some((name, values)) => values
             .iter()
-            .map(|value| targets.iter().map(|t| t.for_sweep(name, value)).collect())
-            .collect(),
+            .map(|value| {
+                let mut graph = loaded.graph.clone();
+                warpgraph_graph::edit::set_param_text(&mut graph, library.catalog(), name, value)
+                    .map(|()| (Some(value.as_str()), std::borrow::Cow::Owned(graph)))
+            })
+            .collect::<Result<_, _>>()?,
     };
+    let mut protected: Vec<PathBuf> = vec![loaded.path.clone()];
+    for (_, graph) in &variants {
+        session::check_files_of(graph, library, &loaded.base_dir)?;
+        for (_, file) in graph_input_files(graph, library, &loaded.base_dir) {
+            if !protected.contains(&file) {
+                protected.push(file);
+            }
+        }
+    }
+    let mut runs = Vec::new();
+    for (value, graph) in &variants {
+        let mut targets = outputs.clone();
+        let sinks = resolve_sinks(
+            graph,
+            library,
+            &args.out_dir,
+            args.allow_outside_out_dir,
+            &protected,
+        )?;
+        for sink in sinks {
+            let Some(port) = sink.port else { continue };
+            targets.push(Target {
+                origin: format!("node `{}`", sink.node),
+                port,
+                in_out_dir: warpgraph_files::paths::identity(&sink.path)
+                    .starts_with(warpgraph_files::paths::identity(&args.out_dir)),
+                path: sink.path,
+                options: sink.options,
+            });
+        }
+        if targets.is_empty() {
+            return Err(CliError::usage(format!(
+                "{} has no graph outputs and no image-output nodes: name what to write with --output NODE.PORT=FILE",
+                args.graph.display()
+            )));
+        }
+        if let (Some((name, _)), Some(value)) = (sweep, value) {
+            targets = targets.iter().map(|t| t.for_sweep(name, value)).collect();
+        }
+        runs.push(targets);
+    }
     let all: Vec<&Target> = runs.iter().flatten().collect();
-    check_targets(&all, &protected)?;
+    check_targets(&all, &protected, &args.out_dir)?;
     Ok(runs)
 }
 
@@ -218,31 +255,47 @@ impl Target {
 }
 
 /// `NAME=V1,V2,...`, each value checked against the parameter before any GPU work; a value
-/// given twice is refused (both runs would write the same files).
+/// given twice is refused (both runs would write the same files). Problems go to
+/// `problems`.
 fn parse_sweep(
     text: Option<&str>,
     loaded: &session::LoadedGraph,
     library: &warpgraph_runtime::NodeLibrary,
-) -> Result<Option<(String, Vec<String>)>, CliError> {
-    let Some(text) = text else {
-        return Ok(None);
+    problems: &mut Problems,
+) -> Option<(String, Vec<String>)> {
+    let text = text?;
+    let (name, values) = match split_assignment(text, "--sweep") {
+        Ok(pair) => pair,
+        Err(e) => {
+            problems.push(e.message);
+            return None;
+        }
     };
-    let (name, values) = split_assignment(text, "--sweep")?;
-    let values = warpgraph_cli::parse::list_values(values)
-        .map_err(|problems| CliError::usage(format!("--sweep {text}")).with_details(problems))?;
-    let mut problems = Vec::new();
+    let values = match warpgraph_cli::parse::list_values(values) {
+        Ok(values) => values,
+        Err(found) => {
+            for p in found {
+                problems.push(format!("--sweep {text}: {p}"));
+            }
+            return None;
+        }
+    };
+    let before = problems.0.len();
+    // A wrong name fails every value alike: say it once.
+    let mut seen: Vec<String> = Vec::new();
     for value in &values {
         let mut scratch = loaded.graph.clone();
         if let Err(e) =
             warpgraph_graph::edit::set_param_text(&mut scratch, library.catalog(), name, value)
         {
-            problems.push(format!("`{value}`: {e}"));
+            let e = e.to_string();
+            if !seen.contains(&e) {
+                problems.push(format!("--sweep {text}: `{value}`: {e}"));
+                seen.push(e);
+            }
         }
     }
-    if !problems.is_empty() {
-        return Err(CliError::usage(format!("--sweep {text}")).with_details(problems));
-    }
-    Ok(Some((name.to_string(), values)))
+    (problems.0.len() == before).then(|| (name.to_string(), values))
 }
 
 fn write_targets(engine: &Engine, report: &Report, targets: &[Target]) -> Result<(), CliError> {
@@ -320,9 +373,18 @@ pub fn resolve_port(
 /// Refuses, before any GPU work: unsupported file types, a file this run reads (through any
 /// spelling or link), two outputs on one file, something other than a regular file where
 /// an output goes, and an output whose folder (outside OUT_DIR) does not exist.
-fn check_targets(targets: &[&Target], protected: &[PathBuf]) -> Result<(), CliError> {
-    use warpgraph_files::paths::same_file;
+fn check_targets(
+    targets: &[&Target],
+    protected: &[PathBuf],
+    out_dir: &Path,
+) -> Result<(), CliError> {
+    use warpgraph_files::paths::{creatable_folder, same_file};
     let mut problems = Vec::new();
+    if targets.iter().any(|t| t.in_out_dir)
+        && let Err(why) = creatable_folder(out_dir)
+    {
+        problems.push(format!("--out-dir {}: {why}", out_dir.display()));
+    }
     for (i, t) in targets.iter().enumerate() {
         let shown = t.path.display();
         if !image_io::is_supported_output(&t.path) {
@@ -350,28 +412,37 @@ fn check_targets(targets: &[&Target], protected: &[PathBuf]) -> Result<(), CliEr
                 t.origin, other.origin
             ));
         }
-        if let Ok(meta) = std::fs::metadata(&t.path)
-            && !meta.is_file()
-        {
-            problems.push(format!(
+        match (
+            std::fs::symlink_metadata(&t.path),
+            std::fs::metadata(&t.path),
+        ) {
+            (Ok(link), Err(_)) if link.file_type().is_symlink() => problems.push(format!(
+                "{}: {shown} is a symbolic link that leads to no file",
+                t.origin
+            )),
+            (_, Ok(meta)) if !meta.is_file() => problems.push(format!(
                 "{}: {shown} exists and is not a regular file",
                 t.origin
+            )),
+            _ => {}
+        }
+        let folder = match t.path.parent() {
+            Some(f) if !f.as_os_str().is_empty() => f,
+            _ => Path::new("."),
+        };
+        if t.in_out_dir {
+            if let Err(why) = creatable_folder(folder) {
+                problems.push(format!("{}: {why}", t.origin));
+            }
+        } else if !folder.is_dir() {
+            problems.push(format!(
+                "{}: the folder {} does not exist",
+                t.origin,
+                folder.display()
             ));
         }
-        if !t.in_out_dir {
-            let folder = match t.path.parent() {
-                Some(f) if !f.as_os_str().is_empty() => f,
-                _ => Path::new("."),
-            };
-            if !folder.is_dir() {
-                problems.push(format!(
-                    "{}: the folder {} does not exist",
-                    t.origin,
-                    folder.display()
-                ));
-            }
-        }
     }
+    problems.dedup();
     if problems.is_empty() {
         Ok(())
     } else {
@@ -395,7 +466,7 @@ pub fn print_stats(engine: &Engine, report: &Report) {
     say!("adapter: {}", engine.gpu().chosen);
     let memory = engine.memory_stats();
     say!(
-        "GPU memory: {:.1} MB in node outputs, {:.1} MB free in the pool ({} textures; budget {:.0} MB)",
+        "GPU memory: {:.1} MB in node outputs, {:.1} MB free in the pool ({} textures; it keeps at most {:.0} MB free)",
         memory.live_bytes as f64 / 1e6,
         memory.pool.free_bytes as f64 / 1e6,
         memory.pool.free,

@@ -65,17 +65,42 @@ impl LoadedGraph {
     }
 }
 
-/// Loads the graph, applies every `--input` and `--set`, and validates it. Every problem
-/// of the command line is reported at once, then every problem of the graph.
+/// The command line's problems, gathered so that all are reported at once.
+#[derive(Default)]
+pub struct Problems(pub Vec<String>);
+
+impl Problems {
+    pub fn push(&mut self, problem: impl Into<String>) {
+        self.0.push(problem.into());
+    }
+
+    /// The error listing them all, if there are any.
+    pub fn finish(self) -> Result<(), CliError> {
+        if self.0.is_empty() {
+            return Ok(());
+        }
+        Err(CliError::usage(if self.0.len() == 1 {
+            "the command line has a problem".to_string()
+        } else {
+            format!("the command line has {} problems", self.0.len())
+        })
+        .with_details(self.0))
+    }
+}
+
+/// Loads the graph, applies every `--input` and `--set`, and validates it. Problems of the
+/// command line go to `problems`, for the caller to add its own and report them all; a
+/// graph that cannot be read or is not valid is an error at once (with the command line's
+/// problems so far in front).
 pub fn load_graph(
     library: &NodeLibrary,
     path: &Path,
     inputs: &[String],
     sets: &[String],
+    problems: &mut Problems,
 ) -> Result<LoadedGraph, CliError> {
     let mut graph = Graph::load(path).map_err(|e| CliError::usage(e.to_string()))?;
     let catalog = library.catalog();
-    let mut problems: Vec<String> = Vec::new();
     for input in inputs {
         let (name, file) = match split_assignment(input, "--input") {
             Ok(pair) => pair,
@@ -102,14 +127,6 @@ pub fn load_graph(
             }
             Err(e) => problems.push(e.message),
         }
-    }
-    if !problems.is_empty() {
-        return Err(CliError::usage(if problems.len() == 1 {
-            "the command line has a problem".to_string()
-        } else {
-            format!("the command line has {} problems", problems.len())
-        })
-        .with_details(problems));
     }
     let diagnostics = validate(&graph, catalog);
     for d in diagnostics
@@ -140,6 +157,9 @@ pub fn load_graph(
             details.extend(library.folder_errors().map(|e| format!("because: {e}")));
         }
         details.dedup();
+        let mut all = std::mem::take(&mut problems.0);
+        all.extend(details);
+        let details = all;
         return Err(
             CliError::usage(format!("{} is not a valid graph", path.display()))
                 .with_details(details),
@@ -160,8 +180,16 @@ pub fn load_graph(
 /// Every image file the graph reads must be a regular, readable file: checked before any
 /// GPU work, by `run`, `bench` and `validate` alike.
 pub fn check_input_files(loaded: &LoadedGraph, library: &NodeLibrary) -> Result<(), CliError> {
-    let problems: Vec<String> = loaded
-        .input_files(library)
+    check_files_of(&loaded.graph, library, &loaded.base_dir)
+}
+
+/// [`check_input_files`] for any graph (a sweep's variant, say).
+pub fn check_files_of(
+    graph: &Graph,
+    library: &NodeLibrary,
+    base_dir: &Path,
+) -> Result<(), CliError> {
+    let problems: Vec<String> = graph_input_files(graph, library, base_dir)
         .iter()
         .filter_map(|(node, file)| {
             warpgraph_files::open_regular(file, FileRole::Image)

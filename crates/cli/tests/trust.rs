@@ -342,3 +342,124 @@ fn a_missing_nodes_folder_is_named() {
     ]));
     assert_refused(&o, "--nodes /no/such/folder");
 }
+
+#[cfg(unix)]
+#[test]
+fn a_hard_link_planted_in_the_output_folder_does_not_carry_the_write_outside() {
+    let scene = Scene::new();
+    let outside = scene.path("victim.png");
+    std::fs::write(&outside, b"precious").unwrap();
+    std::fs::create_dir(scene.path("out")).unwrap();
+    std::fs::hard_link(&outside, scene.path("out/a.png")).unwrap();
+    scene.graph(&["a.png"]);
+    let o = scene.run(&["g.ron"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert_eq!(std::fs::read(&outside).unwrap(), b"precious");
+    assert!(image::open(scene.path("out/a.png")).is_ok());
+}
+
+#[test]
+fn a_sweep_over_an_input_path_checks_every_value_before_anything_runs() {
+    let scene = Scene::new();
+    std::fs::create_dir(scene.path("out")).unwrap();
+    // The first value's output (`small_` + the sweep's tag) is the second value's input.
+    let second_output = "out/small_photo.pathq.png.png";
+    std::fs::copy(scene.path("photo.png"), scene.path(second_output)).unwrap();
+    std::fs::copy(scene.path("photo.png"), scene.path("q.png")).unwrap();
+    let before = std::fs::read(scene.path(second_output)).unwrap();
+    scene.graph(&[]);
+    let o = scene.run(&[
+        "g.ron",
+        "--sweep",
+        &format!("photo.path=q.png,{second_output}"),
+    ]);
+    assert_refused(&o, "which this run reads");
+    assert_eq!(std::fs::read(scene.path(second_output)).unwrap(), before);
+
+    // A value naming a file that does not exist: nothing is written for the others.
+    let o = scene.run(&[
+        "g.ron",
+        "--out-dir",
+        "fresh",
+        "--sweep",
+        "photo.path=photo.png,missing.png",
+    ]);
+    assert_refused(&o, "missing.png");
+    assert!(!scene.path("fresh").exists());
+
+    // A value sending an image-output node outside: refused before the first value runs.
+    scene.graph(&["a.png"]);
+    let o = scene.run(&[
+        "g.ron",
+        "--out-dir",
+        "fresh",
+        "--sweep",
+        "save0.path=b.png,../esc.png",
+    ]);
+    assert_refused(&o, "leaves");
+    assert!(!scene.path("fresh").exists());
+}
+
+#[test]
+fn an_output_folder_that_cannot_be_one_is_refused_before_the_gpu() {
+    let scene = Scene::new();
+    std::fs::write(scene.path("regfile"), b"hi").unwrap();
+    scene.graph(&["a.png"]);
+    for dir in ["regfile", "regfile/sub", "photo.png"] {
+        let o = scene.run(&["g.ron", "--out-dir", dir]);
+        assert_refused(&o, "--out-dir");
+        let o = finish(warpgraph().current_dir(scene.dir.path()).args([
+            "validate",
+            "g.ron",
+            "--out-dir",
+            dir,
+        ]));
+        assert_refused(&o, "--out-dir");
+    }
+    assert_eq!(std::fs::read(scene.path("regfile")).unwrap(), b"hi");
+}
+
+#[test]
+fn a_nul_byte_in_an_output_path_is_refused_by_validate_and_run() {
+    let scene = Scene::new();
+    scene.graph(&["x\\u{0}.png"]);
+    let o = finish(
+        warpgraph()
+            .current_dir(scene.dir.path())
+            .args(["validate", "g.ron"]),
+    );
+    assert_refused(&o, "`x\\0.png` holds a NUL byte");
+    assert_refused(&scene.run(&["g.ron"]), "holds a NUL byte");
+    assert!(!scene.path("out").exists());
+}
+
+#[cfg(unix)]
+#[test]
+fn a_dangling_link_where_an_output_goes_is_refused_before_the_gpu() {
+    let scene = Scene::new();
+    std::fs::create_dir(scene.path("out")).unwrap();
+    std::os::unix::fs::symlink("../nowhere.png", scene.path("out/x.png")).unwrap();
+    scene.graph(&["x.png"]);
+    assert_refused(&scene.run(&["g.ron"]), "leads to no file");
+    assert!(!scene.path("nowhere.png").exists());
+}
+
+#[test]
+fn outputs_and_sweeps_are_among_the_problems_reported_at_once() {
+    let o = finish(warpgraph().current_dir(repo()).args([
+        "run",
+        "graphs/blur.ron",
+        "--set",
+        "nope=1",
+        "--output",
+        "nope=x.png",
+        "--sweep",
+        "zz=1,2",
+    ]));
+    assert_refused(&o, "3 problems");
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("--output nope") && err.contains("--sweep zz"),
+        "{err}"
+    );
+}

@@ -19,6 +19,13 @@ pub(crate) fn create_listed<T>(
     Ok(value)
 }
 
+/// Runs `work` with the list held: a signal arriving meanwhile is handled only once it is
+/// done (for an in-place rewrite, which cannot be undone half-way).
+pub(crate) fn uninterrupted<T>(work: impl FnOnce() -> T) -> T {
+    let _live = LIVE.lock().unwrap_or_else(|e| e.into_inner());
+    work()
+}
+
 /// Takes a temporary off the list once it was renamed into place or removed.
 pub(crate) fn unlist(path: &Path) {
     let mut live = LIVE.lock().unwrap_or_else(|e| e.into_inner());

@@ -20,7 +20,7 @@ mod write;
 use std::path::PathBuf;
 
 pub use read::{open_regular, read_bytes, read_text};
-pub use write::write_atomic;
+pub use write::{HardLinks, write_atomic, write_atomic_with};
 
 /// What a file is, for messages and size caps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -107,6 +107,15 @@ impl FileError {
             path: path.to_path_buf(),
             source,
         }
+    }
+}
+
+/// What a file is, in a few words (`a regular file`, `a folder`, `a character device`...).
+pub(crate) fn describe_kind(meta: &std::fs::Metadata) -> &'static str {
+    if meta.is_file() {
+        "a regular file"
+    } else {
+        describe(meta.file_type())
     }
 }
 

@@ -71,9 +71,41 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
     identity(a) == identity(b) || same_existing_file(a, b)
 }
 
+/// Whether `folder` exists as a folder or can be created: its nearest existing ancestor
+/// must be a folder (not a file, a device or a link to nothing).
+pub fn creatable_folder(folder: &Path) -> Result<(), String> {
+    let mut current = absolute(folder);
+    loop {
+        match std::fs::metadata(&current) {
+            Ok(meta) if meta.is_dir() => return Ok(()),
+            Ok(meta) => {
+                return Err(if current == absolute(folder) {
+                    format!(
+                        "{} is {}, not a folder",
+                        folder.display(),
+                        crate::describe_kind(&meta)
+                    )
+                } else {
+                    format!(
+                        "{} cannot be created: {} is {}",
+                        folder.display(),
+                        current.display(),
+                        crate::describe_kind(&meta)
+                    )
+                });
+            }
+            Err(_) => {
+                if !current.pop() {
+                    return Err(format!("{} cannot be created", folder.display()));
+                }
+            }
+        }
+    }
+}
+
 /// A path that leaves the folder it must stay in.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("`{}` {reason} {}", written.display(), folder.display())]
+#[error("`{}` {reason} {}", written.display().to_string().replace('\0', "\\0"), folder.display())]
 pub struct Escape {
     pub written: PathBuf,
     pub folder: PathBuf,
@@ -84,15 +116,20 @@ pub struct Escape {
 /// `..` or through a link), is refused unless `allow_outside`; then it resolves against
 /// `folder` as written.
 pub fn confine(folder: &Path, relative: &Path, allow_outside: bool) -> Result<PathBuf, Escape> {
-    let joined = normalize(&folder.join(relative));
-    if allow_outside {
-        return Ok(joined);
-    }
     let escape = |reason| Escape {
         written: relative.to_path_buf(),
         folder: folder.to_path_buf(),
         reason,
     };
+    if relative.as_os_str().as_encoded_bytes().contains(&0) {
+        return Err(escape(
+            "holds a NUL byte, which no file name can: nothing is written in",
+        ));
+    }
+    let joined = normalize(&folder.join(relative));
+    if allow_outside {
+        return Ok(joined);
+    }
     if relative.is_absolute() || relative.has_root() {
         return Err(escape("is an absolute path, outside"));
     }
@@ -138,6 +175,11 @@ mod tests {
         assert!(confine(&out, Path::new("../photo.png"), false).is_err());
         assert!(confine(&out, Path::new("/tmp/photo.png"), false).is_err());
         assert!(confine(&out, Path::new("../photo.png"), true).is_ok());
+        let nul = confine(&out, Path::new("x\0.png"), false).unwrap_err();
+        assert!(
+            nul.to_string().contains("`x\\0.png` holds a NUL byte"),
+            "{nul}"
+        );
     }
 
     #[cfg(unix)]

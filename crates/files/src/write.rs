@@ -10,10 +10,32 @@ use crate::{FileError, cleanup, describe};
 /// - A symbolic link is written through: the file it points to is replaced, the link stays.
 /// - An existing file must be a regular file; its permissions are kept.
 /// - A file with more than one hard link is rewritten in place once the new content is
-///   safely on disk beside it (a rename would detach this name from the other links).
+///   safely on disk beside it (a rename would detach this name from the other links); see
+///   [`write_atomic_with`] for results, which detach instead.
 /// - The temporary has a short random name created exclusively (`O_EXCL`), so a link placed
 ///   in advance is never followed and a target name of any allowed length works.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    write_atomic_with(path, bytes, HardLinks::Keep)
+}
+
+/// What to do when the file being replaced has other hard links.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HardLinks {
+    /// Rewrite it in place, so that every link sees the new content: for documents the
+    /// user edits (graphs, settings), which are small. Interruption waits for the rewrite
+    /// to finish, so the file is never left half written.
+    Keep,
+    /// Replace this name only; the other links keep the old content. For results: a link
+    /// planted in an output folder must not carry a write to a file outside it.
+    Detach,
+}
+
+/// [`write_atomic`] with a choice for files that have other hard links.
+pub fn write_atomic_with(
+    path: &Path,
+    bytes: &[u8],
+    hard_links: HardLinks,
+) -> Result<(), FileError> {
     let target = resolve_link(path)?;
     let existing = match std::fs::metadata(&target) {
         Ok(meta) if !meta.is_file() => {
@@ -49,13 +71,15 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
         temp.write_all(bytes)?;
         temp.as_file().sync_all()?;
         match &existing {
-            Some(meta) if links(meta) > 1 => {
-                let mut file = std::fs::OpenOptions::new()
-                    .write(true)
-                    .truncate(true)
-                    .open(&target)?;
-                file.write_all(bytes)?;
-                file.sync_all()
+            Some(meta) if links(meta) > 1 && hard_links == HardLinks::Keep => {
+                cleanup::uninterrupted(|| {
+                    let mut file = std::fs::OpenOptions::new()
+                        .write(true)
+                        .truncate(true)
+                        .open(&target)?;
+                    file.write_all(bytes)?;
+                    file.sync_all()
+                })
             }
             Some(meta) => {
                 std::fs::set_permissions(&temp_path, meta.permissions())?;

@@ -387,3 +387,42 @@ fn a_slider_span_outside_the_allowed_range_is_refused_naming_the_parameter() {
         "no range, no slider: a drag value"
     );
 }
+
+#[test]
+fn an_invalid_node_id_names_the_offending_character() {
+    let diagnostics = validate(
+        &graph(r#"(version: 1, nodes: [(id: "my blur", kind: "blur"), (id: "", kind: "blur")])"#),
+        &catalog(),
+    );
+    let text: Vec<String> = diagnostics.iter().map(|d| d.to_string()).collect();
+    assert!(
+        text.iter()
+            .any(|t| t.contains(r#"node id "my blur": character 3 is ' '"#)),
+        "{text:?}"
+    );
+    assert!(
+        text.iter().any(|t| t.contains("a node has an empty id")),
+        "{text:?}"
+    );
+}
+
+#[test]
+fn a_float_beyond_f32_is_not_finite_and_huge_bounds_print_briefly() {
+    let p = problems(r#"(version: 1, nodes: [(id: "a", kind: "blur", params: {"sigma": 1e300})])"#);
+    assert!(
+        p.iter().any(|p| matches!(
+            p,
+            Problem::BadParam {
+                error: ParamError::NotFinite,
+                ..
+            }
+        )),
+        "{p:?}"
+    );
+    let p = problems(r#"(version: 1, nodes: [(id: "a", kind: "blur", params: {"sigma": 1e30})])"#);
+    let text: Vec<String> = p.iter().map(|p| p.to_string()).collect();
+    assert!(
+        text.iter().any(|t| t.contains("value 1e30 is outside")),
+        "{text:?}"
+    );
+}

@@ -113,11 +113,15 @@ impl Drop for GpuTexture {
     }
 }
 
+/// Free bytes the pool may keep however little is in use.
+pub const MIN_FREE_BYTES: u64 = 32 << 20;
+
 /// How much the pool may hold.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PoolBudget {
     /// The most bytes of free textures kept for reuse; beyond it the least recently used
-    /// are dropped.
+    /// are dropped. The pool also never keeps more free bytes than are in use (or
+    /// [`MIN_FREE_BYTES`], if more), so it at most doubles what an evaluation needs.
     pub free_bytes: u64,
     /// A free texture unused for this many evaluations is dropped.
     pub idle_evaluations: u64,
@@ -257,6 +261,8 @@ impl TexturePool {
         let before = self.free.len();
         self.free.retain(|f| f.released >= oldest_kept);
         self.evicted += (before - self.free.len()) as u64;
+        // What is in use may have shrunk: the free part follows it.
+        self.evict_over_budget();
     }
 
     /// Drops every free texture.
@@ -280,8 +286,15 @@ impl TexturePool {
         }
     }
 
+    /// The free bytes kept now: the budget's cap, and no more than what is in use.
+    fn free_limit(&self) -> u64 {
+        let free = self.free_bytes();
+        let in_use = self.allocated_bytes().saturating_sub(free);
+        self.budget.free_bytes.min(in_use.max(MIN_FREE_BYTES))
+    }
+
     fn evict_over_budget(&mut self) {
-        while self.free_bytes() > self.budget.free_bytes {
+        while !self.free.is_empty() && self.free_bytes() > self.free_limit() {
             self.evict_oldest();
         }
     }

@@ -462,7 +462,9 @@ pub fn save_image(
     encoded
         .write_to(&mut bytes, format)
         .map_err(|e| write_err(e.to_string()))?;
-    warpgraph_files::write_atomic(path, bytes.get_ref())
+    // A result replaces only its own name: a hard link planted where outputs go must not
+    // carry the write to another file.
+    warpgraph_files::write_atomic_with(path, bytes.get_ref(), warpgraph_files::HardLinks::Detach)
         .map_err(|e| write_err(without_path(&e, path)))
 }
 
