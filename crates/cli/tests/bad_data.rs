@@ -2,20 +2,12 @@
 //! up) with a message naming the file, parameter or node, and leaves no partial file.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn warpgraph() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_warpgraph"))
-}
+mod support;
 
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
+use support::{repo, text, warpgraph};
 
 fn run_in(dir: &Path, args: &[&str]) -> Output {
     warpgraph()

@@ -3,21 +3,13 @@
 //! or hung, and is now refused with a message naming what is at fault.
 
 use std::io::Read;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn warpgraph() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_warpgraph"))
-}
+mod support;
 
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
+use support::{repo, text, warpgraph};
 
 /// Runs to the end, failing the test instead of hanging if it takes more than a minute.
 fn finish(command: &mut Command) -> Output {

@@ -71,15 +71,7 @@ impl ShaderSource {
     /// Reads `path` and splices in every `#include "file.wgsl"` line, each file once. An
     /// include is looked up beside the including file, then in each of `roots`.
     pub fn load(path: &Path, roots: &[PathBuf]) -> Result<ShaderSource, ShaderError> {
-        let mut source = ShaderSource {
-            path: path.to_path_buf(),
-            text: String::new(),
-            files: Vec::new(),
-            segments: Vec::new(),
-        };
-        let mut seen = BTreeSet::new();
-        source.splice(path, None, roots, &mut seen)?;
-        Ok(source)
+        Self::assemble(path, None, roots)
     }
 
     /// As [`ShaderSource::load`], for a main file whose text is given (includes are still
@@ -89,6 +81,14 @@ impl ShaderSource {
         text: &str,
         roots: &[PathBuf],
     ) -> Result<ShaderSource, ShaderError> {
+        Self::assemble(path, Some(text.to_string()), roots)
+    }
+
+    fn assemble(
+        path: &Path,
+        text: Option<String>,
+        roots: &[PathBuf],
+    ) -> Result<ShaderSource, ShaderError> {
         let mut source = ShaderSource {
             path: path.to_path_buf(),
             text: String::new(),
@@ -96,7 +96,7 @@ impl ShaderSource {
             segments: Vec::new(),
         };
         let mut seen = BTreeSet::new();
-        source.splice(path, Some(text.to_string()), roots, &mut seen)?;
+        source.splice(path, text, roots, &mut seen)?;
         Ok(source)
     }
 
