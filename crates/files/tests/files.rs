@@ -92,7 +92,12 @@ fn a_write_replaces_the_whole_file_and_leaves_no_temporary() {
         .map(|e| e.unwrap().file_name())
         .collect();
     assert_eq!(names, vec![std::ffi::OsString::from("out.png")]);
-    assert!(warpgraph_files::cleanup::live_temporaries().is_empty());
+    // Other tests write in parallel: only this folder's temporaries are this write's.
+    assert!(
+        !warpgraph_files::cleanup::live_temporaries()
+            .iter()
+            .any(|t| t.starts_with(dir.path()))
+    );
 }
 
 #[test]

@@ -177,8 +177,8 @@ pub struct Engine {
     /// Relative input paths in the graph are resolved against this folder (the graph
     /// file's).
     base_dir: PathBuf,
-    /// Image-output nodes write inside this folder.
-    output_folder: PathBuf,
+    /// Image-output nodes write inside this folder; `None`: the graph's folder.
+    output_folder: Option<PathBuf>,
     allow_outside_output_folder: bool,
     /// Files no image-output node may write (the graph file, say), besides the inputs.
     protected: Vec<PathBuf>,
@@ -212,7 +212,7 @@ impl Engine {
             library,
             graph: Graph::new(),
             base_dir: PathBuf::from("."),
-            output_folder: PathBuf::from("."),
+            output_folder: None,
             allow_outside_output_folder: false,
             protected: Vec::new(),
             state: EvalState::new(),
@@ -232,9 +232,6 @@ impl Engine {
     /// Input paths resolve against `base_dir`; image-output nodes write there too unless
     /// [`Engine::set_output_folder`] says otherwise.
     pub fn set_graph(&mut self, graph: Graph, base_dir: &Path) {
-        if self.output_folder == self.base_dir {
-            self.output_folder = base_dir.to_path_buf();
-        }
         self.graph = graph;
         self.base_dir = base_dir.to_path_buf();
         self.drop_removed_nodes();
@@ -243,7 +240,7 @@ impl Engine {
     /// The folder image-output nodes write in: their paths are relative to it and may not
     /// leave it (by `..`, an absolute path or a link) unless `allow_outside`.
     pub fn set_output_folder(&mut self, folder: &Path, allow_outside: bool) {
-        self.output_folder = folder.to_path_buf();
+        self.output_folder = Some(folder.to_path_buf());
         self.allow_outside_output_folder = allow_outside;
     }
 
@@ -525,10 +522,12 @@ impl Engine {
             ));
         }
         self.drop_removed_nodes();
-        if request.sinks {
-            // Paths are checked before any GPU work, so a refused one costs nothing.
-            self.sinks()?;
-        }
+        // Paths are checked before any GPU work, so a refused one costs nothing.
+        let sink_files = if request.sinks {
+            self.sinks()?
+        } else {
+            Vec::new()
+        };
 
         // Optional graph inputs left unbound drop out, with their edges.
         let unbound = self.unbound_inputs();
@@ -641,7 +640,7 @@ impl Engine {
         }
         self.state.commit(&effective, &plan, &fingerprints);
         self.pool.end_evaluation();
-        self.write_sinks(&sinks, &mut report)?;
+        self.write_sinks(&sink_files, &sinks, &mut report)?;
         report.total_ms = started.elapsed().as_secs_f64() * 1e3;
         Ok(report)
     }

@@ -245,18 +245,20 @@ impl Engine {
         resolve_sinks(
             &self.graph,
             &self.library,
-            &self.output_folder,
+            self.output_folder.as_deref().unwrap_or(&self.base_dir),
             self.allow_outside_output_folder,
             &protected,
         )
     }
 
+    /// Writes the files of the sinks that ran, as [`Engine::sinks`] resolved them before
+    /// the evaluation.
     pub(super) fn write_sinks(
         &self,
+        sinks: &[Sink],
         ran: &[(String, PortRef)],
         report: &mut Report,
     ) -> Result<(), EngineError> {
-        let sinks = self.sinks()?;
         for (node_id, port) in ran {
             let Some(sink) = sinks.iter().find(|s| &s.node == node_id) else {
                 continue;
