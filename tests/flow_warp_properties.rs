@@ -5,11 +5,11 @@
 
 use warpgraph_graph::{Graph, ParamRef, ParamValue, PortRef};
 use warpgraph_runtime::testing::project_engine;
-use warpgraph_runtime::{Engine, ImageData, Request, project_root};
+use warpgraph_runtime::{Engine, ImageData, Request, testing::checkout};
 use warpgraph_tests::read_port;
 
 fn flow_warp(image: ImageData) -> Engine {
-    let path = project_root().join("graphs/flow_warp.ron");
+    let path = checkout().join("graphs/flow_warp.ron");
     let mut engine = project_engine();
     engine.set_graph(Graph::load(&path).unwrap(), path.parent().unwrap());
     engine.set_image("image", image);

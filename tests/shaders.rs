@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use warpgraph_runtime::shader::{ShaderSource, is_template, parse};
-use warpgraph_runtime::{LibraryPaths, NodeLibrary, project_root};
+use warpgraph_runtime::{LibraryPaths, NodeLibrary, testing::checkout};
 
 fn wgsl_files(dir: &Path, out: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
@@ -28,7 +28,7 @@ fn wgsl_files(dir: &Path, out: &mut Vec<PathBuf>) {
 /// covers it.
 #[test]
 fn every_wgsl_file_in_the_repository_validates() {
-    let root = project_root();
+    let root = checkout();
     let mut files = Vec::new();
     wgsl_files(&root, &mut files);
     assert!(files.len() >= 8, "found only {files:?}");
@@ -69,10 +69,10 @@ fn every_wgsl_file_in_the_repository_validates() {
 
 #[test]
 fn every_node_manifest_loads_and_matches_its_shaders() {
-    let library = NodeLibrary::load(&LibraryPaths::project(&project_root()));
+    let library = NodeLibrary::load(&LibraryPaths::project(&checkout()));
     let errors: Vec<String> = library.errors().iter().map(|e| e.to_string()).collect();
     assert!(errors.is_empty(), "refused:\n{}", errors.join("\n"));
-    let manifests = std::fs::read_dir(project_root().join("nodes"))
+    let manifests = std::fs::read_dir(checkout().join("nodes"))
         .unwrap()
         .filter(|e| {
             e.as_ref()

@@ -4,11 +4,11 @@
 use std::path::Path;
 
 use warpgraph_graph::{Graph, validate};
-use warpgraph_runtime::{LibraryPaths, NodeLibrary, project_root};
+use warpgraph_runtime::{LibraryPaths, NodeLibrary, testing::checkout};
 
 #[test]
 fn every_shipped_graph_is_valid_and_round_trips() {
-    let root = project_root();
+    let root = checkout();
     let library = NodeLibrary::load(&LibraryPaths::project(&root));
     let mut count = 0;
     for entry in std::fs::read_dir(root.join("graphs")).unwrap() {

@@ -3,7 +3,7 @@
 
 use warpgraph_graph::Graph;
 use warpgraph_runtime::testing::project_engine;
-use warpgraph_runtime::{ImageData, Request, project_root};
+use warpgraph_runtime::{ImageData, Request, testing::checkout};
 use warpgraph_tests::{run_graph, run_node, run_shipped};
 
 #[test]
@@ -224,7 +224,7 @@ fn unsharp_masking_changes_intensities_where_warping_only_moves_them() {
 
 #[test]
 fn surface_based_warping_runs_on_the_synthetic_sample() {
-    let path = project_root().join("graphs/flow_warp_surface.ron");
+    let path = checkout().join("graphs/flow_warp_surface.ron");
     let mut engine = project_engine();
     engine.set_graph(Graph::load(&path).unwrap(), path.parent().unwrap());
     let ports = ["compose.output", "image.image"].map(|p| p.parse().unwrap());

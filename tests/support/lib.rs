@@ -105,7 +105,9 @@ pub fn run_graph(text: &str, images: &[(&str, ImageData)], port: &str) -> ImageD
 /// Runs a shipped graph of `graphs/` on `image` (its `image` node), with parameters set by
 /// name, and reads `port`.
 pub fn run_shipped(graph: &str, image: ImageData, sets: &[(&str, &str)], port: &str) -> ImageData {
-    let path = warpgraph_runtime::project_root().join("graphs").join(graph);
+    let path = warpgraph_runtime::testing::checkout()
+        .join("graphs")
+        .join(graph);
     let mut engine = project_engine();
     engine.set_graph(
         Graph::load(&path).expect("shipped graph"),

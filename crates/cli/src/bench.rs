@@ -1,7 +1,7 @@
 //! `warpgraph bench`: median times of full evaluations and of re-evaluations after a
 //! parameter change, printed as text or one JSON object.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
 use warpgraph_graph::HostKind;
@@ -16,7 +16,7 @@ use crate::{CommonArgs, EngineArgs};
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// The graph file.
+    /// The graph: a file, or the name of a standard graph (`warpgraph graphs` lists them).
     pub graph: PathBuf,
     /// Bind a graph input to an image file; may be repeated.
     #[arg(long = "input", value_name = "NAME=PATH")]
@@ -83,7 +83,7 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
             args.graph.display()
         )));
     }
-    let gpu = session::gpu(common)?;
+    let gpu = session::gpu(common, &library)?;
     let adapter = gpu.chosen.clone();
     let mut engine = Engine::new(gpu, library.clone());
     args.engine.apply(&mut engine);
@@ -120,7 +120,7 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
             None if ty == warpgraph_graph::PortType::Color => Encoding::Srgb,
             None => Encoding::Linear,
         };
-        let file = loaded.base_dir.join(path);
+        let file = warpgraph_files::paths::resolve(&loaded.base_dir, Path::new(path));
         let image = image_io::load_image_with(&file, ty, encoding, &load_options)
             .map_err(|e| CliError::usage(format!("node `{}`: {e}", node.id)))?;
         let image = match size {

@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use warpgraph_graph::{NodeKind, SizeRule};
-use warpgraph_runtime::project_root;
+use warpgraph_runtime::{LibraryPaths, Location};
 
 use crate::CommonArgs;
 use crate::error::CliError;
@@ -180,22 +180,30 @@ fn print_kind(kind: &NodeKind) {
 
 pub fn info(common: &CommonArgs) -> Result<(), CliError> {
     let library = session::library(common)?;
-    say!("project: {}", project_root().display());
+    say!("standard files: {}", Location::current().describe());
     say!(
-        "node kinds: {} loaded from {}",
-        library.catalog().len(),
-        library
-            .paths()
-            .node_dirs
-            .iter()
-            .map(|d| d.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
+        "node kinds: {}, looked up in (a later folder's kind replaces an earlier one's):",
+        library.catalog().len()
     );
+    for source in LibraryPaths::lookup(&common.node_dirs).1 {
+        say!(
+            "  {:18} {}{}",
+            source.kind.label(),
+            source.dir.display(),
+            if source.present { "" } else { " (absent)" }
+        );
+    }
+    for (name, old, new) in library.overrides() {
+        say!(
+            "  `{name}` of {} is replaced by {}",
+            old.display(),
+            new.display()
+        );
+    }
     for e in library.errors() {
         say!("  refused: {e}");
     }
-    let gpu = session::gpu(common)?;
+    let gpu = session::gpu(common, &library)?;
     say!("adapters found (best first):");
     for c in &gpu.candidates {
         let mark = if c.name == gpu.chosen.name && c.backend == gpu.chosen.backend {
@@ -204,6 +212,9 @@ pub fn info(common: &CommonArgs) -> Result<(), CliError> {
             " "
         };
         say!("  {mark} {c}");
+        if let Some(reason) = &c.unusable {
+            say!("      skipped: {reason}");
+        }
     }
     say!("using: {}", gpu.chosen);
     say!("  because: {}", gpu.reason);
@@ -215,6 +226,14 @@ pub fn info(common: &CommonArgs) -> Result<(), CliError> {
             "no (the adapter has no timestamp queries)"
         }
     );
+    for (declared, stored) in gpu.formats.substitutions() {
+        say!(
+            "  {} textures are kept as {} (the adapter cannot write {} from compute shaders)",
+            declared.wgsl_name(),
+            stored.wgsl_name(),
+            declared.wgsl_name()
+        );
+    }
     let limits = gpu.device.limits();
     say!(
         "  largest texture: {} pixels a side",

@@ -2,6 +2,7 @@
 
 mod bench;
 mod error;
+mod graphs;
 mod inspect;
 mod run;
 mod say;
@@ -29,9 +30,18 @@ struct Cli {
 #[derive(Args, Clone, Debug, Default)]
 pub struct CommonArgs {
     /// An extra folder of node kinds (manifests and their WGSL); may be repeated. Kinds
-    /// there replace the project's kinds of the same name.
+    /// there replace those of the standard library, the per-user folder
+    /// (~/.local/share/warpgraph/nodes on Linux) and $WARPGRAPH_NODES (a path list);
+    /// a later folder replaces an earlier one's. `warpgraph info` shows the lookup.
     #[arg(long = "nodes", value_name = "DIR", global = true)]
     pub node_dirs: Vec<PathBuf>,
+    /// Log more: -v says what each evaluation did, -vv each node and why it ran, -vvv
+    /// everything (wgpu's too). RUST_LOG, when set, decides instead.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    /// Log only errors.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
     /// GPU backends to consider: vulkan, gl, metal, dx12 (comma-separated). Overrides
     /// WGPU_BACKEND.
     #[arg(long, value_name = "LIST", global = true)]
@@ -85,7 +95,7 @@ enum Command {
     Run(run::RunArgs),
     /// Check a graph without running it; every problem is reported.
     Validate {
-        /// The graph file.
+        /// The graph: a file, or the name of a standard graph (`warpgraph graphs` lists them).
         graph: PathBuf,
         /// The output folder a run would use (image-output paths are checked against it).
         #[arg(long, value_name = "DIR", default_value = "out")]
@@ -113,6 +123,16 @@ enum Command {
     },
     /// Time full evaluations and parameter updates of a graph.
     Bench(bench::BenchArgs),
+    /// List the standard graphs with their inputs, outputs and exposed parameters; run one
+    /// by name (`warpgraph run flow_warp`).
+    Graphs {
+        /// Write an editable copy of a standard graph, its sample paths made valid anywhere.
+        #[arg(long, num_args = 2, value_names = ["NAME", "FILE"])]
+        export: Option<Vec<String>>,
+        /// Replace FILE if it exists.
+        #[arg(long, requires = "export")]
+        force: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -126,6 +146,11 @@ fn main() -> ExitCode {
         );
     }
     let cli = Cli::parse();
+    warpgraph_runtime::logging::init(if cli.common.quiet {
+        -1
+    } else {
+        cli.common.verbose.min(3) as i8
+    });
     let result = match cli.command {
         Command::Run(args) => run::run(&cli.common, &args),
         Command::Validate {
@@ -137,6 +162,7 @@ fn main() -> ExitCode {
         Command::Info => inspect::info(&cli.common),
         Command::Fmt { graphs, check } => inspect::fmt(&graphs, check),
         Command::Bench(args) => bench::bench(&cli.common, &args),
+        Command::Graphs { export, force } => graphs::graphs(&cli.common, export.as_deref(), force),
     };
     say::flush();
     match result {

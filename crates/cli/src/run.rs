@@ -22,7 +22,7 @@ use crate::{CommonArgs, EngineArgs};
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// The graph file.
+    /// The graph: a file, or the name of a standard graph (`warpgraph graphs` lists them).
     pub graph: PathBuf,
     /// Bind a graph input to an image file; may be repeated.
     #[arg(long = "input", value_name = "NAME=PATH")]
@@ -84,7 +84,7 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
     problems.finish()?;
     let runs = plan_writes(&loaded, &library, args, sweep.as_ref(), outputs)?;
 
-    let gpu = session::gpu(common)?;
+    let gpu = session::gpu(common, &library)?;
     let mut engine = Engine::new(gpu, library);
     args.engine.apply(&mut engine);
     engine.set_graph(loaded.graph, &loaded.base_dir);

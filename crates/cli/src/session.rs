@@ -8,21 +8,26 @@ use warpgraph_files::FileRole;
 use warpgraph_graph::validate::has_errors;
 use warpgraph_graph::{Graph, Severity, edit, validate};
 use warpgraph_runtime::engine::graph_input_files;
-use warpgraph_runtime::{AdapterRequest, GpuContext, LibraryPaths, NodeLibrary, project_root};
+use warpgraph_runtime::{AdapterRequest, GpuContext, LibraryPaths, NodeLibrary, NodeSourceKind};
 
 use crate::CommonArgs;
 use crate::error::CliError;
 
-/// The node library: the project's kinds, then each `--nodes` folder. A `--nodes` folder
-/// that cannot be read is an error of the command line, not a list of unknown kinds later.
+/// The node library, from the folders of the lookup ([`LibraryPaths::lookup`]). A
+/// `--nodes` or `$WARPGRAPH_NODES` folder that cannot be read is an error of the command
+/// line, not a list of unknown kinds later; an absent per-user folder is skipped.
 pub fn library(common: &CommonArgs) -> Result<Arc<NodeLibrary>, CliError> {
-    let mut paths = LibraryPaths::project(&project_root());
+    let (paths, sources) = LibraryPaths::lookup(&common.node_dirs);
     let mut problems = Vec::new();
-    for dir in &common.node_dirs {
-        match std::fs::metadata(dir) {
-            Ok(meta) if meta.is_dir() => paths.add_node_dir(dir.clone()),
-            Ok(_) => problems.push(format!("--nodes {}: not a folder", dir.display())),
-            Err(e) => problems.push(format!("--nodes {}: {e}", dir.display())),
+    for source in &sources {
+        if source.kind == NodeSourceKind::User || source.kind == NodeSourceKind::Standard {
+            continue;
+        }
+        let what = source.kind.label();
+        match std::fs::metadata(&source.dir) {
+            Ok(meta) if meta.is_dir() => {}
+            Ok(_) => problems.push(format!("{what} {}: not a folder", source.dir.display())),
+            Err(e) => problems.push(format!("{what} {}: {e}", source.dir.display())),
         }
     }
     if !problems.is_empty() {
@@ -31,10 +36,12 @@ pub fn library(common: &CommonArgs) -> Result<Arc<NodeLibrary>, CliError> {
     Ok(Arc::new(NodeLibrary::load(&paths)))
 }
 
-pub fn gpu(common: &CommonArgs) -> Result<Arc<GpuContext>, CliError> {
+/// The device, on the best adapter that can run `library`.
+pub fn gpu(common: &CommonArgs, library: &NodeLibrary) -> Result<Arc<GpuContext>, CliError> {
     GpuContext::new(&AdapterRequest {
         backends: common.backend.clone(),
         name: common.adapter.clone(),
+        needs: library.needs(),
     })
     .map_err(|e| CliError::failure(e.to_string()))
 }
@@ -88,6 +95,46 @@ impl Problems {
     }
 }
 
+/// The graph a command names: a file, or else a standard graph by name (`flow_warp`). A
+/// file of that name in the current folder wins over the standard graph.
+pub fn graph_path(arg: &Path) -> Result<PathBuf, CliError> {
+    if warpgraph_files::builtin::is_builtin(arg) || arg.exists() {
+        return Ok(arg.to_path_buf());
+    }
+    let text = arg.to_string_lossy();
+    let looks_like_a_name = arg.extension().is_none() && arg.components().count() == 1;
+    if looks_like_a_name {
+        if let Some(path) = warpgraph_runtime::standard_graph(&text) {
+            return Ok(path);
+        }
+        let names: Vec<String> = warpgraph_runtime::standard_graphs()
+            .into_iter()
+            .map(|(name, _)| name)
+            .collect();
+        return Err(CliError::usage(format!(
+            "{text}: no such file, and no standard graph of that name (they are: {};              `warpgraph graphs` describes them)",
+            names.join(", ")
+        )));
+    }
+    Ok(arg.to_path_buf())
+}
+
+/// Binds every graph input that has an example file to it: what a graph run with no
+/// `--input` at all reads (the standard graphs' sample photograph and mask).
+fn bind_examples(graph: &mut Graph, library: &NodeLibrary) -> Result<(), CliError> {
+    let examples: Vec<(String, String)> = graph
+        .inputs
+        .iter()
+        .filter(|i| !i.example.is_empty())
+        .map(|i| (i.name.clone(), i.example.clone()))
+        .collect();
+    for (name, file) in examples {
+        edit::bind_input(graph, library.catalog(), &name, &file)
+            .map_err(|e| CliError::usage(format!("graph input `{name}`: example {file}: {e}")))?;
+    }
+    Ok(())
+}
+
 /// Loads the graph, applies every `--input` and `--set`, and validates it. Problems of the
 /// command line go to `problems`, for the caller to add its own and report them all; a
 /// graph that cannot be read or is not valid is an error at once (with the command line's
@@ -99,7 +146,11 @@ pub fn load_graph(
     sets: &[String],
     problems: &mut Problems,
 ) -> Result<LoadedGraph, CliError> {
+    let path = &graph_path(path)?;
     let mut graph = Graph::load(path).map_err(|e| CliError::usage(e.to_string()))?;
+    if inputs.is_empty() {
+        bind_examples(&mut graph, library)?;
+    }
     let catalog = library.catalog();
     for input in inputs {
         let (name, file) = match split_assignment(input, "--input") {
@@ -110,7 +161,7 @@ pub fn load_graph(
             }
         };
         let file = cli_path(file);
-        if let Err(e) = warpgraph_files::open_regular(&file, FileRole::Image) {
+        if let Err(e) = warpgraph_files::check_readable(&file, FileRole::Image) {
             problems.push(format!("--input {name}: {e}"));
             continue;
         }
@@ -192,7 +243,7 @@ pub fn check_files_of(
     let problems: Vec<String> = graph_input_files(graph, library, base_dir)
         .iter()
         .filter_map(|(node, file)| {
-            warpgraph_files::open_regular(file, FileRole::Image)
+            warpgraph_files::check_readable(file, FileRole::Image)
                 .err()
                 .map(|e| format!("node `{node}`: {e}"))
         })

@@ -275,6 +275,13 @@ fn ctrl_c_at_any_moment_leaves_no_temporary_and_no_partial_output() {
 
 #[test]
 fn a_shader_that_never_finishes_is_given_up_after_the_timeout() {
+    // Mesa's llvmpipe through OpenGL ends this loop early and writes a result within
+    // seconds, so the shader does not spin there; the time-out is the same code on every
+    // backend and is tested on the others.
+    if std::env::var("WGPU_BACKEND").is_ok_and(|b| b.eq_ignore_ascii_case("gl")) {
+        eprintln!("skipped on OpenGL: llvmpipe does not run the endless loop");
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let nodes = dir.path().join("nodes");
     std::fs::create_dir(&nodes).unwrap();

@@ -53,6 +53,8 @@ enum DialogPurpose {
 enum Pending {
     Open(Option<PathBuf>),
     New,
+    /// An untitled copy of a standard graph, by name.
+    NewFrom(String),
     Quit,
 }
 
@@ -127,13 +129,12 @@ pub struct EditorApp {
     pub show_timings: bool,
 }
 
-/// Where the recent-files list is kept: `$XDG_CONFIG_HOME/warpgraph/recent.txt`, else
-/// `~/.config/warpgraph/recent.txt`.
+/// Where the recent-files list is kept: `recent.txt` in the platform's configuration
+/// folder for warpgraph (`$XDG_CONFIG_HOME/warpgraph`, else `~/.config/warpgraph`, on
+/// Linux).
 pub fn default_recent_list() -> Option<PathBuf> {
-    let base = std::env::var_os("XDG_CONFIG_HOME")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config")))?;
-    Some(base.join("warpgraph").join("recent.txt"))
+    directories::ProjectDirs::from("", "", "warpgraph")
+        .map(|dirs| dirs.config_dir().join("recent.txt"))
 }
 
 fn load_recent(list: Option<&Path>) -> Vec<PathBuf> {
@@ -222,7 +223,13 @@ impl EditorApp {
             app.log(LogLevel::Warning, format!("node library: {e}"));
         }
         if let Some(path) = graph {
-            app.open(path);
+            let name = path.to_str().unwrap_or_default();
+            let is_a_name = !path.exists() && path.extension().is_none() && !name.contains('/');
+            if is_a_name && warpgraph_runtime::standard_graph(name).is_some() {
+                app.open_standard(name);
+            } else {
+                app.open(path);
+            }
         }
         app
     }
@@ -273,9 +280,9 @@ impl EditorApp {
     fn log(&mut self, level: LogLevel, text: impl Into<String>) {
         let text = text.into();
         match level {
-            LogLevel::Error => log::error!("{text}"),
-            LogLevel::Warning => log::warn!("{text}"),
-            LogLevel::Info => log::info!("{text}"),
+            LogLevel::Error => tracing::error!("{text}"),
+            LogLevel::Warning => tracing::warn!("{text}"),
+            LogLevel::Info => tracing::info!("{text}"),
         }
         self.log.push(LogLine { level, text });
         if self.log.len() > 500 {
@@ -287,21 +294,51 @@ impl EditorApp {
     pub fn open(&mut self, path: &Path) {
         match Document::open(path) {
             Ok(doc) => {
-                for d in validate(&doc.graph, self.library.catalog()) {
-                    self.log(LogLevel::Warning, format!("{}: {d}", path.display()));
-                }
-                self.doc = doc;
-                self.selected = None;
-                self.preview = self.doc.graph.outputs.first().map(|o| o.port.clone());
-                self.preview_view = PreviewView::default();
-                self.status.clear();
-                self.needs_eval = true;
-                self.view.request_fit();
+                self.show(doc, &path.display().to_string());
                 self.remember(path);
                 self.log(LogLevel::Info, format!("opened {}", path.display()));
             }
             Err(e) => self.log(LogLevel::Error, e.to_string()),
         }
+    }
+
+    /// Opens an untitled copy of the standard graph `name`, on its sample files: saving
+    /// asks where, and the shipped file is never written.
+    pub fn open_standard(&mut self, name: &str) {
+        let mut graph = match warpgraph_runtime::standard_graph_copy(name, &self.library) {
+            Ok(g) => g,
+            Err(e) => return self.log(LogLevel::Error, e),
+        };
+        let examples: Vec<(String, String)> = graph
+            .inputs
+            .iter()
+            .filter(|i| !i.example.is_empty())
+            .map(|i| (i.name.clone(), i.example.clone()))
+            .collect();
+        for (input, file) in examples {
+            if let Err(e) = edit::bind_input(&mut graph, self.library.catalog(), &input, &file) {
+                self.log(LogLevel::Warning, format!("{name}: input `{input}`: {e}"));
+            }
+        }
+        self.show(Document::new(graph, None), name);
+        self.log(
+            LogLevel::Info,
+            format!("opened an untitled copy of the standard graph `{name}`"),
+        );
+    }
+
+    /// Makes `doc` the document shown; `name` is how warnings name it.
+    fn show(&mut self, doc: Document, name: &str) {
+        for d in validate(&doc.graph, self.library.catalog()) {
+            self.log(LogLevel::Warning, format!("{name}: {d}"));
+        }
+        self.doc = doc;
+        self.selected = None;
+        self.preview = self.doc.graph.outputs.first().map(|o| o.port.clone());
+        self.preview_view = PreviewView::default();
+        self.status.clear();
+        self.needs_eval = true;
+        self.view.request_fit();
     }
 
     fn remember(&mut self, path: &Path) {
@@ -694,6 +731,7 @@ impl EditorApp {
                 self.preview = None;
                 self.selected = None;
             }
+            Pending::NewFrom(name) => self.open_standard(&name),
             Pending::Quit => self.quit_confirmed = true,
         }
     }

@@ -1,38 +1,58 @@
-//! `warpgraph-editor [GRAPH] [--nodes DIR]... [--backend LIST] [--adapter NAME]`
+//! `warpgraph-editor`: the node editor, in a window.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use warpgraph_runtime::{AdapterRequest, GpuContext, LibraryPaths, project_root};
+use clap::Parser;
+use warpgraph_runtime::{AdapterRequest, GpuContext, LibraryPaths, NodeLibrary};
 
-fn usage() -> ExitCode {
-    eprintln!(
-        "usage: warpgraph-editor [GRAPH] [--nodes DIR]... [--backend vulkan|gl|metal|dx12] [--adapter NAME]"
-    );
-    ExitCode::from(2)
+#[derive(Parser)]
+#[command(
+    name = "warpgraph-editor",
+    version,
+    about = "Edit warpgraph node graphs, with a live preview"
+)]
+struct Cli {
+    /// The graph to open: a file, or the name of a standard graph (`warpgraph graphs`
+    /// lists them), opened as an untitled copy.
+    graph: Option<PathBuf>,
+    /// An extra folder of node kinds; may be repeated. Looked up as by `warpgraph`:
+    /// standard library, per-user folder, $WARPGRAPH_NODES, then these.
+    #[arg(long = "nodes", value_name = "DIR")]
+    node_dirs: Vec<PathBuf>,
+    /// GPU backends to consider: vulkan, gl, metal, dx12 (comma-separated). Overrides
+    /// WGPU_BACKEND.
+    #[arg(long, value_name = "LIST")]
+    backend: Option<String>,
+    /// Use the adapter whose name contains this text. Overrides WGPU_ADAPTER_NAME.
+    #[arg(long, value_name = "NAME")]
+    adapter: Option<String>,
+    /// Log more (-v, -vv, -vvv); RUST_LOG, when set, decides instead.
+    #[arg(short, long, action = clap::ArgAction::Count)]
+    verbose: u8,
+    /// Log only errors.
+    #[arg(short, long, conflicts_with = "verbose")]
+    quiet: bool,
 }
 
 fn main() -> ExitCode {
-    let mut graph: Option<PathBuf> = None;
-    let mut paths = LibraryPaths::project(&project_root());
-    let mut request = AdapterRequest::default();
-    let mut args = std::env::args().skip(1);
-    while let Some(arg) = args.next() {
-        match arg.as_str() {
-            "--nodes" => match args.next() {
-                Some(dir) => paths.add_node_dir(PathBuf::from(dir)),
-                None => return usage(),
-            },
-            "--backend" => request.backends = args.next(),
-            "--adapter" => request.name = args.next(),
-            "-h" | "--help" => {
-                usage();
-                return ExitCode::SUCCESS;
-            }
-            a if a.starts_with('-') => return usage(),
-            a if graph.is_none() => graph = Some(PathBuf::from(a)),
-            _ => return usage(),
-        }
+    let cli = Cli::parse();
+    warpgraph_runtime::logging::init(if cli.quiet {
+        -1
+    } else {
+        cli.verbose.min(3) as i8
+    });
+    let (paths, sources) = LibraryPaths::lookup(&cli.node_dirs);
+    let unreadable = sources
+        .iter()
+        .find(|s| !s.present && s.kind != warpgraph_runtime::NodeSourceKind::User);
+    if let Some(source) = unreadable {
+        eprintln!(
+            "error: {} {}: not a readable folder",
+            source.kind.label(),
+            source.dir.display()
+        );
+        return ExitCode::from(2);
     }
     #[cfg(all(unix, not(target_os = "macos")))]
     if ["WAYLAND_DISPLAY", "WAYLAND_SOCKET", "DISPLAY"]
@@ -45,6 +65,12 @@ fn main() -> ExitCode {
         );
         return ExitCode::from(1);
     }
+    let library = NodeLibrary::load(&paths);
+    let request = AdapterRequest {
+        backends: cli.backend,
+        name: cli.adapter,
+        needs: library.needs(),
+    };
     let gpu = match GpuContext::new(&request) {
         Ok(gpu) => gpu,
         Err(e) => {
@@ -52,6 +78,7 @@ fn main() -> ExitCode {
             return ExitCode::from(1);
         }
     };
+    let graph = cli.graph;
     let options = warpgraph_editor::native_options(&gpu);
     let result = eframe::run_native(
         "warpgraph",
@@ -72,5 +99,15 @@ fn main() -> ExitCode {
             eprintln!("error: the editor window could not run: {e}");
             ExitCode::from(1)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    #[test]
+    fn the_command_line_definition_is_consistent() {
+        super::Cli::command().debug_assert();
     }
 }

@@ -9,7 +9,7 @@ use egui_kittest::{Harness, wgpu::WgpuTestRenderer};
 use warpgraph_editor::EditorApp;
 use warpgraph_graph::{Graph, ParamRef, PortRef};
 use warpgraph_runtime::testing::shared_gpu;
-use warpgraph_runtime::{LibraryPaths, project_root};
+use warpgraph_runtime::{LibraryPaths, testing::checkout};
 
 fn harness_with(paths: LibraryPaths, graph: Option<PathBuf>) -> Harness<'static, EditorApp> {
     harness_keeping_recent_in(paths, graph, None)
@@ -34,16 +34,16 @@ fn harness_keeping_recent_in(
 }
 
 fn project_paths() -> LibraryPaths {
-    LibraryPaths::project(&project_root())
+    LibraryPaths::project(&checkout())
 }
 
 /// The flow-warp graph on the small synthetic rendering (256x192) rather than the photo.
 fn flow_warp() -> Harness<'static, EditorApp> {
     let mut harness = harness_with(
         project_paths(),
-        Some(project_root().join("graphs/flow_warp.ron")),
+        Some(checkout().join("graphs/flow_warp.ron")),
     );
-    let small = project_root().join("samples/synthetic/rendered.png");
+    let small = checkout().join("samples/synthetic/rendered.png");
     harness.state_mut().bind_input("image", &small);
     harness.state_mut().doc.end_coalescing();
     harness.run();
@@ -295,7 +295,7 @@ fn a_broken_shader_shows_its_error_on_its_node_and_the_last_good_version_keeps_r
                 edges: [(from: "photo.image", to: "inv.input")],
                 inputs: [(name: "image", node: "photo")],
                 outputs: [(name: "inverted", port: "inv.output")])"#,
-            project_root().join("samples/synthetic/rendered.png").display()
+            checkout().join("samples/synthetic/rendered.png").display()
         ),
     )
     .unwrap();
@@ -514,7 +514,7 @@ fn snapshot_of_the_flow_warp_graph_open_in_the_editor() {
     // The README's screenshot: the graph as shipped, on the bundled photograph (600x400).
     let mut harness = harness_with(
         project_paths(),
-        Some(project_root().join("graphs/flow_warp.ron")),
+        Some(checkout().join("graphs/flow_warp.ron")),
     );
     harness.run();
     assert!(!harness.state().doc.is_modified());
@@ -583,7 +583,7 @@ fn a_dropped_graph_asks_before_losing_unsaved_changes_and_a_dropped_mask_binds_t
         "binding the small image is an unsaved change: {}",
         harness.state().doc.title()
     );
-    let mask = project_root().join("samples/coffee_mask.png");
+    let mask = checkout().join("samples/coffee_mask.png");
     drop_file(&mut harness, &mask);
     let graph = &harness.state().doc.graph;
     let mask_node = graph.input("mask").unwrap().node.clone();
@@ -593,7 +593,7 @@ fn a_dropped_graph_asks_before_losing_unsaved_changes_and_a_dropped_mask_binds_t
         "a file named like an input binds to it"
     );
 
-    drop_file(&mut harness, &project_root().join("graphs/blur.ron"));
+    drop_file(&mut harness, &checkout().join("graphs/blur.ron"));
     harness.get_by_label("The graph has unsaved changes.");
     harness.get_by_label("Cancel").click();
     harness.run();
@@ -612,7 +612,7 @@ fn a_dropped_graph_asks_before_losing_unsaved_changes_and_a_dropped_mask_binds_t
             .ends_with("flow_warp.ron")
     );
 
-    drop_file(&mut harness, &project_root().join("graphs/blur.ron"));
+    drop_file(&mut harness, &checkout().join("graphs/blur.ron"));
     harness.get_by_label("Discard").click();
     harness.run();
     assert!(
@@ -631,7 +631,7 @@ fn a_dropped_graph_asks_before_losing_unsaved_changes_and_a_dropped_mask_binds_t
 fn opened_and_saved_files_are_remembered_newest_first_across_sessions() {
     let dir = scratch("recent");
     let list = dir.join("recent.txt");
-    let blur = project_root().join("graphs/blur.ron");
+    let blur = checkout().join("graphs/blur.ron");
     let mut harness =
         harness_keeping_recent_in(project_paths(), Some(blur.clone()), Some(list.clone()));
     harness.run();
@@ -716,7 +716,7 @@ fn dragging_a_frame_by_its_label_moves_its_nodes_together_in_one_undo_step() {
 
 #[test]
 fn every_shipped_graph_opens_and_previews_without_an_error() {
-    let mut graphs: Vec<PathBuf> = std::fs::read_dir(project_root().join("graphs"))
+    let mut graphs: Vec<PathBuf> = std::fs::read_dir(checkout().join("graphs"))
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "ron"))

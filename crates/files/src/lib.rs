@@ -8,10 +8,13 @@
 //!   mode of the file it replaces is kept, and a file with several hard links is rewritten in
 //!   place so that every link sees the new content. Temporaries still open when the process
 //!   is interrupted are removed ([`cleanup`]).
+//! - `builtin:PATH` names a file warpgraph ships ([`builtin`]); such files are read from
+//!   the binary (or a contributor's checkout) and never written.
 //! - Paths from files someone may have sent (a graph's sinks) are confined to a folder
 //!   ([`paths::confine`]); comparisons of paths that may not exist yet are done on
 //!   [`paths::identity`], which resolves what exists and normalises the rest lexically.
 
+pub mod builtin;
 pub mod cleanup;
 pub mod paths;
 mod read;
@@ -19,7 +22,7 @@ mod write;
 
 use std::path::PathBuf;
 
-pub use read::{open_regular, read_bytes, read_text};
+pub use read::{check_readable, files_in, open_regular, read_bytes, read_text};
 pub use write::{HardLinks, write_atomic, write_atomic_with};
 
 /// What a file is, for messages and size caps.
@@ -31,6 +34,8 @@ pub enum FileRole {
     Image,
     /// A list of recent files, settings and the like.
     Settings,
+    /// A folder that is listed.
+    Folder,
 }
 
 impl FileRole {
@@ -44,6 +49,7 @@ impl FileRole {
             FileRole::Shader => 4 * MIB,
             FileRole::Image => 2048 * MIB,
             FileRole::Settings => MIB,
+            FileRole::Folder => 0,
         }
     }
 
@@ -54,6 +60,7 @@ impl FileRole {
             FileRole::Shader => "shader",
             FileRole::Image => "image",
             FileRole::Settings => "settings file",
+            FileRole::Folder => "folder",
         }
     }
 }

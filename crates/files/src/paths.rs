@@ -2,14 +2,36 @@
 
 use std::path::{Component, Path, PathBuf};
 
-/// `path` made absolute against the current folder, without touching the file system.
+use crate::builtin;
+
+/// `path` made absolute against the current folder, without touching the file system. A
+/// built-in path is absolute already.
 pub fn absolute(path: &Path) -> PathBuf {
+    if let Some(builtin) = builtin::normalize(path) {
+        return builtin;
+    }
     std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf())
 }
 
+/// `path` as written in a file of the folder `base`: absolute and built-in paths stand as
+/// they are, others are joined to `base`. `.` and `..` of built-in paths are resolved.
+pub fn resolve(base: &Path, path: &Path) -> PathBuf {
+    if let Some(builtin) = builtin::normalize(path) {
+        return builtin;
+    }
+    if path.is_absolute() {
+        return path.to_path_buf();
+    }
+    let joined = base.join(path);
+    builtin::normalize(&joined).unwrap_or(joined)
+}
+
 /// Removes `.` and resolves `..` against the component before it, without looking at the
-/// file system. Leading `..` of a relative path stay.
+/// file system. Leading `..` of a relative path stay. A built-in path stays built-in.
 pub fn normalize(path: &Path) -> PathBuf {
+    if let Some(builtin) = builtin::normalize(path) {
+        return builtin;
+    }
     let mut out = PathBuf::new();
     for component in path.components() {
         match component {
@@ -35,6 +57,9 @@ pub fn normalize(path: &Path) -> PathBuf {
 /// Two paths that name the same file, now or after folders are created, have the same
 /// identity; a hard link to a file is caught by [`same_existing_file`] instead.
 pub fn identity(path: &Path) -> PathBuf {
+    if let Some(builtin) = builtin::normalize(path) {
+        return builtin;
+    }
     let path = absolute(path);
     let components: Vec<Component> = path.components().collect();
     for split in (1..=components.len()).rev() {
@@ -45,6 +70,17 @@ pub fn identity(path: &Path) -> PathBuf {
         }
     }
     normalize(&path)
+}
+
+/// Whether `path` names an existing regular file (links followed), built-in or not.
+pub fn is_file(path: &Path) -> bool {
+    if builtin::is_builtin(path) {
+        return match builtin::on_disk(path) {
+            Some(disk) => disk.is_file(),
+            None => matches!(builtin::embedded(path), builtin::Embedded::File(_)),
+        };
+    }
+    path.is_file()
 }
 
 /// Whether two paths are one existing file, through links of either kind.
@@ -74,6 +110,12 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 /// Whether `folder` exists as a folder or can be created: its nearest existing ancestor
 /// must be a folder (not a file, a device or a link to nothing).
 pub fn creatable_folder(folder: &Path) -> Result<(), String> {
+    if builtin::is_builtin(folder) {
+        return Err(format!(
+            "{} is a built-in folder: built-in files are read-only",
+            folder.display()
+        ));
+    }
     let mut current = absolute(folder);
     loop {
         match std::fs::metadata(&current) {

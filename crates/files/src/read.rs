@@ -4,10 +4,11 @@ use std::fs::File;
 use std::io::Read;
 use std::path::Path;
 
-use crate::{FileError, FileRole, describe};
+use crate::{FileError, FileRole, builtin, describe};
 
 /// Opens `path` for reading if it is a regular file (links followed) no larger than the
-/// role's cap, and returns it with its size. The check is made on the opened file itself,
+/// role's cap, and returns it with its size. Built-in files are not files to open: they
+/// are read with [`read_bytes`]. The check is made on the opened file itself,
 /// so nothing can be swapped in between; on Unix the open does not block, so a FIFO is
 /// refused instead of waiting for a writer.
 pub fn open_regular(path: &Path, role: FileRole) -> Result<(File, u64), FileError> {
@@ -49,9 +50,49 @@ fn open_nonblocking(path: &Path) -> std::io::Result<File> {
     File::open(path)
 }
 
+/// Whether `path` could be read as a `role`: a regular file within the cap, or a built-in
+/// file. Nothing is read.
+pub fn check_readable(path: &Path, role: FileRole) -> Result<(), FileError> {
+    if builtin::is_builtin(path) {
+        return match builtin::on_disk(path) {
+            Some(disk) => open_regular(&disk, role).map(|_| ()),
+            None => embedded(path, role).map(|_| ()),
+        };
+    }
+    open_regular(path, role).map(|_| ())
+}
+
+/// An embedded built-in file, checked as a file on disk would be.
+fn embedded(path: &Path, role: FileRole) -> Result<&'static [u8], FileError> {
+    match builtin::embedded(path) {
+        builtin::Embedded::File(bytes) if bytes.len() as u64 > role.cap() => {
+            Err(FileError::TooLarge {
+                path: path.to_path_buf(),
+                role,
+                size: bytes.len() as u64,
+            })
+        }
+        builtin::Embedded::File(bytes) => Ok(bytes),
+        builtin::Embedded::Folder => Err(FileError::NotRegular {
+            path: path.to_path_buf(),
+            found: "a folder",
+        }),
+        builtin::Embedded::Missing => Err(FileError::Missing {
+            path: path.to_path_buf(),
+            role,
+        }),
+    }
+}
+
 /// The whole content of a regular file, within the role's cap (checked again while
-/// reading, for a file that grows).
+/// reading, for a file that grows). Built-in paths read the shipped files.
 pub fn read_bytes(path: &Path, role: FileRole) -> Result<Vec<u8>, FileError> {
+    if builtin::is_builtin(path) {
+        return match builtin::on_disk(path) {
+            Some(disk) => read_bytes(&disk, role),
+            None => embedded(path, role).map(<[u8]>::to_vec),
+        };
+    }
     let (file, size) = open_regular(path, role)?;
     let mut bytes = Vec::with_capacity(size as usize);
     file.take(role.cap() + 1)
@@ -86,4 +127,31 @@ pub fn read_text(path: &Path, role: FileRole) -> Result<String, FileError> {
             column,
         }
     })
+}
+
+/// The regular files directly in `dir` (links followed), sorted; built-in folders list the
+/// shipped files.
+pub fn files_in(dir: &Path) -> Result<Vec<std::path::PathBuf>, FileError> {
+    if builtin::is_builtin(dir) && builtin::on_disk(dir).is_none() {
+        return builtin::files_in(dir).ok_or_else(|| FileError::Missing {
+            path: dir.to_path_buf(),
+            role: FileRole::Folder,
+        });
+    }
+    let disk = builtin::on_disk(dir).unwrap_or_else(|| dir.to_path_buf());
+    let entries = std::fs::read_dir(&disk).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => FileError::Missing {
+            path: dir.to_path_buf(),
+            role: FileRole::Folder,
+        },
+        _ => FileError::io(dir, e),
+    })?;
+    let mut files: Vec<std::path::PathBuf> = entries
+        .filter_map(|e| e.ok())
+        .map(|e| dir.join(e.file_name()))
+        .filter(|p| crate::paths::is_file(p))
+        .map(|p| builtin::normalize(&p).unwrap_or(p))
+        .collect();
+    files.sort();
+    Ok(files)
 }

@@ -36,6 +36,12 @@ pub fn write_atomic_with(
     bytes: &[u8],
     hard_links: HardLinks,
 ) -> Result<(), FileError> {
+    if crate::builtin::is_builtin(path) {
+        return Err(FileError::Refused {
+            path: path.to_path_buf(),
+            reason: "built-in files are read-only; write a copy elsewhere".into(),
+        });
+    }
     let target = resolve_link(path)?;
     let existing = match std::fs::metadata(&target) {
         Ok(meta) if !meta.is_file() => {

@@ -101,6 +101,21 @@ fn strip_path_prefix(message: &str, path: &Path) -> String {
 
 /// The manifest files of a folder, sorted by name so that loading is deterministic.
 pub fn manifest_files(dir: &Path, errors: &mut Vec<ManifestError>) -> Vec<PathBuf> {
+    if warpgraph_files::builtin::is_builtin(dir) && warpgraph_files::builtin::on_disk(dir).is_none()
+    {
+        let Some(files) = warpgraph_files::builtin::files_in(dir) else {
+            errors.push(ManifestError {
+                file: dir.to_path_buf(),
+                message: "cannot read the node folder: there is no such built-in folder".into(),
+            });
+            return Vec::new();
+        };
+        return files
+            .into_iter()
+            .filter(|p| p.extension().is_some_and(|x| x == "ron"))
+            .collect();
+    }
+    let dir = &warpgraph_files::builtin::on_disk(dir).unwrap_or_else(|| dir.to_path_buf());
     let entries = match std::fs::read_dir(dir) {
         Ok(e) => e,
         Err(e) => {

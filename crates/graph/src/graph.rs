@@ -91,6 +91,10 @@ pub struct GraphInput {
     pub optional: bool,
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub description: String,
+    /// The file bound when the graph runs as its own example, with no input given at all
+    /// (`warpgraph run flow_warp`); relative to the graph's folder. Empty: none.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub example: String,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

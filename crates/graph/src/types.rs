@@ -33,6 +33,13 @@ pub enum StorageFormat {
 }
 
 impl StorageFormat {
+    /// Narrowest first.
+    pub const ALL: [StorageFormat; 3] = [
+        StorageFormat::R32Float,
+        StorageFormat::Rg32Float,
+        StorageFormat::Rgba32Float,
+    ];
+
     /// Channels per texel.
     pub fn channels(self) -> usize {
         match self {

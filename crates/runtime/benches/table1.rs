@@ -10,7 +10,7 @@ use warpgraph_graph::{Graph, PortType};
 use warpgraph_runtime::bench::{resample, time_full};
 use warpgraph_runtime::image_io::{Encoding, load_image};
 use warpgraph_runtime::testing::{project_library, shared_gpu};
-use warpgraph_runtime::{Engine, Request, project_root};
+use warpgraph_runtime::{Engine, Request, testing::checkout};
 
 const DIAMETERS: [u32; 5] = [3, 11, 21, 41, 101];
 /// The paper's figures (Quadro M6000), ms, by size then diameter.
@@ -35,7 +35,7 @@ fn main() {
             Some((w.parse().ok()?, h.parse().ok()?))
         })
         .collect();
-    let root = project_root();
+    let root = checkout();
     let path = root.join("graphs/flow_warp_global_scale.ron");
     let graph = Graph::load(&path).expect("the shipped graph loads");
     let photo = load_image(

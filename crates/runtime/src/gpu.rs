@@ -4,6 +4,10 @@
 use std::fmt;
 use std::sync::{Arc, Mutex};
 
+use warpgraph_graph::StorageFormat;
+
+use crate::pool::wgpu_format;
+
 /// Mesa's Vulkan drivers probe for a Wayland display and print an "error:" line to stderr
 /// when `XDG_RUNTIME_DIR` is unset, as on headless servers and in CI. Headless programs call
 /// this first to point the variable at a private folder instead; it does nothing when the
@@ -36,6 +40,21 @@ pub struct AdapterRequest {
     pub backends: Option<String>,
     /// A case-insensitive part of the adapter's name.
     pub name: Option<String>,
+    /// What the node library needs of a device; adapters that cannot give it are skipped.
+    pub needs: LibraryNeeds,
+}
+
+/// What the node library needs of a device beyond compute shaders and float storage
+/// textures: the most bindings of each kind any one pass declares.
+/// [`crate::NodeLibrary::needs`] computes it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LibraryNeeds {
+    pub storage_textures: u32,
+    pub sampled_textures: u32,
+    pub uniform_buffers: u32,
+    pub workgroup_invocations: u32,
+    /// The largest of each dimension of the workgroup sizes.
+    pub workgroup_size: [u32; 3],
 }
 
 /// One adapter that was found.
@@ -45,6 +64,8 @@ pub struct AdapterSummary {
     pub backend: wgpu::Backend,
     pub device_type: wgpu::DeviceType,
     pub driver: String,
+    /// Why the library cannot run on it, if it cannot.
+    pub unusable: Option<String>,
 }
 
 impl fmt::Display for AdapterSummary {
@@ -71,8 +92,140 @@ pub enum GpuError {
     NoAdapter { filter: String },
     #[error("no adapter matches the name `{wanted}`; found: {found}")]
     NoMatchingAdapter { wanted: String, found: String },
+    #[error("no adapter found{filter} can run warpgraph's node library:\n{reasons}")]
+    NoUsableAdapter { filter: String, reasons: String },
+    #[error("the adapter {adapter} cannot run warpgraph's node library: {reason}")]
+    Unusable { adapter: String, reason: String },
     #[error("the adapter `{adapter}` refused to create a device: {message}")]
     Device { adapter: String, message: String },
+}
+
+/// The texture format each storage format of the library is kept in on one device: itself
+/// where the device can write it from a compute shader, else the narrowest wider format it
+/// can (on OpenGL, `rg32float` is kept as `rgba32float`). Shaders are given the stored
+/// format ([`crate::shader::with_stored_formats`]); reads ignore it, since `textureLoad`
+/// always returns four channels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StoredFormats {
+    stored: [StorageFormat; 3],
+}
+
+impl Default for StoredFormats {
+    /// Every format as itself.
+    fn default() -> Self {
+        StoredFormats {
+            stored: StorageFormat::ALL,
+        }
+    }
+}
+
+impl StoredFormats {
+    /// What `format` is kept in.
+    pub fn stored(&self, format: StorageFormat) -> StorageFormat {
+        let index = StorageFormat::ALL
+            .iter()
+            .position(|f| *f == format)
+            .expect("ALL lists every format");
+        self.stored[index]
+    }
+
+    /// The formats kept in another one: (declared, stored).
+    pub fn substitutions(&self) -> Vec<(StorageFormat, StorageFormat)> {
+        StorageFormat::ALL
+            .iter()
+            .map(|f| (*f, self.stored(*f)))
+            .filter(|(a, b)| a != b)
+            .collect()
+    }
+
+    /// The table for `adapter`, or why some format has no storage it can write.
+    fn for_adapter(adapter: &wgpu::Adapter) -> Result<StoredFormats, String> {
+        let writable = |format: StorageFormat| {
+            let features = adapter.get_texture_format_features(wgpu_format(format));
+            features.allowed_usages.contains(
+                wgpu::TextureUsages::TEXTURE_BINDING
+                    | wgpu::TextureUsages::STORAGE_BINDING
+                    | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::COPY_DST,
+            ) && features
+                .flags
+                .contains(wgpu::TextureFormatFeatureFlags::STORAGE_WRITE_ONLY)
+        };
+        let mut stored = StorageFormat::ALL;
+        for (slot, format) in stored.iter_mut().zip(StorageFormat::ALL) {
+            *slot = StorageFormat::ALL
+                .into_iter()
+                .filter(|wider| wider.channels() >= format.channels())
+                .find(|wider| writable(*wider))
+                .ok_or_else(|| {
+                    format!(
+                        "compute shaders cannot write {} textures, nor any wider float format",
+                        format.wgsl_name()
+                    )
+                })?;
+        }
+        Ok(StoredFormats { stored })
+    }
+}
+
+/// Why the library cannot run on `adapter`, if it cannot.
+fn unusable_reason(adapter: &wgpu::Adapter, needs: &LibraryNeeds) -> Option<String> {
+    let downlevel = adapter.get_downlevel_capabilities();
+    if !downlevel
+        .flags
+        .contains(wgpu::DownlevelFlags::COMPUTE_SHADERS)
+    {
+        return Some("it has no compute shaders".into());
+    }
+    if let Err(reason) = StoredFormats::for_adapter(adapter) {
+        return Some(reason);
+    }
+    let limits = adapter.limits();
+    let short = [
+        (
+            "storage textures per shader stage",
+            needs.storage_textures,
+            limits.max_storage_textures_per_shader_stage,
+        ),
+        (
+            "sampled textures per shader stage",
+            needs.sampled_textures,
+            limits.max_sampled_textures_per_shader_stage,
+        ),
+        (
+            "uniform buffers per shader stage",
+            needs.uniform_buffers,
+            limits.max_uniform_buffers_per_shader_stage,
+        ),
+        (
+            "invocations per workgroup",
+            needs.workgroup_invocations,
+            limits.max_compute_invocations_per_workgroup,
+        ),
+        (
+            "workgroup width",
+            needs.workgroup_size[0],
+            limits.max_compute_workgroup_size_x,
+        ),
+        (
+            "workgroup height",
+            needs.workgroup_size[1],
+            limits.max_compute_workgroup_size_y,
+        ),
+        (
+            "workgroup depth",
+            needs.workgroup_size[2],
+            limits.max_compute_workgroup_size_z,
+        ),
+    ];
+    let missing: Vec<String> = short
+        .iter()
+        .filter(|(_, needed, offered)| needed > offered)
+        .map(|(what, needed, offered)| {
+            format!("a pass of the library needs {needed} {what}, the adapter offers {offered}")
+        })
+        .collect();
+    (!missing.is_empty()).then(|| missing.join("; "))
 }
 
 /// The device every part of warpgraph shares.
@@ -84,13 +237,23 @@ pub struct GpuContext {
     pub chosen: AdapterSummary,
     /// Why this adapter was chosen.
     pub reason: String,
-    /// Every adapter that was considered, best first.
+    /// Every adapter that was considered, best first, with why an unusable one was skipped.
     pub candidates: Vec<AdapterSummary>,
     /// Whether per-pass GPU timestamps are available.
     pub timestamps: bool,
+    /// What each storage format is kept in on this device.
+    pub formats: StoredFormats,
+    /// Whether pyramid levels are written into textures of their own and copied into the
+    /// chain. OpenGL keeps one range of readable levels per texture object (its base and
+    /// max level), set by the binding that reads level L-1, and a store into level L
+    /// outside that range is dropped; other backends write the level in place.
+    pub mip_chains_by_copy: bool,
     /// GPU errors that escaped every error scope, and the device's loss, as they happened;
     /// [`GpuContext::take_escaped_errors`] hands them to the evaluation that raised them.
     escaped: Arc<Mutex<Vec<String>>>,
+    /// Held while polling: wgpu-core asserts on its submission counters when two threads
+    /// poll one device at once and one of them retires the other's submissions.
+    polling: Mutex<()>,
 }
 
 impl fmt::Debug for GpuContext {
@@ -98,6 +261,7 @@ impl fmt::Debug for GpuContext {
         f.debug_struct("GpuContext")
             .field("chosen", &self.chosen)
             .field("timestamps", &self.timestamps)
+            .field("formats", &self.formats)
             .finish()
     }
 }
@@ -122,22 +286,28 @@ fn backend_rank(b: wgpu::Backend) -> u32 {
     }
 }
 
-fn enumerate(backends: wgpu::Backends) -> (wgpu::Instance, Vec<wgpu::Adapter>) {
+fn new_instance(backends: wgpu::Backends) -> wgpu::Instance {
     let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
     descriptor.backends = backends;
     // wgpu-core validates every call regardless; backend validation layers only on request.
     descriptor.flags = wgpu::InstanceFlags::empty().with_env();
     descriptor.backend_options = wgpu::BackendOptions::from_env_or_default();
-    let instance = wgpu::Instance::new(descriptor);
-    let adapters = if backends.is_empty() {
-        Vec::new()
-    } else {
-        pollster::block_on(instance.enumerate_adapters(backends))
-    };
-    (instance, adapters)
+    wgpu::Instance::new(descriptor)
 }
 
-fn summary(info: &wgpu::AdapterInfo) -> AdapterSummary {
+/// The adapters of `backends`, each with the instance that found it.
+fn enumerate(backends: wgpu::Backends) -> Vec<(wgpu::Instance, wgpu::Adapter)> {
+    if backends.is_empty() {
+        return Vec::new();
+    }
+    let instance = new_instance(backends);
+    pollster::block_on(instance.enumerate_adapters(backends))
+        .into_iter()
+        .map(|adapter| (instance.clone(), adapter))
+        .collect()
+}
+
+fn summary(info: &wgpu::AdapterInfo, unusable: Option<String>) -> AdapterSummary {
     AdapterSummary {
         name: info.name.clone(),
         backend: info.backend,
@@ -148,6 +318,7 @@ fn summary(info: &wgpu::AdapterInfo) -> AdapterSummary {
             .cloned()
             .collect::<Vec<_>>()
             .join(" "),
+        unusable,
     }
 }
 
@@ -163,14 +334,28 @@ impl GpuContext {
         None
     }
 
+    /// Waits up to `timeout` for `submission` (all work, for `None`), one thread at a time.
+    pub fn wait(
+        &self,
+        submission: Option<wgpu::SubmissionIndex>,
+        timeout: std::time::Duration,
+    ) -> Result<wgpu::PollStatus, wgpu::PollError> {
+        let _one_at_a_time = self.polling.lock().unwrap_or_else(|e| e.into_inner());
+        self.device.poll(wgpu::PollType::Wait {
+            submission_index: submission,
+            timeout: Some(timeout),
+        })
+    }
+
     /// GPU errors raised outside any error scope (and the device's loss) since the last
     /// call.
     pub fn take_escaped_errors(&self) -> Vec<String> {
         std::mem::take(&mut *self.escaped.lock().unwrap_or_else(|e| e.into_inner()))
     }
 
-    /// Picks the best adapter (discrete, then integrated, then virtual, then CPU), unless
-    /// the request or the environment names a backend or an adapter, and creates a device.
+    /// Picks the best adapter that can run the library (discrete, then integrated, then
+    /// virtual, then CPU; native APIs before OpenGL), unless the request or the environment
+    /// names a backend or an adapter, and creates a device.
     pub fn new(request: &AdapterRequest) -> Result<Arc<GpuContext>, GpuError> {
         let env_backends = std::env::var("WGPU_BACKEND").ok();
         let backends_text = request.backends.clone().or(env_backends.clone());
@@ -178,20 +363,26 @@ impl GpuContext {
             .as_deref()
             .map(wgpu::Backends::from_comma_list)
             .unwrap_or(wgpu::Backends::all());
-        // Native APIs first; GL is only tried when they offer nothing (or when it is the only
-        // backend asked for), since it ranks below them anyway and bringing up EGL is slow
-        // and noisy on headless machines.
-        let native = backends & !wgpu::Backends::GL;
-        let (mut instance, mut adapters) = enumerate(native);
-        if adapters.is_empty() && backends.contains(wgpu::Backends::GL) {
-            (instance, adapters) = enumerate(wgpu::Backends::GL);
+        let usable = |adapters: &[(wgpu::Instance, wgpu::Adapter)]| {
+            adapters
+                .iter()
+                .any(|(_, a)| unusable_reason(a, &request.needs).is_none())
+        };
+        // Native APIs first; GL is only brought up when they offer nothing usable (or when
+        // it is the only backend asked for), since it ranks below them anyway and bringing
+        // up EGL is slow and noisy on headless machines.
+        let mut adapters = enumerate(backends & !wgpu::Backends::GL);
+        if !usable(&adapters) && backends.contains(wgpu::Backends::GL) {
+            adapters.extend(enumerate(wgpu::Backends::GL));
         }
-        adapters.sort_by_key(|a| {
+        adapters.sort_by_key(|(_, a)| {
             let info = a.get_info();
             (type_rank(info.device_type), backend_rank(info.backend))
         });
-        let candidates: Vec<AdapterSummary> =
-            adapters.iter().map(|a| summary(&a.get_info())).collect();
+        let candidates: Vec<AdapterSummary> = adapters
+            .iter()
+            .map(|(_, a)| summary(&a.get_info(), unusable_reason(a, &request.needs)))
+            .collect();
         let filter = match &backends_text {
             Some(b) => format!(" for backends `{b}`"),
             None => String::new(),
@@ -217,23 +408,61 @@ impl GpuContext {
                             .collect::<Vec<_>>()
                             .join("; "),
                     })?;
+                if let Some(reason) = &candidates[index].unusable {
+                    return Err(GpuError::Unusable {
+                        adapter: candidates[index].to_string(),
+                        reason: reason.clone(),
+                    });
+                }
                 (index, format!("its name matches `{name}`"))
             }
-            None => (
-                0,
-                format!(
-                    "best of {} adapter(s){filter}: discrete > integrated > virtual > CPU; GL only without a native API",
-                    candidates.len()
-                ),
-            ),
+            None => {
+                let index = candidates
+                    .iter()
+                    .position(|c| c.unusable.is_none())
+                    .ok_or_else(|| GpuError::NoUsableAdapter {
+                        filter: filter.clone(),
+                        reasons: candidates
+                            .iter()
+                            .map(|c| {
+                                format!("  {c}: {}", c.unusable.as_deref().unwrap_or_default())
+                            })
+                            .collect::<Vec<_>>()
+                            .join("\n"),
+                    })?;
+                let skipped = candidates[..index].len();
+                (
+                    index,
+                    format!(
+                        "best of {} adapter(s){filter}: discrete > integrated > virtual > CPU; \
+                         GL only without a usable native API{}",
+                        candidates.len(),
+                        if skipped > 0 {
+                            format!("; {skipped} better one(s) skipped as unusable")
+                        } else {
+                            String::new()
+                        }
+                    ),
+                )
+            }
         };
-        let adapter = adapters.swap_remove(index);
+        let (instance, adapter) = adapters.swap_remove(index);
         let chosen = candidates[index].clone();
+        let formats = StoredFormats::for_adapter(&adapter).expect("checked as usable");
 
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let mut required_features = wgpu::Features::empty();
         if timestamps {
             required_features |= wgpu::Features::TIMESTAMP_QUERY;
+        }
+        // The stored formats were chosen from the adapter's own format features, which the
+        // device follows only with this feature (where the adapter has it) or on
+        // downlevel backends such as GL.
+        if adapter
+            .features()
+            .contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES)
+        {
+            required_features |= wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;
         }
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("warpgraph"),
@@ -251,7 +480,7 @@ impl GpuContext {
         let escaped: Arc<Mutex<Vec<String>>> = Arc::default();
         let sink = escaped.clone();
         device.on_uncaptured_error(Arc::new(move |error: wgpu::Error| {
-            log::error!("GPU error outside an evaluation's scopes: {error}");
+            tracing::error!("GPU error outside an evaluation's scopes: {error}");
             sink.lock()
                 .unwrap_or_else(|e| e.into_inner())
                 .push(error.to_string());
@@ -259,13 +488,15 @@ impl GpuContext {
         let sink = escaped.clone();
         device.set_device_lost_callback(move |reason, message| {
             if reason != wgpu::DeviceLostReason::Destroyed {
-                log::error!("the GPU device was lost ({reason:?}): {message}");
+                tracing::error!("the GPU device was lost ({reason:?}): {message}");
                 sink.lock()
                     .unwrap_or_else(|e| e.into_inner())
                     .push(format!("the GPU device was lost ({reason:?}): {message}"));
             }
         });
+        let mip_chains_by_copy = chosen.backend == wgpu::Backend::Gl;
         Ok(Arc::new(GpuContext {
+            mip_chains_by_copy,
             instance,
             adapter,
             device,
@@ -274,7 +505,9 @@ impl GpuContext {
             reason,
             candidates,
             timestamps,
+            formats,
             escaped,
+            polling: Mutex::new(()),
         }))
     }
 }

@@ -6,26 +6,18 @@ pub mod engine;
 pub mod gpu;
 pub mod image_io;
 pub mod library;
+pub mod logging;
 pub mod pool;
 pub mod shader;
+pub mod standard;
 pub mod testing;
 pub mod visualize;
 
 pub use engine::{Engine, EngineError, NodeRun, Report, Request};
-pub use gpu::{AdapterRequest, GpuContext, GpuError};
+pub use gpu::{AdapterRequest, GpuContext, GpuError, LibraryNeeds};
 pub use image_io::ImageData;
-pub use library::{LibraryError, LibraryPaths, NodeLibrary};
+pub use library::{LibraryError, LibraryPaths, NodeLibrary, NodeSource, NodeSourceKind};
 
-use std::path::PathBuf;
-
-/// The project folder holding `nodes/`, `shaders/`, `graphs/` and `samples/`:
-/// `$WARPGRAPH_HOME` if set, else the checkout this binary was built from.
-pub fn project_root() -> PathBuf {
-    if let Some(home) = std::env::var_os("WARPGRAPH_HOME") {
-        return PathBuf::from(home);
-    }
-    let built_from = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join("..");
-    built_from.canonicalize().unwrap_or(built_from)
-}
+pub use standard::{
+    Location, standard_folder, standard_graph, standard_graph_copy, standard_graphs, standard_root,
+};

@@ -11,6 +11,7 @@ use std::sync::Arc;
 use warpgraph_graph::catalog::manifest_files;
 use warpgraph_graph::{Catalog, ManifestError, NodeKind, Num, ParamKind, StorageFormat};
 
+use crate::gpu::LibraryNeeds;
 use crate::shader::{
     self, GlobalKind, ParsedShader, ShaderError, ShaderSource, UniformLayout, UniformType,
 };
@@ -25,13 +26,84 @@ pub struct LibraryPaths {
     pub shader_roots: Vec<PathBuf>,
 }
 
+/// Where a folder of node kinds in the lookup comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NodeSourceKind {
+    /// The standard library ([`crate::standard_root`]).
+    Standard,
+    /// The per-user folder: `nodes/` in the platform's data folder.
+    User,
+    /// An entry of `$WARPGRAPH_NODES`.
+    Environment,
+    /// A `--nodes` folder.
+    Flag,
+}
+
+impl NodeSourceKind {
+    pub fn label(self) -> &'static str {
+        match self {
+            NodeSourceKind::Standard => "standard library",
+            NodeSourceKind::User => "user folder",
+            NodeSourceKind::Environment => "$WARPGRAPH_NODES",
+            NodeSourceKind::Flag => "--nodes",
+        }
+    }
+}
+
+/// One folder of the lookup.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NodeSource {
+    pub kind: NodeSourceKind,
+    pub dir: PathBuf,
+    /// Whether it exists; an absent user folder is skipped, any other is an error.
+    pub present: bool,
+}
+
+/// The per-user folder of node kinds (`~/.local/share/warpgraph/nodes` on Linux), where
+/// the platform has a home folder.
+pub fn user_node_dir() -> Option<PathBuf> {
+    directories::ProjectDirs::from("", "", "warpgraph").map(|d| d.data_dir().join("nodes"))
+}
+
 impl LibraryPaths {
     /// The project's own `nodes/` and `shaders/` under `root`.
     pub fn project(root: &Path) -> Self {
         LibraryPaths {
-            node_dirs: vec![root.join("nodes")],
-            shader_roots: vec![root.join("shaders")],
+            node_dirs: vec![warpgraph_files::paths::resolve(root, Path::new("nodes"))],
+            shader_roots: vec![warpgraph_files::paths::resolve(root, Path::new("shaders"))],
         }
+    }
+
+    /// The folders node kinds are looked up in, in loading order (a later folder's kind
+    /// replaces an earlier one of the same name): the standard library, the per-user
+    /// folder, each entry of `$WARPGRAPH_NODES` (a path list), then each `--nodes` folder.
+    /// Every folder is listed; only present ones are in the returned paths.
+    pub fn lookup(flag_dirs: &[PathBuf]) -> (LibraryPaths, Vec<NodeSource>) {
+        let mut paths = LibraryPaths::project(&crate::standard_root());
+        let mut sources = vec![NodeSource {
+            kind: NodeSourceKind::Standard,
+            dir: paths.node_dirs[0].clone(),
+            present: true,
+        }];
+        let mut add = |kind, dir: PathBuf| {
+            let present = warpgraph_files::builtin::is_builtin(&dir) || dir.is_dir();
+            if present {
+                paths.add_node_dir(dir.clone());
+            }
+            sources.push(NodeSource { kind, dir, present });
+        };
+        if let Some(dir) = user_node_dir() {
+            add(NodeSourceKind::User, dir);
+        }
+        if let Some(list) = std::env::var_os("WARPGRAPH_NODES") {
+            for dir in std::env::split_paths(&list).filter(|d| !d.as_os_str().is_empty()) {
+                add(NodeSourceKind::Environment, dir);
+            }
+        }
+        for dir in flag_dirs {
+            add(NodeSourceKind::Flag, dir.clone());
+        }
+        (paths, sources)
     }
 
     /// Adds a user's folder of node kinds (manifests, with their WGSL beside them or in a
@@ -163,6 +235,32 @@ impl NodeLibrary {
                 .extend(manifest_errors.into_iter().map(LibraryError::Manifest));
         }
         library
+    }
+
+    /// The most bindings of each kind, and the largest workgroup, of any pass: what a
+    /// device must offer to run every kind.
+    pub fn needs(&self) -> LibraryNeeds {
+        let mut needs = LibraryNeeds::default();
+        for pass in self.programs.values().flat_map(|p| &p.passes) {
+            let count = |f: fn(&BindingRole) -> bool| {
+                pass.bindings.iter().filter(|b| f(&b.role)).count() as u32
+            };
+            needs.storage_textures = needs
+                .storage_textures
+                .max(count(|r| matches!(r, BindingRole::Write { .. })));
+            needs.sampled_textures = needs
+                .sampled_textures
+                .max(count(|r| matches!(r, BindingRole::Read { .. })));
+            needs.uniform_buffers = needs.uniform_buffers.max(count(|r| {
+                matches!(r, BindingRole::Params(_) | BindingRole::PassInfo(_))
+            }));
+            let [x, y, z] = pass.workgroup_size;
+            needs.workgroup_invocations = needs.workgroup_invocations.max(x * y * z);
+            for (most, size) in needs.workgroup_size.iter_mut().zip([x, y, z]) {
+                *most = (*most).max(size);
+            }
+        }
+        needs
     }
 
     /// Errors about node folders themselves (missing, not a folder, unreadable).

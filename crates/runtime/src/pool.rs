@@ -12,6 +12,8 @@ use warpgraph_graph::StorageFormat;
 pub struct TextureDesc {
     pub width: u32,
     pub height: u32,
+    /// The format the texture is stored in on this device
+    /// ([`crate::gpu::StoredFormats`]), which may be wider than the port's type.
     pub format: StorageFormat,
     pub levels: u32,
 }

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use naga::common::wgsl::TypeContext;
 use naga::valid::{Capabilities, ValidationFlags, Validator};
+use warpgraph_graph::StorageFormat;
 
 /// A WGSL error located in the file where the offending line was written.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -260,7 +261,67 @@ pub fn find_in_roots(name: &str, first: Option<&Path>, roots: &[PathBuf]) -> Opt
         .chain(roots.iter().map(PathBuf::as_path))
         .filter_map(|base| warpgraph_files::paths::confine(base, Path::new(name), false).ok())
         .filter(|p| inside_roots(p))
-        .find(|p| p.is_file())
+        .find(|p| warpgraph_files::paths::is_file(p))
+}
+
+/// `text` with each storage format of `substitutions` (declared, stored) replaced by its
+/// stored format, for a device that keeps some formats in wider ones
+/// ([`crate::gpu::StoredFormats`]). A texel format can only appear as an identifier
+/// (`texture_storage_2d<rg32float, write>`); comments are left alone, and lines keep
+/// their numbers, so messages still point at the files.
+pub fn with_stored_formats<'a>(
+    text: &'a str,
+    substitutions: &[(StorageFormat, StorageFormat)],
+) -> std::borrow::Cow<'a, str> {
+    if substitutions.is_empty() {
+        return text.into();
+    }
+    let bytes = text.as_bytes();
+    let mut out = String::with_capacity(text.len() + 64);
+    let mut copied = 0;
+    let mut i = 0;
+    let mut block_depth = 0u32;
+    while i < bytes.len() {
+        let rest = &bytes[i..];
+        if block_depth > 0 {
+            if rest.starts_with(b"*/") {
+                block_depth -= 1;
+                i += 2;
+            } else if rest.starts_with(b"/*") {
+                block_depth += 1;
+                i += 2;
+            } else {
+                i += 1;
+            }
+        } else if rest.starts_with(b"//") {
+            i += rest.iter().position(|b| *b == b'\n').unwrap_or(rest.len());
+        } else if rest.starts_with(b"/*") {
+            block_depth = 1;
+            i += 2;
+        } else if bytes[i].is_ascii_alphabetic() || bytes[i] == b'_' {
+            let end = i + rest
+                .iter()
+                .position(|b| !(b.is_ascii_alphanumeric() || *b == b'_'))
+                .unwrap_or(rest.len());
+            let word = &text[i..end];
+            if let Some((_, stored)) = substitutions
+                .iter()
+                .find(|(declared, _)| declared.wgsl_name() == word)
+            {
+                out.push_str(&text[copied..i]);
+                out.push_str(stored.wgsl_name());
+                copied = end;
+            }
+            i = end;
+        } else {
+            i += 1;
+        }
+    }
+    if copied == 0 {
+        return text.into();
+    }
+    out.push_str(&text[copied..]);
+    out.into()
 }
 
 /// A parsed and validated shader.
@@ -478,5 +539,27 @@ fn uniform_type(inner: &naga::TypeInner) -> Option<UniformType> {
             scalar: Scalar::F32,
         } => Some(UniformType::Vec4F32),
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stored_formats_replace_identifiers_only() {
+        let text = "// rg32float in a comment\n@group(0) @binding(0) var out: texture_storage_2d<rg32float, write>;\n/* rg32float /* nested rg32float */ still */ var<private> my_rg32float_x: f32;\n";
+        let swapped = with_stored_formats(
+            text,
+            &[(StorageFormat::Rg32Float, StorageFormat::Rgba32Float)],
+        );
+        assert_eq!(
+            swapped,
+            "// rg32float in a comment\n@group(0) @binding(0) var out: texture_storage_2d<rgba32float, write>;\n/* rg32float /* nested rg32float */ still */ var<private> my_rg32float_x: f32;\n"
+        );
+        assert!(matches!(
+            with_stored_formats(text, &[]),
+            std::borrow::Cow::Borrowed(_)
+        ));
     }
 }

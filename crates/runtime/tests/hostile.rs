@@ -6,14 +6,14 @@ use std::sync::Arc;
 
 use warpgraph_graph::Graph;
 use warpgraph_runtime::testing::shared_gpu;
-use warpgraph_runtime::{Engine, ImageData, LibraryPaths, NodeLibrary, Request, project_root};
+use warpgraph_runtime::{Engine, ImageData, LibraryPaths, NodeLibrary, Request, testing::checkout};
 
 fn library_with(files: &[(&str, &str)]) -> (tempfile::TempDir, Arc<NodeLibrary>) {
     let dir = tempfile::tempdir().unwrap();
     for (name, text) in files {
         std::fs::write(dir.path().join(name), text).unwrap();
     }
-    let mut paths = LibraryPaths::project(&project_root());
+    let mut paths = LibraryPaths::project(&checkout());
     paths.add_node_dir(dir.path().to_path_buf());
     let library = Arc::new(NodeLibrary::load(&paths));
     (dir, library)

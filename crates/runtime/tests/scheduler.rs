@@ -254,5 +254,15 @@ fn an_input_uploaded_into_a_recycled_temporary_keeps_its_own_data() {
     engine.set_image("second", second.clone());
     let report = engine.evaluate(&read(&["mix.output"])).unwrap();
     assert_eq!(report.ran_ids(), vec!["photo", "blur", "second", "mix"]);
-    assert_eq!(report.images[&port("mix.output")], second);
+    // `mix` at 1 may round `a + (b - a)` (OpenGL does), but an upload recorded before the
+    // blur's passes would leave the blurred pattern: values off by far more.
+    let mixed = &report.images[&port("mix.output")];
+    assert_eq!((mixed.width, mixed.height), (second.width, second.height));
+    let worst = mixed
+        .pixels
+        .iter()
+        .zip(&second.pixels)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-6, "off by {worst}");
 }

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use warpgraph_graph::{Graph, PortRef};
 use warpgraph_runtime::testing::shared_gpu;
 use warpgraph_runtime::{
-    Engine, ImageData, LibraryError, LibraryPaths, NodeLibrary, Request, project_root,
+    Engine, ImageData, LibraryError, LibraryPaths, NodeLibrary, Request, testing::checkout,
 };
 
 /// A fresh folder holding the given files.
@@ -26,7 +26,7 @@ fn folder(name: &str, files: &[(&str, &str)]) -> PathBuf {
 }
 
 fn library_with(dir: &Path) -> Arc<NodeLibrary> {
-    let mut paths = LibraryPaths::project(&project_root());
+    let mut paths = LibraryPaths::project(&checkout());
     paths.add_node_dir(dir.to_path_buf());
     Arc::new(NodeLibrary::load(&paths))
 }

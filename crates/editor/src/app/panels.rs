@@ -153,6 +153,14 @@ impl EditorApp {
                     self.request(Pending::New);
                     ui.close();
                 }
+                ui.menu_button("New from standard graph", |ui| {
+                    for (name, _) in warpgraph_runtime::standard_graphs() {
+                        if ui.button(&name).clicked() {
+                            self.request(Pending::NewFrom(name));
+                            ui.close();
+                        }
+                    }
+                });
                 if ui.button("Open…").clicked() {
                     self.request(Pending::Open(None));
                     ui.close();

@@ -460,17 +460,28 @@ impl Engine {
         &self,
         submission: Option<wgpu::SubmissionIndex>,
     ) -> Result<(), EngineError> {
-        let poll = self.gpu.device.poll(wgpu::PollType::Wait {
-            submission_index: submission,
-            timeout: self.gpu_timeout,
-        });
-        match poll {
-            Ok(_) => Ok(()),
-            Err(wgpu::PollError::Timeout) => Err(EngineError::GpuTimeout {
-                seconds: self.gpu_timeout.map_or(0.0, |d| d.as_secs_f64()),
-                nodes: Vec::new(),
-            }),
-            Err(e) => Err(EngineError::Gpu(e.to_string())),
+        // Waited for in short slices: on OpenGL a wait holds the device's one context for
+        // as long as it lasts, and any other thread using the device (the editor's
+        // drawing, tests sharing it) gives up with a panic after a few seconds.
+        const SLICE: Duration = Duration::from_millis(10);
+        let started = Instant::now();
+        loop {
+            match self.gpu.wait(submission.clone(), SLICE) {
+                Ok(_) => return Ok(()),
+                Err(wgpu::PollError::Timeout) => {
+                    if self
+                        .gpu_timeout
+                        .is_some_and(|limit| started.elapsed() >= limit)
+                    {
+                        return Err(EngineError::GpuTimeout {
+                            seconds: self.gpu_timeout.map_or(0.0, |d| d.as_secs_f64()),
+                            nodes: Vec::new(),
+                        });
+                    }
+                    std::thread::yield_now();
+                }
+                Err(e) => return Err(EngineError::Gpu(e.to_string())),
+            }
         }
     }
 
@@ -511,6 +522,21 @@ impl Engine {
 
     /// Evaluates what `request` needs and returns what ran.
     pub fn evaluate(&mut self, request: &Request) -> Result<Report, EngineError> {
+        let span = tracing::info_span!("evaluate", nodes = self.graph.nodes.len());
+        let _in_evaluation = span.enter();
+        let result = self.evaluate_in_span(request);
+        match &result {
+            Ok(report) => tracing::info!(
+                ran = report.ran.len(),
+                total_ms = report.total_ms,
+                "evaluated"
+            ),
+            Err(error) => tracing::debug!(%error, "evaluation failed"),
+        }
+        result
+    }
+
+    fn evaluate_in_span(&mut self, request: &Request) -> Result<Report, EngineError> {
         let started = Instant::now();
         let diagnostics = self.validate();
         if has_errors(&diagnostics) {
@@ -581,6 +607,11 @@ impl Engine {
             .plan(&effective, &fingerprints, &requested)
             .map_err(|e| EngineError::Gpu(e.to_string()))?;
 
+        tracing::debug!(
+            run = plan.run.len(),
+            needed = plan.needed.len(),
+            "planned: nodes whose inputs and settings are unchanged are reused"
+        );
         for id in &plan.needed {
             if unbound.contains(id) {
                 let hint = match self.graph.inputs.iter().find(|i| &i.node == id) {
@@ -662,9 +693,10 @@ pub fn graph_input_files(
                 .is_some_and(|k| k.host == Some(HostKind::ImageInput))
         })
         .filter_map(|n| match n.params.get("path") {
-            Some(warpgraph_graph::Literal::Str(s)) if !s.is_empty() => {
-                Some((n.id.clone(), base_dir.join(s)))
-            }
+            Some(warpgraph_graph::Literal::Str(s)) if !s.is_empty() => Some((
+                n.id.clone(),
+                warpgraph_files::paths::resolve(base_dir, Path::new(s)),
+            )),
             _ => None,
         })
         .collect()

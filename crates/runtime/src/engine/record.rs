@@ -17,6 +17,7 @@ use super::uniforms::{
 use super::{Engine, EngineError, NodeRun, Report, Request};
 use crate::library::{BindingRole, KindProgram, PassProgram, resolve_params};
 use crate::pool::{GpuTexture, TextureDesc, full_chain_levels, wgpu_format};
+use crate::shader;
 
 pub(super) struct Pipeline {
     pub(super) pipeline: wgpu::ComputePipeline,
@@ -44,11 +45,26 @@ pub(super) struct Dispatch {
     pub(super) label: String,
     pub(super) entries: Vec<(u32, BoundResource)>,
     pub(super) workgroups: [u32; 3],
+    /// A copy recorded after the dispatch, outside any compute pass.
+    pub(super) copy_after: Option<LevelCopy>,
 }
 
-/// One dispatch of a pass: its iteration, its mip level, and the bindings whose texture or
-/// view differs from the default (ping-pong and pyramid passes).
-pub(super) type PassStep = (u32, u32, HashMap<usize, (Arc<GpuTexture>, View)>);
+/// A pyramid level written into a texture of its own, copied into its place in the chain
+/// ([`crate::GpuContext::mip_chains_by_copy`]).
+pub(super) struct LevelCopy {
+    pub(super) from: Arc<GpuTexture>,
+    pub(super) to: Arc<GpuTexture>,
+    pub(super) level: u32,
+}
+
+/// One dispatch of a pass: its iteration, its mip level, the bindings whose texture or
+/// view differs from the default (ping-pong and pyramid passes), and the copy after it.
+pub(super) type PassStep = (
+    u32,
+    u32,
+    HashMap<usize, (Arc<GpuTexture>, View)>,
+    Option<LevelCopy>,
+);
 
 /// What one planned node records, in order.
 pub(super) enum Step {
@@ -89,6 +105,8 @@ impl Engine {
                 .kind_of(&planned.id)
                 .expect("validated graph: every kind exists");
             let node = graph.node(&planned.id).expect("planned node exists");
+            let span = tracing::debug_span!("node", id = %planned.id, kind = %kind.name);
+            let _in_node = span.enter();
             let params = resolve_params(&kind, node);
             report.ran.push(NodeRun {
                 id: planned.id.clone(),
@@ -98,11 +116,14 @@ impl Engine {
                 gpu_ms: None,
             });
             match kind.host {
-                Some(HostKind::ImageInput) => steps.push(Step::Upload(self.upload_image(
-                    &planned.id,
-                    &kind,
-                    &params,
-                )?)),
+                Some(HostKind::ImageInput) => {
+                    tracing::debug!(reason = ?planned.reason, "image uploaded");
+                    steps.push(Step::Upload(self.upload_image(
+                        &planned.id,
+                        &kind,
+                        &params,
+                    )?))
+                }
                 Some(HostKind::ImageOutput) => {
                     if let Some(edge) = graph.edges.iter().find(|e| e.to.node == planned.id) {
                         sinks.push((planned.id.clone(), edge.from.clone()));
@@ -126,6 +147,11 @@ impl Engine {
                     )?;
                     report.ran.last_mut().expect("just pushed").dispatches =
                         dispatches.len() as u32;
+                    tracing::debug!(
+                        reason = ?planned.reason,
+                        dispatches = dispatches.len(),
+                        "recorded"
+                    );
                     steps.push(Step::Dispatches(NodeCommands {
                         index_in_report: report.ran.len() - 1,
                         dispatches,
@@ -191,15 +217,50 @@ impl Engine {
             let label = &report.ran[node.index_in_report].id;
             let bind_groups: Vec<wgpu::BindGroup> =
                 node.dispatches.iter().map(|d| self.bind_group(d)).collect();
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some(label),
-                timestamp_writes,
-            });
-            for (dispatch, bind_group) in node.dispatches.iter().zip(&bind_groups) {
-                pass.set_pipeline(&dispatch.pipeline.pipeline);
-                pass.set_bind_group(0, bind_group, &[]);
-                let [x, y, z] = dispatch.workgroups;
-                pass.dispatch_workgroups(x, y, z);
+            // One compute pass, or several where copies come between dispatches: the first
+            // one times the start of the node, the last one its end.
+            let segments: Vec<usize> = node
+                .dispatches
+                .iter()
+                .enumerate()
+                .filter(|(k, d)| d.copy_after.is_some() || *k + 1 == node.dispatches.len())
+                .map(|(k, _)| k + 1)
+                .collect();
+            let mut start = 0;
+            for (s, &end) in segments.iter().enumerate() {
+                let timestamp_writes = timestamp_writes
+                    .as_ref()
+                    .map(|t| wgpu::ComputePassTimestampWrites {
+                        query_set: t.query_set,
+                        beginning_of_pass_write_index: t
+                            .beginning_of_pass_write_index
+                            .filter(|_| s == 0),
+                        end_of_pass_write_index: t
+                            .end_of_pass_write_index
+                            .filter(|_| s + 1 == segments.len()),
+                    })
+                    .filter(|t| {
+                        t.beginning_of_pass_write_index.is_some()
+                            || t.end_of_pass_write_index.is_some()
+                    });
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some(label),
+                    timestamp_writes,
+                });
+                for (dispatch, bind_group) in node.dispatches[start..end]
+                    .iter()
+                    .zip(&bind_groups[start..end])
+                {
+                    pass.set_pipeline(&dispatch.pipeline.pipeline);
+                    pass.set_bind_group(0, bind_group, &[]);
+                    let [x, y, z] = dispatch.workgroups;
+                    pass.dispatch_workgroups(x, y, z);
+                }
+                drop(pass);
+                if let Some(copy) = &node.dispatches[end - 1].copy_after {
+                    record_level_copy(&mut encoder, copy);
+                }
+                start = end;
             }
             i += 1;
         }
@@ -300,6 +361,7 @@ impl Engine {
         format: StorageFormat,
         value: [f64; 4],
     ) -> Arc<GpuTexture> {
+        let format = self.gpu.formats.stored(format);
         let key = (format, value.map(f64::to_bits));
         if let Some(t) = self.defaults.get(&key) {
             return t.clone();
@@ -354,7 +416,10 @@ impl Engine {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(&pass.label),
-            source: wgpu::ShaderSource::Wgsl(pass.source.text.as_str().into()),
+            source: wgpu::ShaderSource::Wgsl(shader::with_stored_formats(
+                &pass.source.text,
+                &self.gpu.formats.substitutions(),
+            )),
         });
         let entries: Vec<wgpu::BindGroupLayoutEntry> = pass
             .bindings
@@ -371,9 +436,11 @@ impl Engine {
                     BindingRole::Write { texture } => wgpu::BindingType::StorageTexture {
                         access: wgpu::StorageTextureAccess::WriteOnly,
                         format: wgpu_format(
-                            kind.texture_type(texture)
-                                .and_then(PortType::storage_format)
-                                .expect("checked by the library"),
+                            self.gpu.formats.stored(
+                                kind.texture_type(texture)
+                                    .and_then(PortType::storage_format)
+                                    .expect("checked by the library"),
+                            ),
                         ),
                         view_dimension: wgpu::TextureViewDimension::D2,
                     },
@@ -536,7 +603,10 @@ impl Engine {
             let desc = TextureDesc {
                 width: w,
                 height: h,
-                format: spec.ty.storage_format().expect("checked by the manifest"),
+                format: self
+                    .gpu
+                    .formats
+                    .stored(spec.ty.storage_format().expect("checked by the manifest")),
                 levels,
             };
             let texture = if is_output {
@@ -560,6 +630,28 @@ impl Engine {
             if let Some(chain) = &pass.mip_chain {
                 let tex = textures[chain].clone();
                 for level in 1..tex.desc.levels {
+                    // Where the level is written: in place, or into a texture of its own that
+                    // is then copied into place.
+                    let (target, copy) = if self.gpu.mip_chains_by_copy {
+                        let (width, height) = tex.desc.level_size(level);
+                        let desc = TextureDesc {
+                            width,
+                            height,
+                            format: tex.desc.format,
+                            levels: 1,
+                        };
+                        let scratch =
+                            self.acquire(desc, &format!("{id} pyramid level {level}"), id)?;
+                        temporaries.push(scratch.clone());
+                        let copy = LevelCopy {
+                            from: scratch.clone(),
+                            to: tex.clone(),
+                            level,
+                        };
+                        ((scratch, View::Level(0)), Some(copy))
+                    } else {
+                        ((tex.clone(), View::Level(level)), None)
+                    };
                     let mut views = HashMap::new();
                     for (bi, b) in pass.bindings.iter().enumerate() {
                         match &b.role {
@@ -567,12 +659,12 @@ impl Engine {
                                 views.insert(bi, (tex.clone(), View::Level(level - 1)));
                             }
                             BindingRole::Write { texture } if texture == chain => {
-                                views.insert(bi, (tex.clone(), View::Level(level)));
+                                views.insert(bi, target.clone());
                             }
                             _ => {}
                         }
                     }
-                    steps.push((0, level, views));
+                    steps.push((0, level, views, copy));
                 }
             } else if let Some((read_b, write_b)) = pass.ping_pong {
                 let read_tex = match &pass.bindings[read_b].role {
@@ -601,19 +693,19 @@ impl Engine {
                     let mut views = HashMap::new();
                     views.insert(read_b, (previous.clone(), View::AllLevels));
                     views.insert(write_b, (target.clone(), View::Level(0)));
-                    steps.push((i, 0, views));
+                    steps.push((i, 0, views, None));
                     previous = target;
                 }
             } else {
                 for i in 0..iterations {
-                    steps.push((i, 0, HashMap::new()));
+                    steps.push((i, 0, HashMap::new(), None));
                 }
             }
             let levels = pass
                 .mip_chain
                 .as_ref()
                 .map_or(1, |c| textures[c].desc.levels);
-            for (iteration, level, overrides) in steps {
+            for (iteration, level, overrides, copy_after) in steps {
                 let mut entries = Vec::new();
                 let mut size = None;
                 for (bi, binding) in pass.bindings.iter().enumerate() {
@@ -663,6 +755,7 @@ impl Engine {
                     label: pass.label.clone(),
                     entries,
                     workgroups: [w.div_ceil(wx.max(1)), h.div_ceil(wy.max(1)), 1],
+                    copy_after,
                 });
             }
         }
@@ -705,4 +798,28 @@ impl Engine {
                 entries: &entries,
             })
     }
+}
+
+/// Copies a pyramid level from the texture it was written into to its place in the chain.
+fn record_level_copy(encoder: &mut wgpu::CommandEncoder, copy: &LevelCopy) {
+    let (width, height) = copy.to.desc.level_size(copy.level);
+    encoder.copy_texture_to_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture: &copy.from.texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyTextureInfo {
+            texture: &copy.to.texture,
+            mip_level: copy.level,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+    );
 }

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use warpgraph_graph::{NodeKind, ParamValue, PortRef, PortType};
+use warpgraph_graph::{NodeKind, ParamValue, PortRef, PortType, StorageFormat};
 
 use super::{Engine, EngineError, Report};
 use crate::image_io::{self, Encoding, ImageData, SaveOptions};
@@ -23,6 +23,8 @@ pub(super) struct Upload {
 
 pub(super) struct Readback {
     pub(super) port: PortRef,
+    /// The port type's channels, which the stored format may exceed.
+    pub(super) channels: usize,
     pub(super) buffer: wgpu::Buffer,
     pub(super) desc: TextureDesc,
     pub(super) padded_row: u32,
@@ -52,12 +54,7 @@ impl Engine {
                     Some(ParamValue::Path(p)) => p.clone(),
                     _ => String::new(),
                 };
-                let p = Path::new(&path_text);
-                let path = if p.is_absolute() {
-                    p.to_path_buf()
-                } else {
-                    self.base_dir.join(p)
-                };
+                let path = warpgraph_files::paths::resolve(&self.base_dir, Path::new(&path_text));
                 match &slot.decoded {
                     Some((decoded_path, image)) if *decoded_path == path => image.clone(),
                     _ => {
@@ -95,6 +92,7 @@ impl Engine {
                 ),
             });
         }
+        let format = self.gpu.formats.stored(format);
         let desc = TextureDesc {
             width: image.width,
             height: image.height,
@@ -183,7 +181,15 @@ impl Engine {
                 depth_or_array_layers: 1,
             },
         );
+        let channels = self
+            .graph
+            .node(&port.node)
+            .and_then(|node| self.library.kind(&node.kind))
+            .and_then(|kind| kind.output(&port.port))
+            .and_then(|output| output.ty.storage_format())
+            .map_or(desc.format.channels(), StorageFormat::channels);
         Readback {
+            channels,
             port: port.clone(),
             buffer,
             desc,
@@ -204,8 +210,9 @@ impl Engine {
         }
         self.wait_for_gpu(None)?;
         for rb in readbacks {
-            let channels = rb.desc.format.channels();
-            let row = rb.desc.width as usize * channels * 4;
+            let stored = rb.desc.format.channels();
+            let channels = rb.channels.min(stored);
+            let row = rb.desc.width as usize * stored * 4;
             let mut pixels =
                 Vec::with_capacity(rb.desc.width as usize * rb.desc.height as usize * channels);
             {
@@ -214,9 +221,12 @@ impl Engine {
                 })?;
                 for y in 0..rb.desc.height as usize {
                     let start = y * rb.padded_row as usize;
+                    // The texels' first `channels` values: a wider stored format's extra
+                    // channels are not part of the port's value.
                     pixels.extend(
                         view[start..start + row]
-                            .chunks_exact(4)
+                            .chunks_exact(4 * stored)
+                            .flat_map(|texel| texel.chunks_exact(4).take(channels))
                             .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
                     );
                 }
