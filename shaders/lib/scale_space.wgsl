@@ -130,5 +130,17 @@ fn scale_space_sample(unblurred: vec4<f32>, pyramid: texture_2d<f32>, p: vec2<i3
     let v0 = scale_space_level_variance(l);
     let v1 = scale_space_level_variance(l + 1);
     let t = (v - v0) / (v1 - v0);
-    return mix(scale_space_level(pyramid, pos, l), scale_space_level(pyramid, pos, l + 1), t);
+    // The levels are read in a loop over all of them rather than at `l` directly: a level
+    // that differs between neighbouring pixels reads zeros on Mesa's llvmpipe through
+    // OpenGL, while a loop counter is the same for every pixel.
+    var finer = vec4<f32>(0.0);
+    var coarser = vec4<f32>(0.0);
+    for (var k = 0; k < levels; k++) {
+        if k == l {
+            finer = scale_space_level(pyramid, pos, k);
+        } else if k == l + 1 {
+            coarser = scale_space_level(pyramid, pos, k);
+        }
+    }
+    return mix(finer, coarser, t);
 }

@@ -406,6 +406,13 @@ fn check_targets(
                 t.origin
             ));
         }
+        if warpgraph_files::builtin::is_builtin(&t.path) {
+            problems.push(format!(
+                "{}: {shown} is a built-in file: built-in files are read-only",
+                t.origin
+            ));
+            continue;
+        }
         if let Some(other) = targets[..i].iter().find(|o| same_file(&o.path, &t.path)) {
             problems.push(format!(
                 "{}: {shown} is written by {} too",

@@ -743,3 +743,43 @@ fn every_shipped_graph_opens_and_previews_without_an_error() {
         );
     }
 }
+
+#[test]
+fn a_standard_graph_named_on_the_command_line_opens_as_an_untitled_copy_on_its_samples() {
+    let harness = harness_with(project_paths(), Some(PathBuf::from("flow_warp")));
+    let app = harness.state();
+    assert_eq!(
+        app.doc.path, None,
+        "saving must ask where, never the shipped file"
+    );
+    assert!(!app.doc.is_modified());
+    let path_of = |node: &str| {
+        app.doc
+            .graph
+            .node(node)
+            .unwrap()
+            .params
+            .get("path")
+            .cloned()
+    };
+    assert_eq!(
+        path_of("image"),
+        Some(warpgraph_graph::Literal::Str(
+            "builtin:samples/coffee.png".into()
+        ))
+    );
+    assert_eq!(
+        path_of("mask"),
+        Some(warpgraph_graph::Literal::Str(
+            "builtin:samples/coffee_mask.png".into()
+        ))
+    );
+    assert!(app.shown_texture_id().is_some(), "the result is on the GPU");
+    assert!(
+        app.log
+            .iter()
+            .all(|l| l.level != warpgraph_editor::app::LogLevel::Error),
+        "{:?}",
+        app.log
+    );
+}

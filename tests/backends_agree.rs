@@ -1,0 +1,98 @@
+//! The shipped graphs give the same results on OpenGL as on Vulkan: both devices in one
+//! process, every graph output compared. Skipped (with a note) where either backend has no
+//! adapter.
+
+use std::sync::Arc;
+
+use warpgraph_graph::Graph;
+use warpgraph_runtime::testing::{checkout, project_library};
+use warpgraph_runtime::{AdapterRequest, Engine, GpuContext, ImageData, Request};
+
+fn device(backend: &str) -> Option<Arc<GpuContext>> {
+    let request = AdapterRequest {
+        backends: Some(backend.into()),
+        needs: project_library().needs(),
+        ..AdapterRequest::default()
+    };
+    GpuContext::new(&request)
+        .map_err(|e| eprintln!("no {backend} device: {e}"))
+        .ok()
+}
+
+/// Every graph output of `graph`, evaluated on `gpu` with its `image` input set to a small
+/// sample (so that the comparison stays quick on a software renderer).
+fn outputs(gpu: &Arc<GpuContext>, graph: &str) -> Vec<(String, ImageData)> {
+    let path = checkout().join("graphs").join(graph);
+    let loaded = Graph::load(&path).unwrap();
+    let names: Vec<String> = loaded.outputs.iter().map(|o| o.name.clone()).collect();
+    let mut engine = Engine::new(gpu.clone(), project_library());
+    engine.set_graph(loaded.clone(), path.parent().unwrap());
+    if loaded.inputs.iter().any(|i| i.name == "image") {
+        let small = warpgraph_runtime::image_io::load_image(
+            &checkout().join("samples/synthetic/rendered.png"),
+            warpgraph_graph::PortType::Color,
+            warpgraph_runtime::image_io::Encoding::Srgb,
+        )
+        .unwrap();
+        let node = loaded.inputs.iter().find(|i| i.name == "image").unwrap();
+        engine.set_image(&node.node.clone(), small);
+    }
+    let ports: Vec<_> = loaded.outputs.iter().map(|o| o.port.clone()).collect();
+    let report = engine
+        .evaluate(&Request {
+            read: ports.clone(),
+            ..Request::default()
+        })
+        .unwrap_or_else(|e| panic!("{graph}: {e}"));
+    names
+        .into_iter()
+        .zip(ports)
+        .map(|(name, port)| (name, report.images[&port].clone()))
+        .collect()
+}
+
+#[test]
+fn every_shipped_graph_gives_the_same_outputs_on_gl_and_vulkan() {
+    let (Some(gl), Some(vulkan)) = (device("gl"), device("vulkan")) else {
+        eprintln!("skipped: needs both an OpenGL and a Vulkan adapter");
+        return;
+    };
+    let mut graphs: Vec<String> = std::fs::read_dir(checkout().join("graphs"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".ron"))
+        .collect();
+    graphs.sort();
+    let mut failures = Vec::new();
+    for graph in &graphs {
+        for ((name, a), (_, b)) in outputs(&gl, graph).iter().zip(outputs(&vulkan, graph)) {
+            assert_eq!(
+                (a.width, a.height, a.channels),
+                (b.width, b.height, b.channels)
+            );
+            let scale = b.pixels.iter().fold(1e-6f32, |m, v| m.max(v.abs()));
+            let mut worst = (0.0f32, 0usize);
+            for (i, (x, y)) in a.pixels.iter().zip(&b.pixels).enumerate() {
+                let d = (x - y).abs() / scale;
+                if d > worst.0 {
+                    worst = (d, i);
+                }
+            }
+            eprintln!("{graph} {name}: worst relative difference {:.2e}", worst.0);
+            // Same shaders, same float formats: only the drivers' rounding may differ.
+            if worst.0 > 1e-3 {
+                let texel = worst.1 / a.channels;
+                failures.push(format!(
+                    "{graph} {name}: off by {:.3} of its range at ({}, {}): gl {} vulkan {}",
+                    worst.0,
+                    texel % a.width as usize,
+                    texel / a.width as usize,
+                    a.pixels[worst.1],
+                    b.pixels[worst.1]
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
