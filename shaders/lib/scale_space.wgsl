@@ -15,6 +15,12 @@
 
 // sqrt(3), the step from one level to the next, and the taps it needs each side.
 const SCALE_SPACE_STEP_SIGMA: f32 = 1.7320508;
+
+// Set by the runtime on devices that read wrong values at a texture level that varies
+// between neighbouring pixels (zeros, on Mesa's llvmpipe through OpenGL): the levels are then
+// read in a loop over all of them, whose counter is the same for every pixel. Elsewhere the
+// direct read is used, which is much faster.
+override uniform_level_reads: bool = false;
 const SCALE_SPACE_STEP_TAPS: i32 = 6;
 
 // Level 0 is a Gaussian of sigma 1 (7 taps a side) at full resolution, made in two 1-D
@@ -130,9 +136,9 @@ fn scale_space_sample(unblurred: vec4<f32>, pyramid: texture_2d<f32>, p: vec2<i3
     let v0 = scale_space_level_variance(l);
     let v1 = scale_space_level_variance(l + 1);
     let t = (v - v0) / (v1 - v0);
-    // The levels are read in a loop over all of them rather than at `l` directly: a level
-    // that differs between neighbouring pixels reads zeros on Mesa's llvmpipe through
-    // OpenGL, while a loop counter is the same for every pixel.
+    if !uniform_level_reads {
+        return mix(scale_space_level(pyramid, pos, l), scale_space_level(pyramid, pos, l + 1), t);
+    }
     var finer = vec4<f32>(0.0);
     var coarser = vec4<f32>(0.0);
     for (var k = 0; k < levels; k++) {

@@ -106,6 +106,27 @@ fn export_graph(
     force: bool,
 ) -> Result<(), CliError> {
     let graph = warpgraph_runtime::standard_graph_copy(name, library).map_err(CliError::usage)?;
+    let problem =
+        |why: String| CliError::usage(format!("--export {name} {}: {why}", file.display()));
+    if file.as_os_str().is_empty() {
+        return Err(problem("no file named".into()));
+    }
+    if warpgraph_files::builtin::is_builtin(file) {
+        return Err(problem("built-in files are read-only".into()));
+    }
+    let folder = match file.parent() {
+        Some(f) if !f.as_os_str().is_empty() => f,
+        _ => Path::new("."),
+    };
+    if !folder.is_dir() {
+        return Err(problem(format!(
+            "the folder {} does not exist",
+            folder.display()
+        )));
+    }
+    if file.is_dir() {
+        return Err(problem("is a folder".into()));
+    }
     if warpgraph_files::paths::is_file(file) && !force {
         return Err(CliError::usage(format!(
             "{} exists; give --force to replace it",
@@ -114,7 +135,7 @@ fn export_graph(
     }
     graph
         .save(file)
-        .map_err(|e| CliError::failure(e.to_string()))?;
+        .map_err(|e| CliError::usage(e.to_string()))?;
     say!(
         "wrote {} (a copy of the standard graph `{name}`)",
         file.display()

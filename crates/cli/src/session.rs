@@ -8,7 +8,9 @@ use warpgraph_files::FileRole;
 use warpgraph_graph::validate::has_errors;
 use warpgraph_graph::{Graph, Severity, edit, validate};
 use warpgraph_runtime::engine::graph_input_files;
-use warpgraph_runtime::{AdapterRequest, GpuContext, LibraryPaths, NodeLibrary, NodeSourceKind};
+use warpgraph_runtime::{
+    AdapterRequest, GpuContext, GpuError, LibraryPaths, NodeLibrary, NodeSourceKind,
+};
 
 use crate::CommonArgs;
 use crate::error::CliError;
@@ -24,6 +26,15 @@ pub fn library(common: &CommonArgs) -> Result<Arc<NodeLibrary>, CliError> {
             continue;
         }
         let what = source.kind.label();
+        // A path list in the environment is set once and forgotten: a folder of it that
+        // went away is worth a warning, not a refusal of every command.
+        if source.kind == NodeSourceKind::Environment && !source.present {
+            eprintln!(
+                "warning: {what} {}: not a folder; skipped",
+                source.dir.display()
+            );
+            continue;
+        }
         match std::fs::metadata(&source.dir) {
             Ok(meta) if meta.is_dir() => {}
             Ok(_) => problems.push(format!("{what} {}: not a folder", source.dir.display())),
@@ -33,18 +44,65 @@ pub fn library(common: &CommonArgs) -> Result<Arc<NodeLibrary>, CliError> {
     if !problems.is_empty() {
         return Err(CliError::usage("cannot read the node folders").with_details(problems));
     }
-    Ok(Arc::new(NodeLibrary::load(&paths)))
+    let library = NodeLibrary::load(&paths);
+    // A kind someone is writing that does not load must not pass unnoticed, least of all
+    // when a kind of the same name from an earlier folder silently stands in for it.
+    for error in library.errors() {
+        let stand_in = error
+            .kind()
+            .and_then(|name| library.kind(name))
+            .map(|kind| {
+                format!(
+                    " (`{}` of {} is used instead)",
+                    kind.name,
+                    kind.origin.display()
+                )
+            })
+            .unwrap_or_default();
+        eprintln!("warning: node library: {error}{stand_in}");
+    }
+    Ok(Arc::new(library))
 }
 
 /// The device, on the best adapter that can run `library`.
 pub fn gpu(common: &CommonArgs, library: &NodeLibrary) -> Result<Arc<GpuContext>, CliError> {
+    let from_env = std::env::var("WGPU_BACKEND").ok();
+    let (flag, backends) = match (&common.backend, &from_env) {
+        (Some(b), _) => ("--backend", Some(b)),
+        (None, Some(b)) => ("WGPU_BACKEND", Some(b)),
+        (None, None) => ("", None),
+    };
+    if let Some(list) = backends {
+        let unknown: Vec<&str> = list
+            .split(',')
+            .map(str::trim)
+            .filter(|b| !BACKENDS.contains(&b.to_ascii_lowercase().as_str()))
+            .collect();
+        if !unknown.is_empty() {
+            return Err(CliError::usage(format!(
+                "{flag} {list}: unknown backend {}; the backends are {}",
+                unknown
+                    .iter()
+                    .map(|b| format!("`{b}`"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                BACKENDS.join(", ")
+            )));
+        }
+    }
     GpuContext::new(&AdapterRequest {
         backends: common.backend.clone(),
         name: common.adapter.clone(),
         needs: library.needs(),
     })
-    .map_err(|e| CliError::failure(e.to_string()))
+    .map_err(|e| match e {
+        GpuError::NoMatchingAdapter { .. } => CliError::usage(e.to_string()),
+        _ => CliError::failure(e.to_string()),
+    })
 }
+
+/// The backend names `--backend` and `WGPU_BACKEND` take.
+const BACKENDS: [&str; 6] = ["vulkan", "gl", "metal", "dx12", "webgpu", "primary"];
 
 /// Splits `NAME=VALUE`.
 pub fn split_assignment<'a>(text: &'a str, flag: &str) -> Result<(&'a str, &'a str), CliError> {
@@ -96,23 +154,38 @@ impl Problems {
 }
 
 /// The graph a command names: a file, or else a standard graph by name (`flow_warp`). A
-/// file of that name in the current folder wins over the standard graph.
+/// regular file of that name in the current folder wins over the standard graph, with a
+/// note saying so.
 pub fn graph_path(arg: &Path) -> Result<PathBuf, CliError> {
-    if warpgraph_files::builtin::is_builtin(arg) || arg.exists() {
+    let text = arg.to_string_lossy();
+    let looks_like_a_name = arg.extension().is_none()
+        && arg.components().count() == 1
+        && !warpgraph_files::builtin::is_builtin(arg);
+    let standard = looks_like_a_name
+        .then(|| warpgraph_runtime::standard_graph(&text))
+        .flatten();
+    if warpgraph_files::builtin::is_builtin(arg) || arg.is_file() {
+        if let Some(shadowed) = &standard {
+            eprintln!(
+                "note: running the file {text} of this folder; the standard graph of that name \
+                 is {}",
+                shadowed.display()
+            );
+        }
         return Ok(arg.to_path_buf());
     }
-    let text = arg.to_string_lossy();
-    let looks_like_a_name = arg.extension().is_none() && arg.components().count() == 1;
-    if looks_like_a_name {
-        if let Some(path) = warpgraph_runtime::standard_graph(&text) {
-            return Ok(path);
-        }
+    if let Some(path) = standard {
+        return Ok(path);
+    }
+    if looks_like_a_name && !arg.exists() {
         let names: Vec<String> = warpgraph_runtime::standard_graphs()
             .into_iter()
             .map(|(name, _)| name)
             .collect();
         return Err(CliError::usage(format!(
-            "{text}: no such file, and no standard graph of that name (they are: {};              `warpgraph graphs` describes them)",
+            "{}: no such file, and no standard graph of that name (they are: {}; \
+             `warpgraph graphs` describes them)",
+            text.escape_debug(),
             names.join(", ")
         )));
     }

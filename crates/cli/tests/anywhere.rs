@@ -229,7 +229,10 @@ fn node_folder(root: &Path, kind: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     let manifest = std::fs::read_to_string(repo().join("nodes/luminance.ron")).unwrap();
     let renamed = manifest.replacen("name: \"luminance\"", &format!("name: \"{kind}\""), 1);
-    assert_ne!(manifest, renamed, "the manifest names its kind as expected");
+    assert!(
+        kind == "luminance" || manifest != renamed,
+        "the manifest names its kind as expected"
+    );
     std::fs::write(dir.join(format!("{kind}.ron")), renamed).unwrap();
     std::fs::copy(
         repo().join("shaders/luminance.wgsl"),
@@ -290,14 +293,82 @@ fn node_kinds_are_looked_up_in_flags_the_environment_and_the_user_folder() {
     .collect();
     assert!(order.windows(2).all(|w| w[0] < w[1]), "{info}");
 
-    // A folder of the environment that does not exist is the command line's problem.
+    // A folder of the environment that went away is skipped with a warning; one named on
+    // the command line is refused.
     let missing = warpgraph()
         .env("WARPGRAPH_NODES", dir.path().join("nope"))
         .args(["nodes"])
         .output()
         .unwrap();
-    assert_eq!(missing.status.code(), Some(2));
-    assert!(text(&missing.stderr).contains("$WARPGRAPH_NODES"));
+    assert_ok(&missing);
+    assert!(
+        text(&missing.stderr).contains("warning: $WARPGRAPH_NODES")
+            && text(&missing.stderr).contains("skipped"),
+        "{}",
+        text(&missing.stderr)
+    );
+    let flag = warpgraph()
+        .args(["nodes", "--nodes"])
+        .arg(dir.path().join("nope"))
+        .output()
+        .unwrap();
+    assert_eq!(flag.status.code(), Some(2));
+
+    // A user's kind that does not load is not silently replaced by the standard one.
+    let broken = node_folder(dir.path(), "luminance");
+    std::fs::write(broken.join("luminance.wgsl"), "this is not WGSL").unwrap();
+    let o = warpgraph()
+        .args(["nodes", "luminance", "--nodes"])
+        .arg(&broken)
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("warning: node library:") && err.contains("luminance.wgsl:1:1"),
+        "{err}"
+    );
+    assert!(err.contains("is used instead"), "{err}");
+}
+
+#[test]
+fn an_unknown_backend_is_refused_with_the_list_of_backends() {
+    let o = warpgraph()
+        .args(["info", "--backend", "vulkan,bogus"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("unknown backend `bogus`; the backends are vulkan, gl"),
+        "{}",
+        text(&o.stderr)
+    );
+}
+
+#[test]
+fn a_graph_file_named_like_a_standard_graph_wins_with_a_note() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(repo().join("graphs/blur.ron"), dir.path().join("blur")).unwrap();
+    std::fs::create_dir(dir.path().join("flow_warp")).unwrap();
+    let o = warpgraph()
+        .current_dir(dir.path())
+        .args(["validate", "blur"])
+        .output()
+        .unwrap();
+    // The copy's sample path does not resolve from here: proof that the file was read.
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("note: running the file blur of this folder"),
+        "{}",
+        text(&o.stderr)
+    );
+    // A folder of that name is no graph file: the standard graph runs.
+    let o = warpgraph()
+        .current_dir(dir.path())
+        .args(["validate", "flow_warp"])
+        .output()
+        .unwrap();
+    assert_ok(&o);
 }
 
 #[test]

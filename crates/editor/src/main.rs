@@ -54,6 +54,30 @@ fn main() -> ExitCode {
         );
         return ExitCode::from(2);
     }
+    if let Some(graph) = &cli.graph {
+        let name = graph.to_string_lossy();
+        if !graph.exists() && warpgraph_runtime::standard_graph(&name).is_none() {
+            eprintln!(
+                "error: {}: no such file, and no standard graph of that name",
+                name.escape_debug()
+            );
+            return ExitCode::from(2);
+        }
+    }
+    if let Some(list) = &cli.backend {
+        const BACKENDS: [&str; 6] = ["vulkan", "gl", "metal", "dx12", "webgpu", "primary"];
+        if let Some(bad) = list
+            .split(',')
+            .map(str::trim)
+            .find(|b| !BACKENDS.contains(&b.to_ascii_lowercase().as_str()))
+        {
+            eprintln!(
+                "error: --backend {list}: unknown backend `{bad}`; the backends are {}",
+                BACKENDS.join(", ")
+            );
+            return ExitCode::from(2);
+        }
+    }
     #[cfg(all(unix, not(target_os = "macos")))]
     if ["WAYLAND_DISPLAY", "WAYLAND_SOCKET", "DISPLAY"]
         .iter()
@@ -96,7 +120,10 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: the editor window could not run: {e}");
+            eprintln!(
+                "error: the editor window could not open or run; is the desktop session \
+                 (DISPLAY or WAYLAND_DISPLAY) reachable?\n  cause: {e}"
+            );
             ExitCode::from(1)
         }
     }

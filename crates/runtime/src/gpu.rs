@@ -248,6 +248,11 @@ pub struct GpuContext {
     /// max level), set by the binding that reads level L-1, and a store into level L
     /// outside that range is dropped; other backends write the level in place.
     pub mip_chains_by_copy: bool,
+    /// Whether shaders must read texture levels through a counter that is the same for
+    /// every pixel (`shaders/lib/scale_space.wgsl`): Mesa's llvmpipe through OpenGL reads
+    /// zeros where the level varies between neighbouring pixels. Set for OpenGL, where that
+    /// was seen; the direct read is faster elsewhere.
+    pub uniform_level_reads: bool,
     /// GPU errors that escaped every error scope, and the device's loss, as they happened;
     /// [`GpuContext::take_escaped_errors`] hands them to the evaluation that raised them.
     escaped: Arc<Mutex<Vec<String>>>,
@@ -497,6 +502,7 @@ impl GpuContext {
         let mip_chains_by_copy = chosen.backend == wgpu::Backend::Gl;
         Ok(Arc::new(GpuContext {
             mip_chains_by_copy,
+            uniform_level_reads: mip_chains_by_copy,
             instance,
             adapter,
             device,

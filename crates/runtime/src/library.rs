@@ -113,6 +113,11 @@ impl LibraryPaths {
     }
 }
 
+/// An `override` the engine sets, not the manifest: true on devices that read wrong values
+/// from a texture level that varies between neighbouring pixels
+/// ([`crate::GpuContext::uniform_level_reads`]). `shaders/lib/scale_space.wgsl` declares it.
+pub const UNIFORM_LEVEL_READS: &str = "uniform_level_reads";
+
 /// The members a `pass_info` uniform may declare, all `u32`.
 pub const PASS_INFO_FIELDS: [&str; 5] = ["iteration", "iterations", "level", "levels", "connected"];
 
@@ -146,6 +151,9 @@ pub struct PassProgram {
     pub workgroup_size: [u32; 3],
     pub bindings: Vec<PassBinding>,
     pub constants: Vec<(String, f64)>,
+    /// Whether the shader declares [`UNIFORM_LEVEL_READS`], which the engine sets for the
+    /// device.
+    pub reads_levels_uniformly: bool,
     pub repeat: Option<Num>,
     /// Indices into `bindings` of the read and write bindings that alternate.
     pub ping_pong: Option<(usize, usize)>,
@@ -667,6 +675,7 @@ fn build_program(
                 .iter()
                 .map(|(k, v)| (k.clone(), *v))
                 .collect(),
+            reads_levels_uniformly: overrides.iter().any(|o| o == UNIFORM_LEVEL_READS),
             repeat: pass.repeat.clone(),
             ping_pong,
             mip_chain: pass.mip_chain.clone(),

@@ -528,7 +528,7 @@ impl Engine {
         match &result {
             Ok(report) => tracing::info!(
                 ran = report.ran.len(),
-                total_ms = report.total_ms,
+                total_ms = %format!("{:.1}", report.total_ms),
                 "evaluated"
             ),
             Err(error) => tracing::debug!(%error, "evaluation failed"),

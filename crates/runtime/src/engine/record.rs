@@ -464,11 +464,14 @@ impl Engine {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let constants: Vec<(&str, f64)> = pass
+        let mut constants: Vec<(&str, f64)> = pass
             .constants
             .iter()
             .map(|(k, v)| (k.as_str(), *v))
             .collect();
+        if pass.reads_levels_uniformly && self.gpu.uniform_level_reads {
+            constants.push((crate::library::UNIFORM_LEVEL_READS, 1.0));
+        }
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(&pass.label),
             layout: Some(&pipeline_layout),
