@@ -103,11 +103,36 @@ fn main() -> ExitCode {
         }
     };
     let graph = cli.graph;
-    let options = warpgraph_editor::native_options(&gpu);
+    // On OpenGL the window's instance must know its display: eframe creates the device
+    // there, on the adapter chosen here, and the editor's context is made from it.
+    let on_gl = gpu.chosen.backend == wgpu::Backend::Gl;
+    let options = if on_gl {
+        warpgraph_editor::native_options_creating(&gpu)
+    } else {
+        warpgraph_editor::native_options(&gpu)
+    };
+    let needs = library.needs();
+    let chosen = (!on_gl).then_some(gpu);
     let result = eframe::run_native(
         "warpgraph",
         options,
         Box::new(move |cc| {
+            let gpu = match chosen {
+                Some(gpu) => gpu,
+                None => {
+                    let rs = cc
+                        .wgpu_render_state
+                        .as_ref()
+                        .ok_or("the window has no wgpu device")?;
+                    GpuContext::from_existing(
+                        rs.instance.clone(),
+                        rs.adapter.clone(),
+                        rs.device.clone(),
+                        rs.queue.clone(),
+                        &needs,
+                    )?
+                }
+            };
             Ok(Box::new(warpgraph_editor::EditorApp::new(
                 cc,
                 gpu,

@@ -168,6 +168,21 @@ impl StoredFormats {
     }
 }
 
+/// The device warpgraph asks of `adapter`: all its limits, its timestamp queries where it
+/// has them, and its own format features where it can say them (the stored formats are
+/// chosen from those, [`StoredFormats`]; downlevel backends such as OpenGL follow them
+/// anyway).
+pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'static> {
+    let wanted =
+        wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;
+    wgpu::DeviceDescriptor {
+        label: Some("warpgraph"),
+        required_features: adapter.features() & wanted,
+        required_limits: adapter.limits(),
+        ..Default::default()
+    }
+}
+
 /// Why the library cannot run on `adapter`, if it cannot.
 fn unusable_reason(adapter: &wgpu::Adapter, needs: &LibraryNeeds) -> Option<String> {
     let downlevel = adapter.get_downlevel_capabilities();
@@ -455,30 +470,61 @@ impl GpuContext {
         let chosen = candidates[index].clone();
         let formats = StoredFormats::for_adapter(&adapter).expect("checked as usable");
 
-        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
-        let mut required_features = wgpu::Features::empty();
-        if timestamps {
-            required_features |= wgpu::Features::TIMESTAMP_QUERY;
-        }
-        // The stored formats were chosen from the adapter's own format features, which the
-        // device follows only with this feature (where the adapter has it) or on
-        // downlevel backends such as GL.
-        if adapter
-            .features()
-            .contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES)
-        {
-            required_features |= wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;
-        }
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("warpgraph"),
-            required_features,
-            required_limits: adapter.limits(),
-            ..Default::default()
-        }))
+        let (device, queue) = pollster::block_on(
+            adapter.request_device(&device_descriptor(&adapter)),
+        )
         .map_err(|e| GpuError::Device {
             adapter: chosen.name.clone(),
             message: e.to_string(),
         })?;
+        Ok(Self::assemble(
+            instance, adapter, device, queue, chosen, reason, candidates, formats,
+        ))
+    }
+
+    /// A context on a device someone else created from `adapter` with
+    /// [`device_descriptor`]: the editor's window on OpenGL, whose instance must know the
+    /// window's display.
+    pub fn from_existing(
+        instance: wgpu::Instance,
+        adapter: wgpu::Adapter,
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        needs: &LibraryNeeds,
+    ) -> Result<Arc<GpuContext>, GpuError> {
+        let chosen = summary(&adapter.get_info(), None);
+        if let Some(reason) = unusable_reason(&adapter, needs) {
+            return Err(GpuError::Unusable {
+                adapter: chosen.to_string(),
+                reason,
+            });
+        }
+        let formats = StoredFormats::for_adapter(&adapter).expect("checked as usable");
+        let reason = "the adapter the window was created on".to_string();
+        Ok(Self::assemble(
+            instance,
+            adapter,
+            device,
+            queue,
+            chosen.clone(),
+            reason,
+            vec![chosen],
+            formats,
+        ))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(
+        instance: wgpu::Instance,
+        adapter: wgpu::Adapter,
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        chosen: AdapterSummary,
+        reason: String,
+        candidates: Vec<AdapterSummary>,
+        formats: StoredFormats,
+    ) -> Arc<GpuContext> {
+        let timestamps = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         // Errors are caught by error scopes around each evaluation; anything that escapes
         // them (or the device's loss) is logged and kept, and the next check of the
         // evaluation in progress returns it as its error, instead of aborting the process.
@@ -500,7 +546,7 @@ impl GpuContext {
             }
         });
         let mip_chains_by_copy = chosen.backend == wgpu::Backend::Gl;
-        Ok(Arc::new(GpuContext {
+        Arc::new(GpuContext {
             mip_chains_by_copy,
             uniform_level_reads: mip_chains_by_copy,
             instance,
@@ -514,7 +560,7 @@ impl GpuContext {
             formats,
             escaped,
             polling: Mutex::new(()),
-        }))
+        })
     }
 }
 
