@@ -73,11 +73,7 @@ pub fn gpu(common: &CommonArgs, library: &NodeLibrary) -> Result<Arc<GpuContext>
         (None, None) => ("", None),
     };
     if let Some(list) = backends {
-        let unknown: Vec<&str> = list
-            .split(',')
-            .map(str::trim)
-            .filter(|b| !BACKENDS.contains(&b.to_ascii_lowercase().as_str()))
-            .collect();
+        let unknown = warpgraph_runtime::gpu::unknown_backends(list);
         if !unknown.is_empty() {
             return Err(CliError::usage(format!(
                 "{flag} {list}: unknown backend {}; the backends are {}",
@@ -86,7 +82,7 @@ pub fn gpu(common: &CommonArgs, library: &NodeLibrary) -> Result<Arc<GpuContext>
                     .map(|b| format!("`{b}`"))
                     .collect::<Vec<_>>()
                     .join(", "),
-                BACKENDS.join(", ")
+                warpgraph_runtime::gpu::BACKEND_NAMES.join(", ")
             )));
         }
     }
@@ -100,9 +96,6 @@ pub fn gpu(common: &CommonArgs, library: &NodeLibrary) -> Result<Arc<GpuContext>
         _ => CliError::failure(e.to_string()),
     })
 }
-
-/// The backend names `--backend` and `WGPU_BACKEND` take.
-const BACKENDS: [&str; 6] = ["vulkan", "gl", "metal", "dx12", "webgpu", "primary"];
 
 /// Splits `NAME=VALUE`.
 pub fn split_assignment<'a>(text: &'a str, flag: &str) -> Result<(&'a str, &'a str), CliError> {
@@ -157,27 +150,23 @@ impl Problems {
 /// regular file of that name in the current folder wins over the standard graph, with a
 /// note saying so.
 pub fn graph_path(arg: &Path) -> Result<PathBuf, CliError> {
-    let text = arg.to_string_lossy();
-    let looks_like_a_name = arg.extension().is_none()
-        && arg.components().count() == 1
-        && !warpgraph_files::builtin::is_builtin(arg);
-    let standard = looks_like_a_name
-        .then(|| warpgraph_runtime::standard_graph(&text))
-        .flatten();
+    let standard = warpgraph_runtime::standard_graph_named(arg);
     if warpgraph_files::builtin::is_builtin(arg) || arg.is_file() {
-        if let Some(shadowed) = &standard {
+        if let Some((_, shadowed)) = &standard {
             eprintln!(
-                "note: running the file {text} of this folder; the standard graph of that name \
+                "note: running the file {} of this folder; the standard graph of that name \
                  is {}",
+                arg.display(),
                 shadowed.display()
             );
         }
         return Ok(arg.to_path_buf());
     }
-    if let Some(path) = standard {
+    if let Some((_, path)) = standard {
         return Ok(path);
     }
-    if looks_like_a_name && !arg.exists() {
+    let bare = arg.extension().is_none() && arg.components().count() == 1;
+    if bare && !arg.exists() {
         let names: Vec<String> = warpgraph_runtime::standard_graphs()
             .into_iter()
             .map(|(name, _)| name)
@@ -185,27 +174,11 @@ pub fn graph_path(arg: &Path) -> Result<PathBuf, CliError> {
         return Err(CliError::usage(format!(
             "{}: no such file, and no standard graph of that name (they are: {}; \
              `warpgraph graphs` describes them)",
-            text.escape_debug(),
+            arg.to_string_lossy().escape_debug(),
             names.join(", ")
         )));
     }
     Ok(arg.to_path_buf())
-}
-
-/// Binds every graph input that has an example file to it: what a graph run with no
-/// `--input` at all reads (the standard graphs' sample photograph and mask).
-fn bind_examples(graph: &mut Graph, library: &NodeLibrary) -> Result<(), CliError> {
-    let examples: Vec<(String, String)> = graph
-        .inputs
-        .iter()
-        .filter(|i| !i.example.is_empty())
-        .map(|i| (i.name.clone(), i.example.clone()))
-        .collect();
-    for (name, file) in examples {
-        edit::bind_input(graph, library.catalog(), &name, &file)
-            .map_err(|e| CliError::usage(format!("graph input `{name}`: example {file}: {e}")))?;
-    }
-    Ok(())
 }
 
 /// Loads the graph, applies every `--input` and `--set`, and validates it. Problems of the
@@ -221,8 +194,12 @@ pub fn load_graph(
 ) -> Result<LoadedGraph, CliError> {
     let path = &graph_path(path)?;
     let mut graph = Graph::load(path).map_err(|e| CliError::usage(e.to_string()))?;
-    if inputs.is_empty() {
-        bind_examples(&mut graph, library)?;
+    if inputs.is_empty()
+        && let Some((name, e)) = edit::bind_examples(&mut graph, library.catalog()).pop()
+    {
+        return Err(CliError::usage(format!(
+            "graph input `{name}`: its example: {e}"
+        )));
     }
     let catalog = library.catalog();
     for input in inputs {

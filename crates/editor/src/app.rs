@@ -223,12 +223,9 @@ impl EditorApp {
             app.log(LogLevel::Warning, format!("node library: {e}"));
         }
         if let Some(path) = graph {
-            let name = path.to_str().unwrap_or_default();
-            let is_a_name = !path.exists() && path.extension().is_none() && !name.contains('/');
-            if is_a_name && warpgraph_runtime::standard_graph(name).is_some() {
-                app.open_standard(name);
-            } else {
-                app.open(path);
+            match warpgraph_runtime::standard_graph_named(path).filter(|_| !path.is_file()) {
+                Some((name, _)) => app.open_standard(&name),
+                None => app.open(path),
             }
         }
         app
@@ -309,16 +306,8 @@ impl EditorApp {
             Ok(g) => g,
             Err(e) => return self.log(LogLevel::Error, e),
         };
-        let examples: Vec<(String, String)> = graph
-            .inputs
-            .iter()
-            .filter(|i| !i.example.is_empty())
-            .map(|i| (i.name.clone(), i.example.clone()))
-            .collect();
-        for (input, file) in examples {
-            if let Err(e) = edit::bind_input(&mut graph, self.library.catalog(), &input, &file) {
-                self.log(LogLevel::Warning, format!("{name}: input `{input}`: {e}"));
-            }
+        for (input, e) in edit::bind_examples(&mut graph, self.library.catalog()) {
+            self.log(LogLevel::Warning, format!("{name}: input `{input}`: {e}"));
         }
         self.show(Document::new(graph, None), name);
         self.log(

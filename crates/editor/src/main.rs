@@ -56,7 +56,7 @@ fn main() -> ExitCode {
     }
     if let Some(graph) = &cli.graph {
         let name = graph.to_string_lossy();
-        if !graph.exists() && warpgraph_runtime::standard_graph(&name).is_none() {
+        if !graph.is_file() && warpgraph_runtime::standard_graph_named(graph).is_none() {
             eprintln!(
                 "error: {}: no such file, and no standard graph of that name",
                 name.escape_debug()
@@ -64,19 +64,14 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     }
-    if let Some(list) = &cli.backend {
-        const BACKENDS: [&str; 6] = ["vulkan", "gl", "metal", "dx12", "webgpu", "primary"];
-        if let Some(bad) = list
-            .split(',')
-            .map(str::trim)
-            .find(|b| !BACKENDS.contains(&b.to_ascii_lowercase().as_str()))
-        {
-            eprintln!(
-                "error: --backend {list}: unknown backend `{bad}`; the backends are {}",
-                BACKENDS.join(", ")
-            );
-            return ExitCode::from(2);
-        }
+    if let Some(list) = &cli.backend
+        && let Some(bad) = warpgraph_runtime::gpu::unknown_backends(list).first()
+    {
+        eprintln!(
+            "error: --backend {list}: unknown backend `{bad}`; the backends are {}",
+            warpgraph_runtime::gpu::BACKEND_NAMES.join(", ")
+        );
+        return ExitCode::from(2);
     }
     #[cfg(all(unix, not(target_os = "macos")))]
     if ["WAYLAND_DISPLAY", "WAYLAND_SOCKET", "DISPLAY"]

@@ -75,20 +75,10 @@ pub(crate) fn embedded(path: &Path) -> Embedded {
     }
 }
 
-/// The files directly in a built-in folder, as built-in paths, sorted; `None` if it is not
-/// a folder.
-pub fn files_in(folder: &Path) -> Option<Vec<PathBuf>> {
-    if let Some(dir) = on_disk(folder) {
-        let mut names: Vec<PathBuf> = std::fs::read_dir(&dir)
-            .ok()?
-            .filter_map(|e| e.ok())
-            .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
-            .map(|e| folder.join(e.file_name()))
-            .map(|p| normalize(&p).unwrap_or(p))
-            .collect();
-        names.sort();
-        return Some(names);
-    }
+/// The embedded files directly in a built-in folder, as built-in paths, sorted; `None` if
+/// it is not one. [`crate::files_in`] lists any folder, built-in files read from a
+/// checkout included.
+pub(crate) fn files_in(folder: &Path) -> Option<Vec<PathBuf>> {
     let i = inner(folder)?;
     if !warpgraph_builtin::is_folder(&i) {
         return None;

@@ -99,42 +99,29 @@ fn strip_path_prefix(message: &str, path: &Path) -> String {
     message.strip_prefix(&prefix).unwrap_or(message).to_string()
 }
 
-/// The manifest files of a folder, sorted by name so that loading is deterministic.
+/// The manifest files of a folder (built-in or not), sorted by name so that loading is
+/// deterministic.
 pub fn manifest_files(dir: &Path, errors: &mut Vec<ManifestError>) -> Vec<PathBuf> {
-    if warpgraph_files::builtin::is_builtin(dir) && warpgraph_files::builtin::on_disk(dir).is_none()
-    {
-        let Some(files) = warpgraph_files::builtin::files_in(dir) else {
-            errors.push(ManifestError {
-                file: dir.to_path_buf(),
-                message: "cannot read the node folder: there is no such built-in folder".into(),
-            });
-            return Vec::new();
-        };
-        return files
+    match warpgraph_files::files_in(dir) {
+        Ok(files) => files
             .into_iter()
             .filter(|p| p.extension().is_some_and(|x| x == "ron"))
-            .collect();
-    }
-    let dir = &warpgraph_files::builtin::on_disk(dir).unwrap_or_else(|| dir.to_path_buf());
-    let entries = match std::fs::read_dir(dir) {
-        Ok(e) => e,
+            .collect(),
         Err(e) => {
-            let why = match e.kind() {
-                std::io::ErrorKind::NotFound => "it does not exist".to_string(),
-                std::io::ErrorKind::NotADirectory => "it is not a folder".to_string(),
-                _ => e.to_string(),
+            let why = match &e {
+                warpgraph_files::FileError::Missing { .. } => "it does not exist".to_string(),
+                warpgraph_files::FileError::Io { source, .. }
+                    if source.kind() == std::io::ErrorKind::NotADirectory =>
+                {
+                    "it is not a folder".to_string()
+                }
+                _ => strip_path_prefix(&e.to_string(), dir),
             };
             errors.push(ManifestError {
                 file: dir.to_path_buf(),
                 message: format!("cannot read the node folder: {why}"),
             });
-            return Vec::new();
+            Vec::new()
         }
-    };
-    let mut files: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "ron"))
-        .collect();
-    files.sort();
-    files
+    }
 }

@@ -132,6 +132,26 @@ pub fn set_param_text(
 }
 
 /// Points a graph input at a file: sets its image-input node's `path`.
+/// Binds every graph input that has an example file to it: what a graph run with no input
+/// given at all reads (the standard graphs' sample photograph and mask). Returns the inputs
+/// that could not be bound, with why.
+pub fn bind_examples(graph: &mut Graph, catalog: &Catalog) -> Vec<(String, EditError)> {
+    let examples: Vec<(String, String)> = graph
+        .inputs
+        .iter()
+        .filter(|i| !i.example.is_empty())
+        .map(|i| (i.name.clone(), i.example.clone()))
+        .collect();
+    examples
+        .into_iter()
+        .filter_map(|(name, file)| {
+            bind_input(graph, catalog, &name, &file)
+                .err()
+                .map(|e| (name, e))
+        })
+        .collect()
+}
+
 pub fn bind_input(
     graph: &mut Graph,
     catalog: &Catalog,

@@ -57,6 +57,18 @@ pub struct LibraryNeeds {
     pub workgroup_size: [u32; 3],
 }
 
+/// The backend names `--backend` and `WGPU_BACKEND` take.
+pub const BACKEND_NAMES: [&str; 6] = ["vulkan", "gl", "metal", "dx12", "webgpu", "primary"];
+
+/// The names of a comma-separated backend list that are no backend (wgpu would only warn
+/// and then find no adapter).
+pub fn unknown_backends(list: &str) -> Vec<&str> {
+    list.split(',')
+        .map(str::trim)
+        .filter(|b| !BACKEND_NAMES.contains(&b.to_ascii_lowercase().as_str()))
+        .collect()
+}
+
 /// One adapter that was found.
 #[derive(Clone, Debug)]
 pub struct AdapterSummary {

@@ -19,5 +19,6 @@ pub use image_io::ImageData;
 pub use library::{LibraryError, LibraryPaths, NodeLibrary, NodeSource, NodeSourceKind};
 
 pub use standard::{
-    Location, standard_folder, standard_graph, standard_graph_copy, standard_graphs, standard_root,
+    Location, standard_folder, standard_graph, standard_graph_copy, standard_graph_named,
+    standard_graphs, standard_root,
 };

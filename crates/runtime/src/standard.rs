@@ -44,6 +44,16 @@ pub fn standard_graph(name: &str) -> Option<PathBuf> {
         .map(|(_, p)| p)
 }
 
+/// The standard graph that a command-line argument names, when the argument is a bare name
+/// (one component, no extension, not a `builtin:` path) of a standard graph: `flow_warp`.
+/// Whether a file of that name should win is the caller's choice.
+pub fn standard_graph_named(arg: &Path) -> Option<(String, PathBuf)> {
+    let bare =
+        arg.extension().is_none() && arg.components().count() == 1 && !builtin::is_builtin(arg);
+    let name = arg.to_str().filter(|_| bare)?;
+    standard_graph(name).map(|path| (name.to_string(), path))
+}
+
 /// The standard graph `name`, to be saved elsewhere and edited: the files its image
 /// inputs read and its inputs' examples are rewritten so that they stay valid wherever the
 /// copy goes (the shipped samples become `builtin:samples/...`). Its image-output paths
