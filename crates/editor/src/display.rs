@@ -206,7 +206,7 @@ impl Display {
             pass.set_bind_group(0, &bind_group, &[]);
             pass.dispatch_workgroups(size.0.div_ceil(8), size.1.div_ceil(8), 1);
         }
-        gpu.queue.submit([encoder.finish()]);
+        gpu.submit(encoder.finish());
         self.texture_id.expect("registered above")
     }
 }

@@ -283,8 +283,9 @@ pub struct GpuContext {
     /// GPU errors that escaped every error scope, and the device's loss, as they happened;
     /// [`GpuContext::take_escaped_errors`] hands them to the evaluation that raised them.
     escaped: Arc<Mutex<Vec<String>>>,
-    /// Held while polling: wgpu-core asserts on its submission counters when two threads
-    /// poll one device at once and one of them retires the other's submissions.
+    /// Held while submitting or polling: a submission also polls, and wgpu-core asserts on
+    /// its submission counters when two threads poll one device at once and one of them
+    /// retires the submissions the other is waiting for.
     polling: Mutex<()>,
 }
 
@@ -364,6 +365,12 @@ impl GpuContext {
             return system_memory_bytes().map(|b| b / 2);
         }
         None
+    }
+
+    /// Submits `commands`, one thread at a time with [`GpuContext::wait`].
+    pub fn submit(&self, commands: wgpu::CommandBuffer) -> wgpu::SubmissionIndex {
+        let _one_at_a_time = self.polling.lock().unwrap_or_else(|e| e.into_inner());
+        self.queue.submit([commands])
     }
 
     /// Waits up to `timeout` for `submission` (all work, for `None`), one thread at a time.

@@ -292,7 +292,7 @@ impl Engine {
             // Nothing changed and nothing to read: no GPU work at all.
             return Ok((report, readbacks, 0, sinks));
         }
-        let submission = queue.submit([encoder.finish()]);
+        let submission = self.gpu.submit(encoder.finish());
         self.wait_for_gpu(Some(submission)).map_err(|e| match e {
             EngineError::GpuTimeout { seconds, .. } => EngineError::GpuTimeout {
                 seconds,
