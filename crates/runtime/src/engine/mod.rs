@@ -460,13 +460,18 @@ impl Engine {
         &self,
         submission: Option<wgpu::SubmissionIndex>,
     ) -> Result<(), EngineError> {
-        // Waited for in short slices: on OpenGL a wait holds the device's one context for
-        // as long as it lasts, and any other thread using the device (the editor's
-        // drawing, tests sharing it) gives up with a panic after a few seconds.
-        const SLICE: Duration = Duration::from_millis(10);
+        // On OpenGL, waited for in short slices: there a wait holds the device's one context
+        // for as long as it lasts, and any other thread using the device (the editor's
+        // drawing, tests sharing it) gives up with a panic after a few seconds. Elsewhere in
+        // one wait: every poll is a chance for wgpu-core's submission-index assertion to
+        // trip when another thread (egui's renderer) polls the same device at that moment.
+        let slice = match self.gpu.chosen.backend {
+            wgpu::Backend::Gl => Duration::from_millis(10),
+            _ => self.gpu_timeout.unwrap_or(Duration::from_secs(3600)),
+        };
         let started = Instant::now();
         loop {
-            match self.gpu.wait(submission.clone(), SLICE) {
+            match self.gpu.wait(submission.clone(), slice) {
                 Ok(_) => return Ok(()),
                 Err(wgpu::PollError::Timeout) => {
                     if self
