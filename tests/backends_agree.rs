@@ -20,30 +20,49 @@ fn device(backend: &str) -> Option<Arc<GpuContext>> {
 }
 
 /// Every graph output of `graph`, evaluated on `gpu` with its `image` input set to a small
-/// sample (so that the comparison stays quick on a software renderer).
+/// sample (so that the comparison stays quick on a software renderer). A graph that carries
+/// values over frames is evaluated on a second frame, the sample shifted, so that what it
+/// carries and the motion it finds are compared too.
 fn outputs(gpu: &Arc<GpuContext>, graph: &str) -> Vec<(String, ImageData)> {
     let path = checkout().join("graphs").join(graph);
     let loaded = Graph::load(&path).unwrap();
     let names: Vec<String> = loaded.outputs.iter().map(|o| o.name.clone()).collect();
     let mut engine = Engine::new(gpu.clone(), project_library());
     engine.set_graph(loaded.clone(), path.parent().unwrap());
-    if loaded.inputs.iter().any(|i| i.name == "image") {
-        let small = warpgraph_runtime::image_io::load_image(
-            &checkout().join("samples/synthetic/rendered.png"),
-            warpgraph_graph::PortType::Color,
-            warpgraph_runtime::image_io::Encoding::Srgb,
-        )
-        .unwrap();
-        let node = loaded.inputs.iter().find(|i| i.name == "image").unwrap();
-        engine.set_image(&node.node.clone(), small);
+    let image_node = loaded
+        .inputs
+        .iter()
+        .find(|i| i.name == "image")
+        .map(|i| i.node.clone());
+    let small = warpgraph_runtime::image_io::load_image(
+        &checkout().join("samples/synthetic/rendered.png"),
+        warpgraph_graph::PortType::Color,
+        warpgraph_runtime::image_io::Encoding::Srgb,
+    )
+    .unwrap();
+    if let Some(node) = &image_node {
+        engine.set_image(node, small.clone());
     }
     let ports: Vec<_> = loaded.outputs.iter().map(|o| o.port.clone()).collect();
-    let report = engine
-        .evaluate(&Request {
-            read: ports.clone(),
-            ..Request::default()
-        })
+    let request = Request {
+        read: ports.clone(),
+        ..Request::default()
+    };
+    engine.set_frame(Some(0)).unwrap();
+    let mut report = engine
+        .evaluate(&request)
         .unwrap_or_else(|e| panic!("{graph}: {e}"));
+    let temporal = loaded.nodes.iter().any(|n| n.kind.starts_with("previous_"));
+    if temporal && let Some(node) = &image_node {
+        let shifted = ImageData::from_fn(small.width, small.height, 4, |x, y| {
+            small.get_clamped(x as i64 - 2, y as i64 - 1)
+        });
+        engine.set_frame(Some(1)).unwrap();
+        engine.set_image(node, shifted);
+        report = engine
+            .evaluate(&request)
+            .unwrap_or_else(|e| panic!("{graph}, second frame: {e}"));
+    }
     names
         .into_iter()
         .zip(ports)

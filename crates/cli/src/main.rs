@@ -1,5 +1,6 @@
 //! `warpgraph`: runs node graphs from files on the GPU, headless.
 
+mod batch;
 mod bench;
 mod error;
 mod graphs;
@@ -51,7 +52,7 @@ pub struct CommonArgs {
     pub adapter: Option<String>,
 }
 
-/// How evaluations treat input files and slow GPUs (`run` and `bench`).
+/// How evaluations treat input files and slow GPUs (`run`, `batch` and `bench`).
 #[derive(Args, Clone, Debug)]
 pub struct EngineArgs {
     /// Give up when the GPU has not finished an evaluation after this many seconds (the
@@ -93,6 +94,9 @@ impl EngineArgs {
 enum Command {
     /// Evaluate a graph and write its outputs.
     Run(run::RunArgs),
+    /// Run a graph over many images, a numbered sequence or a video: one engine for all,
+    /// resumable, with progress; `--shard K/N` for array jobs.
+    Batch(batch::BatchArgs),
     /// Check a graph without running it; every problem is reported.
     Validate {
         /// The graph: a file, or the name of a standard graph (`warpgraph graphs` lists them).
@@ -153,6 +157,7 @@ fn main() -> ExitCode {
     });
     let result = match cli.command {
         Command::Run(args) => run::run(&cli.common, &args),
+        Command::Batch(args) => batch::batch(&cli.common, &args),
         Command::Validate {
             graph,
             out_dir,

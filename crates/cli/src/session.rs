@@ -192,9 +192,22 @@ pub fn load_graph(
     sets: &[String],
     problems: &mut Problems,
 ) -> Result<LoadedGraph, CliError> {
+    load_graph_with(library, path, inputs, sets, inputs.is_empty(), problems)
+}
+
+/// [`load_graph`], binding the inputs' example files only if `bind_examples` (a batch
+/// binds its inputs itself).
+pub fn load_graph_with(
+    library: &NodeLibrary,
+    path: &Path,
+    inputs: &[String],
+    sets: &[String],
+    bind_examples: bool,
+    problems: &mut Problems,
+) -> Result<LoadedGraph, CliError> {
     let path = &graph_path(path)?;
     let mut graph = Graph::load(path).map_err(|e| CliError::usage(e.to_string()))?;
-    if inputs.is_empty()
+    if bind_examples
         && let Some((name, e)) = edit::bind_examples(&mut graph, library.catalog()).pop()
     {
         return Err(CliError::usage(format!(
@@ -211,6 +224,18 @@ pub fn load_graph(
             }
         };
         let file = cli_path(file);
+        if graph.input(name).is_none() {
+            let names: Vec<&str> = graph.inputs.iter().map(|i| i.name.as_str()).collect();
+            problems.push(format!(
+                "--input {name}: the graph has no input `{name}` (its inputs: {})",
+                if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                }
+            ));
+            continue;
+        }
         if let Err(e) = warpgraph_files::check_readable(&file, FileRole::Image) {
             problems.push(format!("--input {name}: {e}"));
             continue;

@@ -210,7 +210,7 @@ fn unknown_outputs_inputs_and_file_types_are_usage_errors() {
         ),
         (
             vec!["--input".into(), "picture=x.png".into()],
-            "x.png: the image does not exist",
+            "--input picture: the graph has no input `picture` (its inputs: image)",
         ),
     ];
     for (args, message) in cases {

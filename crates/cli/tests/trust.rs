@@ -5,7 +5,7 @@
 use std::io::Read;
 use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 mod support;
 
@@ -13,23 +13,7 @@ use support::{repo, text, warpgraph};
 
 /// Runs to the end, failing the test instead of hanging if it takes more than a minute.
 fn finish(command: &mut Command) -> Output {
-    let mut child = command
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    loop {
-        if child.try_wait().unwrap().is_some() {
-            return child.wait_with_output().unwrap();
-        }
-        if started.elapsed() > Duration::from_secs(60) {
-            child.kill().unwrap();
-            panic!("{command:?} hung");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    support::finish_within(command, Duration::from_secs(60))
 }
 
 fn assert_refused(o: &Output, needle: &str) {

@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
@@ -48,9 +49,27 @@ fn remove_all() {
     std::mem::forget(live);
 }
 
+/// Once set, the first SIGINT or SIGTERM asks the work to stop instead of ending the process
+/// (see [`stop_gracefully`]); this runs then.
+static ON_STOP: Mutex<Option<fn(i32)>> = Mutex::new(None);
+static STOP_REQUESTED: AtomicBool = AtomicBool::new(false);
+
+/// From now on the first SIGINT or SIGTERM only asks the work to stop ([`stop_requested`]
+/// turns true, and `on_stop` runs to say so): a batch finishes the item in hand and writes
+/// it whole. A second signal (or SIGHUP) ends the process as before, temporaries removed.
+pub fn stop_gracefully(on_stop: fn(i32)) {
+    *ON_STOP.lock().unwrap_or_else(|e| e.into_inner()) = Some(on_stop);
+}
+
+/// Whether a signal asked the work to stop (after [`stop_gracefully`]).
+pub fn stop_requested() -> bool {
+    STOP_REQUESTED.load(Ordering::SeqCst)
+}
+
 /// Installs a handler thread for SIGINT, SIGTERM and SIGHUP: it removes the temporaries and
-/// exits at once with 128 + the signal's number, as a shell reports a process killed by it. Call
-/// once, early in `main`; `on_signal` runs first (to print a line, say).
+/// exits at once with 128 + the signal's number, as a shell reports a process killed by it
+/// (unless [`stop_gracefully`] turned the first one into a request). Call once, early in
+/// `main`; `on_signal` runs first (to print a line, say).
 #[cfg(unix)]
 pub fn remove_temporaries_on_signals(on_signal: fn(i32)) -> std::io::Result<()> {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
@@ -58,7 +77,15 @@ pub fn remove_temporaries_on_signals(on_signal: fn(i32)) -> std::io::Result<()> 
     std::thread::Builder::new()
         .name("signal cleanup".to_string())
         .spawn(move || {
-            if let Some(signal) = signals.forever().next() {
+            for signal in signals.forever() {
+                let on_stop = *ON_STOP.lock().unwrap_or_else(|e| e.into_inner());
+                if let Some(on_stop) = on_stop
+                    && signal != SIGHUP
+                    && !STOP_REQUESTED.swap(true, Ordering::SeqCst)
+                {
+                    on_stop(signal);
+                    continue;
+                }
                 on_signal(signal);
                 remove_all();
                 // `_exit`, not `exit`: exit handlers of GPU drivers may wait for the work in

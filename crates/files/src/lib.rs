@@ -23,7 +23,7 @@ mod write;
 use std::path::PathBuf;
 
 pub use read::{check_readable, files_in, open_regular, read_bytes, read_text};
-pub use write::{HardLinks, write_atomic, write_atomic_with};
+pub use write::{HardLinks, StagedFile, append_line, write_atomic, write_atomic_with};
 
 /// What a file is, for messages and size caps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -36,6 +36,10 @@ pub enum FileRole {
     Settings,
     /// A folder that is listed.
     Folder,
+    /// A list of files to process, one per line.
+    List,
+    /// A record of finished work (a batch's journal).
+    Journal,
 }
 
 impl FileRole {
@@ -50,6 +54,7 @@ impl FileRole {
             FileRole::Image => 2048 * MIB,
             FileRole::Settings => MIB,
             FileRole::Folder => 0,
+            FileRole::List | FileRole::Journal => 256 * MIB,
         }
     }
 
@@ -61,6 +66,8 @@ impl FileRole {
             FileRole::Image => "image",
             FileRole::Settings => "settings file",
             FileRole::Folder => "folder",
+            FileRole::List => "list file",
+            FileRole::Journal => "journal",
         }
     }
 }

@@ -123,3 +123,114 @@ fn links(meta: &std::fs::Metadata) -> u64 {
 fn links(_meta: &std::fs::Metadata) -> u64 {
     1
 }
+
+/// Appends one line (a newline is added) to a log-like file, creating it if needed, in a
+/// single write so that processes appending to the same file (shards of a batch) do not
+/// interleave within a line. A symbolic link or anything but a regular file is refused.
+pub fn append_line(path: &Path, line: &str) -> Result<(), FileError> {
+    if crate::builtin::is_builtin(path) {
+        return Err(FileError::Refused {
+            path: path.to_path_buf(),
+            reason: "built-in files are read-only".into(),
+        });
+    }
+    if let Ok(meta) = std::fs::symlink_metadata(path)
+        && !meta.is_file()
+    {
+        return Err(FileError::NotRegular {
+            path: path.to_path_buf(),
+            found: describe(meta.file_type()),
+        });
+    }
+    let mut options = std::fs::OpenOptions::new();
+    options.append(true).create(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        // Not through a link planted after the check above.
+        options.custom_flags(libc::O_NOFOLLOW);
+    }
+    let mut file = options.open(path).map_err(|e| FileError::io(path, e))?;
+    let mut bytes = Vec::with_capacity(line.len() + 1);
+    bytes.extend_from_slice(line.as_bytes());
+    bytes.push(b'\n');
+    file.write_all(&bytes).map_err(|e| FileError::io(path, e))
+}
+
+/// A file another program writes (a video encoder) that must appear whole or not at all:
+/// an empty temporary created exclusively beside `target`, with the target's extension so
+/// that the program knows the format, listed for removal on interruption, renamed over the
+/// target by [`StagedFile::commit`] and removed if dropped uncommitted.
+pub struct StagedFile {
+    temp: Option<tempfile::TempPath>,
+    target: PathBuf,
+}
+
+impl StagedFile {
+    pub fn new(target: &Path) -> Result<StagedFile, FileError> {
+        if crate::builtin::is_builtin(target) {
+            return Err(FileError::Refused {
+                path: target.to_path_buf(),
+                reason: "built-in files are read-only; write a copy elsewhere".into(),
+            });
+        }
+        let resolved = resolve_link(target)?;
+        if let Ok(meta) = std::fs::metadata(&resolved)
+            && !meta.is_file()
+        {
+            return Err(FileError::NotRegular {
+                path: target.to_path_buf(),
+                found: describe(meta.file_type()),
+            });
+        }
+        let dir = match resolved.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let suffix = resolved
+            .extension()
+            .map(|e| format!(".{}", e.to_string_lossy()))
+            .unwrap_or_default();
+        let temp = cleanup::create_listed(|| {
+            let mut builder = tempfile::Builder::new();
+            builder.prefix(".wg-").suffix(&suffix).rand_bytes(8);
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                builder.permissions(std::fs::Permissions::from_mode(0o666));
+            }
+            let temp = builder.tempfile_in(&dir)?.into_temp_path();
+            let p = temp.to_path_buf();
+            Ok((temp, p))
+        })
+        .map_err(|e| FileError::io(target, e))?;
+        Ok(StagedFile {
+            temp: Some(temp),
+            target: resolved,
+        })
+    }
+
+    /// Where the program writes.
+    pub fn path(&self) -> &Path {
+        self.temp.as_deref().expect("not yet committed")
+    }
+
+    /// Moves the finished file over the target.
+    pub fn commit(mut self) -> Result<(), FileError> {
+        let temp = self.temp.take().expect("not yet committed");
+        let temp_path = temp.to_path_buf();
+        let result = temp.persist(&self.target).map_err(|e| e.error);
+        cleanup::unlist(&temp_path);
+        result.map_err(|e| FileError::io(&self.target, e))
+    }
+}
+
+impl Drop for StagedFile {
+    fn drop(&mut self) {
+        if let Some(temp) = self.temp.take() {
+            let path = temp.to_path_buf();
+            drop(temp);
+            cleanup::unlist(&path);
+        }
+    }
+}

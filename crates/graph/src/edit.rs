@@ -233,7 +233,9 @@ pub fn check_connect(
             by: existing.from.clone(),
         });
     }
-    if reaches(graph, &to.node, &from.node) {
+    let within = crate::delay::within_frame(graph, catalog);
+    if !crate::delay::is_delayed_input(graph, catalog, to) && reaches(&within, &to.node, &from.node)
+    {
         return Err(EditError::WouldCycle {
             from: from.clone(),
             to: to.clone(),

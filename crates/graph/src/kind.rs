@@ -56,7 +56,16 @@ pub enum HostKind {
     ImageInput,
     /// Writes its input port to an image file (parameter `path`).
     ImageOutput,
+    /// Outputs what its `value` input held at the previous frame, or its `initial` input
+    /// where there is no previous frame: the one way to close a loop (a delay), so that the
+    /// graph of one evaluation stays acyclic.
+    Previous,
 }
+
+/// The input of a [`HostKind::Previous`] node that is read one frame late.
+pub const DELAYED_INPUT: &str = "value";
+/// Its input that gives the output where there is no previous frame.
+pub const INITIAL_INPUT: &str = "initial";
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -244,6 +253,39 @@ impl NodeKind {
     /// a manifest must give exactly the shape the code expects.
     fn check_host_shape(&self, host: HostKind, problems: &mut Vec<String>) {
         let mut wrong = |what: String| problems.push(format!("a {host:?} host kind {what}"));
+        if host == HostKind::Previous {
+            let names: Vec<&str> = self.inputs.iter().map(|p| p.name.as_str()).collect();
+            if names != [DELAYED_INPUT, INITIAL_INPUT] {
+                wrong(format!(
+                    "has the inputs `{DELAYED_INPUT}` and `{INITIAL_INPUT}`, in that order"
+                ));
+            }
+            let types: Vec<PortType> = self
+                .inputs
+                .iter()
+                .map(|p| p.ty)
+                .chain(self.outputs.iter().map(|o| o.ty))
+                .collect();
+            if self.outputs.len() != 1
+                || types.iter().any(|t| *t != types[0] || *t == PortType::Any)
+            {
+                wrong("has one output, of its inputs' type (not Any)".to_string());
+            }
+            if self.inputs.iter().any(|p| p.optional) {
+                wrong("has no optional inputs".to_string());
+            }
+            if self
+                .outputs
+                .iter()
+                .any(|o| o.size.is_some() || o.levels != Levels::Single)
+            {
+                wrong("output takes the size of `initial`: no `size` or `levels`".to_string());
+            }
+            if !self.temporaries.is_empty() || !self.params.is_empty() {
+                wrong("has no temporaries or parameters".to_string());
+            }
+            return;
+        }
         match self
             .params
             .iter()
@@ -288,6 +330,7 @@ impl NodeKind {
                     wrong("has no temporaries".to_string());
                 }
             }
+            HostKind::Previous => {}
             HostKind::ImageOutput => {
                 if self.inputs.len() != 1 {
                     wrong(format!("has exactly one input, not {}", self.inputs.len()));

@@ -2,6 +2,7 @@
 //! validation and evaluation planning. Everything here runs and is tested without an adapter.
 
 pub mod catalog;
+pub mod delay;
 pub mod edit;
 pub mod graph;
 pub mod kind;
@@ -18,7 +19,8 @@ pub use graph::{
     PortRef,
 };
 pub use kind::{
-    HostKind, InputPort, Levels, ManifestError, NodeKind, Num, PassSpec, SizeRule, TextureSpec,
+    DELAYED_INPUT, HostKind, INITIAL_INPUT, InputPort, Levels, ManifestError, NodeKind, Num,
+    PassSpec, SizeRule, TextureSpec,
 };
 pub use param::{Literal, ParamError, ParamKind, ParamSpec, ParamValue};
 pub use plan::{EvalState, Plan, PlannedNode, RunReason};

@@ -547,7 +547,8 @@ pub fn validate(graph: &Graph, catalog: &Catalog) -> Vec<Diagnostic> {
         }
     }
 
-    problems.extend(find_cycles(graph));
+    // A loop through a previous-frame node's `value` is a delay, not a cycle.
+    problems.extend(find_cycles(&crate::delay::within_frame(graph, catalog)));
 
     let mut diagnostics: Vec<Diagnostic> = problems
         .into_iter()

@@ -20,12 +20,13 @@ use crate::image_io::{ImageData, ImageError, LoadOptions};
 use crate::library::{LibraryError, NodeLibrary};
 use crate::pool::{GpuTexture, TexturePool};
 
+mod history;
 mod record;
 mod timing;
 mod transfer;
 mod uniforms;
 
-pub use transfer::{Sink, resolve_sinks};
+pub use transfer::{InputDecoder, Sink, resolve_sinks};
 
 use record::Pipeline;
 use timing::TimestampResources;
@@ -94,6 +95,8 @@ pub enum EngineError {
     UnknownPort(PortRef),
     #[error("there is no graph output `{0}`")]
     UnknownOutput(String),
+    #[error("there is no graph input or image-input node `{0}`")]
+    UnknownInput(String),
     #[error(transparent)]
     Edit(#[from] EditError),
     #[error("node `{node}`: no image is bound (set its `path`{hint})")]
@@ -193,12 +196,13 @@ pub struct Engine {
     /// How long to wait for the GPU to finish an evaluation; `None` waits forever.
     gpu_timeout: Option<Duration>,
     load_options: LoadOptions,
+    history: history::History,
 }
 
 /// GPU memory held by an engine, by what holds it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct MemoryStats {
-    /// Node outputs kept for the next evaluation.
+    /// Node outputs kept for the next evaluation, and previous-frame values.
     pub live_bytes: u64,
     pub live_textures: usize,
     pub pool: crate::pool::PoolStats,
@@ -225,6 +229,7 @@ impl Engine {
             timestamps: Vec::new(),
             gpu_timeout: Some(DEFAULT_GPU_TIMEOUT),
             load_options: LoadOptions::default(),
+            history: history::History::default(),
         }
     }
 
@@ -381,9 +386,10 @@ impl Engine {
     /// What the node outputs and the pool hold.
     pub fn memory_stats(&self) -> MemoryStats {
         let live = self.outputs.values().flat_map(|o| o.values());
+        let (held_bytes, held) = self.history.bytes();
         MemoryStats {
-            live_bytes: live.clone().map(|t| t.desc.bytes()).sum(),
-            live_textures: live.count(),
+            live_bytes: live.clone().map(|t| t.desc.bytes()).sum::<u64>() + held_bytes,
+            live_textures: live.count() + held,
             pool: self.pool.stats(),
         }
     }
@@ -452,6 +458,14 @@ impl Engine {
             }
         }
         self.images.retain(|id, _| graph.node(id).is_some());
+        let gone: Vec<String> = self
+            .history
+            .nodes()
+            .filter(|id| self.graph.node(id).is_none())
+            .collect();
+        for id in gone {
+            self.drop_history_of(&id);
+        }
     }
 
     /// Waits for the GPU to finish `submission` (or all submitted work), at most the
@@ -560,9 +574,11 @@ impl Engine {
             Vec::new()
         };
 
-        // Optional graph inputs left unbound drop out, with their edges.
+        // Optional graph inputs left unbound drop out, with their edges; delayed edges
+        // (into previous-frame nodes) are not part of one evaluation.
         let unbound = self.unbound_inputs();
-        let mut effective = self.graph.clone();
+        let mut effective =
+            warpgraph_graph::delay::within_frame(&self.graph, self.library.catalog());
         for id in &unbound {
             if self
                 .graph
@@ -582,6 +598,14 @@ impl Engine {
             }
             requested.push(port.node.clone());
         }
+        // What previous-frame nodes carry to the next frame is brought up to date too.
+        for (node, source) in
+            warpgraph_graph::delay::delayed_sources(&self.graph, self.library.catalog())
+        {
+            if effective.node(&node).is_some() && effective.node(&source.node).is_some() {
+                requested.push(source.node);
+            }
+        }
         if request.sinks {
             for node in &effective.nodes {
                 let is_sink = self
@@ -600,7 +624,8 @@ impl Engine {
             .iter()
             .map(|n| {
                 let revision = self.library.kind(&n.kind).map_or(0, |k| k.revision);
-                let extra = self.images.get(&n.id).map_or(0, |s| s.revision);
+                let extra = self.images.get(&n.id).map_or(0, |s| s.revision)
+                    ^ self.history.revision(&n.id).rotate_left(32);
                 (
                     n.id.clone(),
                     node_fingerprint(&effective, &n.id, revision, extra),

@@ -70,6 +70,24 @@ pub(super) type PassStep = (
 pub(super) enum Step {
     Dispatches(NodeCommands),
     Upload(Upload),
+    /// A whole texture copied into another of its size (a previous-frame node's output).
+    Copy {
+        from: Arc<GpuTexture>,
+        to: Arc<GpuTexture>,
+    },
+}
+
+/// Records a copy of level 0 of `from` into `to` (of the same size and format).
+pub(super) fn record_copy(encoder: &mut wgpu::CommandEncoder, from: &GpuTexture, to: &GpuTexture) {
+    encoder.copy_texture_to_texture(
+        from.texture.as_image_copy(),
+        to.texture.as_image_copy(),
+        wgpu::Extent3d {
+            width: from.desc.width,
+            height: from.desc.height,
+            depth_or_array_layers: 1,
+        },
+    );
 }
 
 pub(super) struct NodeCommands {
@@ -123,6 +141,14 @@ impl Engine {
                         &kind,
                         &params,
                     )?))
+                }
+                Some(HostKind::Previous) => {
+                    steps.push(self.previous_frame_step(graph, &planned.id, &kind)?);
+                    tracing::debug!(
+                        reason = ?planned.reason,
+                        carried = self.history.held(&planned.id).is_some(),
+                        "previous frame"
+                    );
                 }
                 Some(HostKind::ImageOutput) => {
                     if let Some(edge) = graph.edges.iter().find(|e| e.to.node == planned.id) {
@@ -199,6 +225,10 @@ impl Engine {
             let node = match step {
                 Step::Upload(upload) => {
                     record_upload(&mut encoder, upload);
+                    continue;
+                }
+                Step::Copy { from, to } => {
+                    record_copy(&mut encoder, from, to);
                     continue;
                 }
                 Step::Dispatches(node) => node,
@@ -309,6 +339,40 @@ impl Engine {
     }
 
     /// The texture for a node's output, reused when its description is unchanged.
+    /// A previous-frame node's output: what it holds from the last frame, if that has the
+    /// size of its `initial` input now, else `initial` itself.
+    fn previous_frame_step(
+        &mut self,
+        graph: &Graph,
+        id: &str,
+        kind: &NodeKind,
+    ) -> Result<Step, EngineError> {
+        let initial = graph
+            .edges
+            .iter()
+            .find(|e| e.to.node == id && e.to.port == warpgraph_graph::INITIAL_INPUT)
+            .and_then(|e| self.outputs.get(&e.from.node)?.get(&e.from.port).cloned())
+            .ok_or_else(|| EngineError::UnboundInput {
+                node: id.to_string(),
+                hint: format!(
+                    ", or connect its `{}` input",
+                    warpgraph_graph::INITIAL_INPUT
+                ),
+            })?;
+        let from = self
+            .history
+            .held(id)
+            .filter(|held| held.desc == initial.desc)
+            .cloned()
+            .unwrap_or(initial);
+        let output = kind
+            .outputs
+            .first()
+            .expect("a previous-frame kind has an output");
+        let to = self.output_texture(id, &output.name, from.desc)?;
+        Ok(Step::Copy { from, to })
+    }
+
     pub(super) fn output_texture(
         &mut self,
         node: &str,

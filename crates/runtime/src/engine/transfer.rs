@@ -30,7 +30,106 @@ pub(super) struct Readback {
     pub(super) padded_row: u32,
 }
 
+/// How an image-input node turns a file into pixels: its port type, the transfer curve its
+/// `encoding` names and the engine's limits. It needs no GPU and is `Send`, so a caller can
+/// decode the next image on a worker thread while the GPU works, and hand it over with
+/// [`Engine::provide_image`].
+#[derive(Clone, Debug)]
+pub struct InputDecoder {
+    node: String,
+    ty: PortType,
+    encoding: Encoding,
+    options: image_io::LoadOptions,
+}
+
+impl InputDecoder {
+    fn new(
+        node: &str,
+        kind: &NodeKind,
+        params: &BTreeMap<String, ParamValue>,
+        mut options: image_io::LoadOptions,
+        max_side: u32,
+    ) -> InputDecoder {
+        let ty = kind.outputs.first().map_or(PortType::Color, |o| o.ty);
+        let encoding = match params.get("encoding") {
+            Some(ParamValue::Enum(e)) if e == "linear" => Encoding::Linear,
+            Some(ParamValue::Enum(_)) => Encoding::Srgb,
+            _ if ty == PortType::Color => Encoding::Srgb,
+            _ => Encoding::Linear,
+        };
+        options.max_side = options.max_side.min(max_side);
+        InputDecoder {
+            node: node.to_string(),
+            ty,
+            encoding,
+            options,
+        }
+    }
+
+    /// The image-input node it decodes for.
+    pub fn node(&self) -> &str {
+        &self.node
+    }
+
+    /// Reads and decodes a file.
+    pub fn load(&self, path: &Path) -> Result<ImageData, EngineError> {
+        image_io::load_image_with(path, self.ty, self.encoding, &self.options).map_err(|error| {
+            EngineError::Image {
+                node: self.node.clone(),
+                error,
+            }
+        })
+    }
+
+    /// Decodes a file's bytes, already read (`path` names it in messages).
+    pub fn decode(&self, path: &Path, bytes: &[u8]) -> Result<ImageData, EngineError> {
+        image_io::decode_image(path, bytes, self.ty, self.encoding, &self.options).map_err(
+            |error| EngineError::Image {
+                node: self.node.clone(),
+                error,
+            },
+        )
+    }
+
+    /// A frame of 16-bit RGB values (from a video decoder).
+    pub fn from_rgb16(
+        &self,
+        width: u32,
+        height: u32,
+        values: Vec<u16>,
+    ) -> Result<ImageData, String> {
+        image_io::from_rgb16(width, height, values, self.ty, self.encoding, &self.options)
+    }
+}
+
 impl Engine {
+    /// The decoder of a graph input (by its name) or of an image-input node (by id).
+    pub fn input_decoder(&self, input: &str) -> Result<InputDecoder, EngineError> {
+        let node_id = self
+            .graph
+            .inputs
+            .iter()
+            .find(|i| i.name == input)
+            .map_or(input, |i| i.node.as_str());
+        let node = self
+            .graph
+            .node(node_id)
+            .ok_or_else(|| EngineError::UnknownInput(input.to_string()))?;
+        let kind = self
+            .library
+            .kind(&node.kind)
+            .filter(|k| k.host == Some(warpgraph_graph::HostKind::ImageInput))
+            .ok_or_else(|| EngineError::UnknownInput(input.to_string()))?;
+        let params = resolve_params(kind, node);
+        Ok(InputDecoder::new(
+            node_id,
+            kind,
+            &params,
+            self.load_options,
+            self.gpu.device.limits().max_texture_dimension_2d,
+        ))
+    }
+
     /// Decodes (if needed) an image-input node's image and stages it for its output.
     pub(super) fn upload_image(
         &mut self,
@@ -58,23 +157,14 @@ impl Engine {
                 match &slot.decoded {
                     Some((decoded_path, image)) if *decoded_path == path => image.clone(),
                     _ => {
-                        let encoding = match params.get("encoding") {
-                            Some(ParamValue::Enum(e)) if e == "linear" => Encoding::Linear,
-                            Some(ParamValue::Enum(_)) => Encoding::Srgb,
-                            _ if output.ty == PortType::Color => Encoding::Srgb,
-                            _ => Encoding::Linear,
-                        };
-                        let mut options = self.load_options;
-                        options.max_side = options
-                            .max_side
-                            .min(self.gpu.device.limits().max_texture_dimension_2d);
-                        let image = Arc::new(
-                            image_io::load_image_with(&path, output.ty, encoding, &options)
-                                .map_err(|error| EngineError::Image {
-                                    node: id.to_string(),
-                                    error,
-                                })?,
+                        let decoder = InputDecoder::new(
+                            id,
+                            kind,
+                            params,
+                            self.load_options,
+                            self.gpu.device.limits().max_texture_dimension_2d,
                         );
+                        let image = Arc::new(decoder.load(&path)?);
                         slot.decoded = Some((path, image.clone()));
                         image
                     }

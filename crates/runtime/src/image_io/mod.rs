@@ -198,16 +198,33 @@ pub fn load_image_with(
     encoding: Encoding,
     options: &LoadOptions,
 ) -> Result<ImageData, ImageError> {
+    let bytes =
+        warpgraph_files::read_bytes(path, warpgraph_files::FileRole::Image).map_err(|e| {
+            ImageError::Read {
+                path: path.to_path_buf(),
+                message: without_path(&e, path),
+            }
+        })?;
+    decode_image(path, &bytes, ty, encoding, options)
+}
+
+/// [`load_image_with`] for a file already read (`path` names it in messages): a caller that
+/// hashes a file's content decodes the same bytes.
+pub fn decode_image(
+    path: &Path,
+    bytes: &[u8],
+    ty: PortType,
+    encoding: Encoding,
+    options: &LoadOptions,
+) -> Result<ImageData, ImageError> {
     let read_err = |message: String| ImageError::Read {
         path: path.to_path_buf(),
         message,
     };
-    let bytes = warpgraph_files::read_bytes(path, warpgraph_files::FileRole::Image)
-        .map_err(|e| read_err(without_path(&e, path)))?;
-    let format = image::guess_format(&bytes).map_err(|_| {
+    let format = image::guess_format(bytes).map_err(|_| {
         read_err("not a PNG, JPEG, TIFF or OpenEXR file (its first bytes say otherwise)".into())
     })?;
-    if format == ImageFormat::Jpeg && !options.accept_truncated && !jpeg_is_complete(&bytes) {
+    if format == ImageFormat::Jpeg && !options.accept_truncated && !jpeg_is_complete(bytes) {
         return Err(read_err(
             "the JPEG file is truncated (no end-of-image marker); its missing part would \
              decode grey (pass --accept-truncated to use it anyway)"
@@ -216,11 +233,11 @@ pub fn load_image_with(
     }
     let channels = ty.storage_format().map_or(4, |f| f.channels());
     if let Some((width, height, values)) =
-        grey_float::decode(&bytes, format, options).map_err(read_err)?
+        grey_float::decode(bytes, format, options).map_err(read_err)?
     {
         return grey_image(width, height, values, channels, options).map_err(read_err);
     }
-    let mut reader = image::ImageReader::with_format(Cursor::new(&bytes[..]), format);
+    let mut reader = image::ImageReader::with_format(Cursor::new(bytes), format);
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(options.max_side);
     limits.max_image_height = Some(options.max_side);
@@ -231,6 +248,43 @@ pub fn load_image_with(
     let (width, height) = image::ImageDecoder::dimensions(&decoder);
     check_size(width, height, options).map_err(read_err)?;
     let decoded = DynamicImage::from_decoder(decoder).map_err(|e| read_err(e.to_string()))?;
+    port_image(decoded, channels, encoding, options).map_err(read_err)
+}
+
+/// A frame of 16-bit RGB values (a video decoder's output, say) for a port of type `ty`,
+/// converted as a decoded 16-bit file would be.
+pub fn from_rgb16(
+    width: u32,
+    height: u32,
+    values: Vec<u16>,
+    ty: PortType,
+    encoding: Encoding,
+    options: &LoadOptions,
+) -> Result<ImageData, String> {
+    check_size(width, height, options)?;
+    let buffer = image::ImageBuffer::from_raw(width, height, values).ok_or_else(|| {
+        format!(
+            "a {width}x{height} frame needs {} values",
+            width as u64 * height as u64 * 3
+        )
+    })?;
+    let channels = ty.storage_format().map_or(4, |f| f.channels());
+    port_image(
+        DynamicImage::ImageRgb16(buffer),
+        channels,
+        encoding,
+        options,
+    )
+}
+
+/// Decoded pixels as linear float with the port's channel count.
+fn port_image(
+    decoded: DynamicImage,
+    channels: usize,
+    encoding: Encoding,
+    options: &LoadOptions,
+) -> Result<ImageData, String> {
+    let (width, height) = (decoded.width(), decoded.height());
     let is_float = matches!(
         decoded,
         DynamicImage::ImageRgb32F(_) | DynamicImage::ImageRgba32F(_)
@@ -295,7 +349,7 @@ pub fn load_image_with(
         }
     }
     drop(decoded);
-    apply_non_finite_policy(&mut out, options.non_finite).map_err(read_err)?;
+    apply_non_finite_policy(&mut out, options.non_finite)?;
     Ok(out)
 }
 
@@ -480,6 +534,16 @@ fn float_image(image: &ImageData) -> DynamicImage {
         };
     }
     DynamicImage::ImageRgba32F(buf)
+}
+
+/// The 8-bit RGB bytes (row-major, no padding) an 8-bit file of `image` would hold: what a
+/// video encoder is fed.
+pub fn display_rgb8(image: &ImageData, ty: PortType, encoding: Encoding) -> Vec<u8> {
+    let options = SaveOptions { bits: 8, encoding };
+    // JPEG's form: no alpha channel.
+    display_image(image, ty, options, ImageFormat::Jpeg)
+        .into_rgb8()
+        .into_raw()
 }
 
 /// Display values in [0, 1] per channel for an 8/16-bit file.

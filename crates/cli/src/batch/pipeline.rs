@@ -1,0 +1,546 @@
+//! The run: three threads joined by bounded queues, so that decoding the next item and
+//! writing the last one overlap the GPU work while memory stays flat (at most two items
+//! wait at each queue).
+//!
+//! - The reader reads each item's inputs, hashes them for the journal, skips the item if
+//!   its outputs are up to date, and decodes it.
+//! - This thread hands the images to the one engine, sets `frame` and `time`, evaluates
+//!   and reads the outputs back.
+//! - The writer encodes and writes them (each file atomically), then records them in the
+//!   journal.
+//!
+//! Items are processed in order, one at a time on the GPU, which a temporal graph needs.
+//! A failing item is reported and the others go on (`--fail-fast` stops). The first Ctrl-C
+//! stops taking new items: the one on the GPU is finished and written whole.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::time::Instant;
+
+use warpgraph_files::FileRole;
+use warpgraph_files::cleanup;
+use warpgraph_graph::{PortRef, PortType};
+use warpgraph_runtime::engine::InputDecoder;
+use warpgraph_runtime::image_io::{self, Encoding};
+use warpgraph_runtime::{Engine, EngineError, ImageData, Request};
+
+use super::items::Collection;
+use super::journal::{self, Journal};
+use super::progress::{Mode, Progress, Times};
+use super::video::{VideoReader, VideoWriter};
+use super::{BatchArgs, OutputTarget, Plan, Work, output_key};
+use crate::CommonArgs;
+use crate::error::CliError;
+
+/// How many items may wait between two threads.
+const QUEUE: usize = 2;
+
+/// From the reader to the GPU.
+enum Read {
+    Ready {
+        at: usize,
+        images: Vec<Arc<ImageData>>,
+        keys: Vec<Option<String>>,
+        started: Instant,
+        decode_ms: f64,
+    },
+    Skip(usize),
+    Failed(usize, String),
+}
+
+/// From the GPU to the writer.
+struct Evaluated {
+    at: usize,
+    images: Vec<(ImageData, PortType)>,
+    keys: Vec<Option<String>>,
+    started: Instant,
+    decode_ms: f64,
+    evaluate_ms: f64,
+}
+
+struct Shared<'a> {
+    plan: &'a Plan,
+    args: &'a BatchArgs,
+    progress: Progress,
+    /// Set when the batch must stop taking items: `--fail-fast`, or a failure of the GPU
+    /// itself.
+    stop: AtomicBool,
+    /// Whether any item failed (a video output is then not put in place).
+    any_failed: AtomicBool,
+}
+
+impl Shared<'_> {
+    fn stopping(&self) -> bool {
+        self.stop.load(Ordering::SeqCst) || cleanup::stop_requested()
+    }
+
+    fn fail(&self, at: usize, reason: &str) {
+        let item = &self.plan.work[at].item;
+        self.any_failed.store(true, Ordering::SeqCst);
+        self.progress.failed(item.index(), &item.label, reason);
+        if self.args.fail_fast {
+            self.stop.store(true, Ordering::SeqCst);
+        }
+    }
+}
+
+pub fn run(
+    mut engine: Engine,
+    plan: Plan,
+    args: &BatchArgs,
+    common: &CommonArgs,
+    graph_key: blake3::Hash,
+) -> Result<(), CliError> {
+    let has_video_output = plan
+        .outputs
+        .iter()
+        .any(|o| matches!(o.target, OutputTarget::Video(_)));
+    // A video is written whole every time: its frames cannot be skipped.
+    let resumable = !has_video_output && !args.force;
+    let folders: BTreeSet<PathBuf> = plan
+        .work
+        .iter()
+        .flat_map(|w| w.outputs.iter().flatten())
+        .filter_map(|f| f.parent().map(Path::to_path_buf))
+        .collect();
+    let journal = if resumable {
+        Journal::load(folders.iter().map(PathBuf::as_path)).map_err(CliError::usage)?
+    } else {
+        Journal::default()
+    };
+    let decoders: Vec<InputDecoder> = plan
+        .inputs
+        .iter()
+        .map(|i| engine.input_decoder(&i.node))
+        .collect::<Result<_, _>>()?;
+    let ports: Vec<PortRef> = plan.outputs.iter().map(|o| o.port.clone()).collect();
+    let mut read: Vec<PortRef> = Vec::new();
+    for port in &ports {
+        if !read.contains(port) {
+            read.push(port.clone());
+        }
+    }
+    let types: Vec<PortType> = ports
+        .iter()
+        .map(|p| engine.port_type(p).expect("validated port"))
+        .collect();
+    let frame_params = FrameParams::check(&mut engine, &plan)?;
+
+    let shared = Shared {
+        plan: &plan,
+        args,
+        progress: Progress::new(Mode::choose(args.json, common.quiet), plan.work.len()),
+        stop: AtomicBool::new(false),
+        any_failed: AtomicBool::new(false),
+    };
+    cleanup::stop_gracefully(|_| {
+        eprintln!(
+            "\nstopping after the item in hand (Ctrl-C again stops at once, writing nothing more)"
+        );
+    });
+    let (read_tx, read_rx) = sync_channel::<Read>(QUEUE);
+    let (done_tx, done_rx) = sync_channel::<Evaluated>(QUEUE);
+    let mut fatal: Option<CliError> = None;
+    let video_result = std::thread::scope(|scope| {
+        let reader =
+            scope.spawn(|| read_all(&shared, &decoders, &journal, graph_key, resumable, read_tx));
+        let writer = scope.spawn(|| write_all(&shared, done_rx));
+        for message in read_rx {
+            let (at, images, keys, started, decode_ms) = match message {
+                Read::Skip(at) => {
+                    let item = &plan.work[at].item;
+                    shared.progress.skipped(item.index(), &item.label);
+                    continue;
+                }
+                Read::Failed(at, reason) => {
+                    shared.fail(at, &reason);
+                    continue;
+                }
+                Read::Ready {
+                    at,
+                    images,
+                    keys,
+                    started,
+                    decode_ms,
+                } => (at, images, keys, started, decode_ms),
+            };
+            if shared.stopping() {
+                break;
+            }
+            let work = &plan.work[at];
+            for (input, image) in plan.inputs.iter().zip(images) {
+                engine.provide_image(&input.node, Some(image));
+            }
+            let evaluated = frame_params.apply(&mut engine, &plan, work).and_then(|()| {
+                engine.evaluate(&Request {
+                    ports: Vec::new(),
+                    read: read.clone(),
+                    sinks: false,
+                })
+            });
+            let mut report = match evaluated {
+                Ok(report) => report,
+                Err(e @ (EngineError::GpuTimeout { .. } | EngineError::Gpu(_))) => {
+                    // The device itself failed: later items would fail alike.
+                    shared.fail(at, &e.to_string());
+                    shared.stop.store(true, Ordering::SeqCst);
+                    fatal = Some(CliError::from(e));
+                    break;
+                }
+                Err(e) => {
+                    shared.fail(at, &e.to_string());
+                    continue;
+                }
+            };
+            let images = ports
+                .iter()
+                .zip(&types)
+                .map(|(port, ty)| {
+                    let image = report.images.get(port).cloned().expect("read back");
+                    (image, *ty)
+                })
+                .collect();
+            report.images.clear();
+            let evaluated = Evaluated {
+                at,
+                images,
+                keys,
+                started,
+                decode_ms,
+                evaluate_ms: report.total_ms,
+            };
+            if done_tx.send(evaluated).is_err() {
+                break;
+            }
+        }
+        drop(done_tx);
+        let _ = reader.join();
+        writer
+            .join()
+            .unwrap_or_else(|_| Err("the writer thread failed".to_string()))
+    });
+    let interrupted = cleanup::stop_requested();
+    let summary = shared.progress.finish(interrupted);
+    if let Err(e) = video_result {
+        return Err(CliError::failure(e));
+    }
+    if let Some(fatal) = fatal {
+        return Err(fatal);
+    }
+    if interrupted {
+        return Err(CliError {
+            code: 130,
+            message: "interrupted: every finished item is written whole; run the same command again to go on".into(),
+            details: Vec::new(),
+        });
+    }
+    if !summary.failed.is_empty() {
+        return Err(CliError::failure(format!(
+            "{} of {} items failed{}",
+            summary.failed.len(),
+            plan.work.len(),
+            if shared.stop.load(Ordering::SeqCst) {
+                " (--fail-fast: stopped at the first)"
+            } else {
+                ""
+            }
+        )));
+    }
+    Ok(())
+}
+
+/// The engine's frame, and the graph's `frame` and `time` parameters where it exposes
+/// them: set for every item from its frame number, and the time in seconds since the first
+/// frame.
+struct FrameParams {
+    frame: bool,
+    time: bool,
+}
+
+impl FrameParams {
+    fn check(engine: &mut Engine, plan: &Plan) -> Result<FrameParams, CliError> {
+        let params = FrameParams {
+            frame: engine.graph().exposed("frame").is_some(),
+            time: engine.graph().exposed("time").is_some(),
+        };
+        if let Some(first) = plan.work.first() {
+            params.apply(engine, plan, first).map_err(|e| {
+                CliError::usage(format!(
+                    "the graph's `frame` or `time` parameter cannot take a frame's value: {e}"
+                ))
+            })?;
+        }
+        Ok(params)
+    }
+
+    fn apply(&self, engine: &mut Engine, plan: &Plan, work: &Work) -> Result<(), EngineError> {
+        let frame = work.item.fields.frame;
+        // Frames of a sequence or a video follow one another: previous-frame nodes carry
+        // values from one to the next (and start over after a gap or a skipped item).
+        // Photographs of a folder do not.
+        let numbered = matches!(
+            plan.collection,
+            Collection::Video { .. } | Collection::Files { numbered: true, .. }
+        );
+        engine.set_frame(numbered.then_some(frame))?;
+        if self.frame {
+            engine.set_param_text("frame", &frame.to_string())?;
+        }
+        if self.time {
+            let rate = super::video::parse_rate(&plan.rate).unwrap_or(24.0);
+            let seconds = (frame - plan.first_frame) as f64 / rate;
+            engine.set_param_text("time", &format!("{seconds}"))?;
+        }
+        Ok(())
+    }
+}
+
+/// The reader thread: every item of the plan in order, until the batch stops.
+fn read_all(
+    shared: &Shared,
+    decoders: &[InputDecoder],
+    journal: &Journal,
+    graph_key: blake3::Hash,
+    resumable: bool,
+    tx: SyncSender<Read>,
+) {
+    let plan = shared.plan;
+    let mut video = match &plan.collection {
+        Collection::Video { path, info } => match VideoReader::open(path, info) {
+            Ok(reader) => Some((reader, 0i64)),
+            Err(e) => {
+                if !plan.work.is_empty() {
+                    let _ = tx.send(Read::Failed(0, e));
+                }
+                return;
+            }
+        },
+        Collection::Files { .. } => None,
+    };
+    for (at, work) in plan.work.iter().enumerate() {
+        if shared.stopping() {
+            return;
+        }
+        shared.progress.start(work.item.index(), &work.item.label);
+        let started = Instant::now();
+        // The collection's frame, for a video: frames before the item's are passed over.
+        let mut frame_bytes = None;
+        if let Some((reader, position)) = &mut video {
+            loop {
+                match reader.next_frame() {
+                    Ok(Some(bytes)) => {
+                        *position += 1;
+                        if *position == work.item.fields.frame {
+                            frame_bytes = Some(bytes);
+                            break;
+                        }
+                    }
+                    Ok(None) => {
+                        let _ = tx.send(Read::Failed(
+                            at,
+                            format!("the video ended before frame {}", work.item.fields.frame),
+                        ));
+                        return;
+                    }
+                    Err(e) => {
+                        let _ = tx.send(Read::Failed(at, e));
+                        return;
+                    }
+                }
+            }
+        }
+        let message = match read_item(
+            plan,
+            work,
+            decoders,
+            frame_bytes,
+            video.as_ref().map(|(r, _)| (r.info.width, r.info.height)),
+            journal,
+            graph_key,
+            resumable,
+        ) {
+            Ok(None) => Read::Skip(at),
+            Ok(Some((images, keys))) => Read::Ready {
+                at,
+                images,
+                keys,
+                started,
+                decode_ms: started.elapsed().as_secs_f64() * 1e3,
+            },
+            Err(reason) => Read::Failed(at, reason),
+        };
+        if tx.send(message).is_err() {
+            return;
+        }
+    }
+}
+
+type ReadItem = Option<(Vec<Arc<ImageData>>, Vec<Option<String>>)>;
+
+/// One item's inputs read, hashed and (unless it is up to date) decoded.
+#[allow(clippy::too_many_arguments)]
+fn read_item(
+    plan: &Plan,
+    work: &Work,
+    decoders: &[InputDecoder],
+    frame_bytes: Option<Vec<u8>>,
+    frame_size: Option<(u32, u32)>,
+    journal: &Journal,
+    graph_key: blake3::Hash,
+    resumable: bool,
+) -> Result<ReadItem, String> {
+    let mut hasher = blake3::Hasher::new();
+    hasher.update(graph_key.as_bytes());
+    let mut contents: Vec<(Option<&Path>, Vec<u8>)> = Vec::new();
+    let mut frame_bytes = frame_bytes;
+    for (input, file) in plan.inputs.iter().zip(&work.inputs) {
+        let bytes = match file {
+            Some(path) => warpgraph_files::read_bytes(path, FileRole::Image)
+                .map_err(|e| format!("input `{}`: {e}", input.name))?,
+            None => frame_bytes.take().unwrap_or_default(),
+        };
+        hasher.update(input.name.as_bytes());
+        hasher.update(blake3::hash(&bytes).as_bytes());
+        contents.push((file.as_deref(), bytes));
+    }
+    let item_key = hasher.finalize();
+    let keys: Vec<Option<String>> = plan
+        .outputs
+        .iter()
+        .zip(&work.outputs)
+        .map(|(spec, file)| file.as_ref().map(|f| output_key(&item_key, spec, f)))
+        .collect();
+    let up_to_date =
+        resumable
+            && work.outputs.iter().zip(&keys).all(
+                |(file, key)| matches!((file, key), (Some(f), Some(k)) if journal.is_done(f, k)),
+            );
+    if up_to_date {
+        return Ok(None);
+    }
+    let mut images = Vec::new();
+    for ((input, decoder), (file, bytes)) in plan.inputs.iter().zip(decoders).zip(contents) {
+        let image = match (file, frame_size) {
+            (Some(path), _) => decoder.decode(path, &bytes).map_err(|e| e.to_string())?,
+            (None, Some((width, height))) => {
+                let values = bytes
+                    .chunks_exact(2)
+                    .map(|b| u16::from_le_bytes([b[0], b[1]]))
+                    .collect();
+                decoder
+                    .from_rgb16(width, height, values)
+                    .map_err(|e| format!("input `{}`: {e}", input.name))?
+            }
+            (None, None) => return Err(format!("input `{}`: no file", input.name)),
+        };
+        images.push(Arc::new(image));
+    }
+    Ok(Some((images, keys)))
+}
+
+/// Creates the folder a file goes in.
+fn folder_for(file: &Path, origin: &str) -> Result<(), String> {
+    match file.parent() {
+        Some(folder) => std::fs::create_dir_all(folder).map_err(|e| {
+            format!(
+                "{origin}: cannot create the folder {}: {e}",
+                folder.display()
+            )
+        }),
+        None => Ok(()),
+    }
+}
+
+/// The writer thread: every evaluated item's files, then its journal lines. Returns the
+/// fate of the video outputs, which are put in place only when every item reached them.
+fn write_all(shared: &Shared, rx: Receiver<Evaluated>) -> Result<(), String> {
+    let plan = shared.plan;
+    let mut videos: Vec<Option<VideoWriter>> = plan.outputs.iter().map(|_| None).collect();
+    let mut video_error: Option<String> = None;
+    for evaluated in rx {
+        let work = &plan.work[evaluated.at];
+        let written_at = Instant::now();
+        let mut written = Vec::new();
+        let result = (|| -> Result<(), String> {
+            for (o, (spec, file)) in plan.outputs.iter().zip(&work.outputs).enumerate() {
+                let (image, ty) = &evaluated.images[o];
+                match (file, &spec.target) {
+                    (Some(path), _) => {
+                        folder_for(path, &spec.origin)?;
+                        image_io::save_image(path, image, *ty, spec.options)
+                            .map_err(|e| format!("{}: {e}", spec.origin))?;
+                        written.push(path.display().to_string());
+                    }
+                    (None, OutputTarget::Video(target)) => {
+                        if video_error.is_some() {
+                            continue;
+                        }
+                        if videos[o].is_none() {
+                            folder_for(target, &spec.origin)?;
+                            videos[o] = Some(
+                                VideoWriter::create(target, image.width, image.height, &plan.rate)
+                                    .map_err(|e| format!("{}: {e}", spec.origin))?,
+                            );
+                        }
+                        let rgb = image_io::display_rgb8(image, *ty, Encoding::Srgb);
+                        let writer = videos[o].as_mut().expect("created above");
+                        if let Err(e) = writer.push(&rgb, image.width, image.height) {
+                            video_error = Some(e.clone());
+                            return Err(e);
+                        }
+                    }
+                    (None, OutputTarget::Images(_)) => {}
+                }
+            }
+            for (file, key) in work.outputs.iter().zip(&evaluated.keys) {
+                if let (Some(file), Some(key)) = (file, key) {
+                    journal::record(file, key, &work.item.label)?;
+                }
+            }
+            Ok(())
+        })();
+        match result {
+            Ok(()) => {
+                let times = Times {
+                    decode_ms: evaluated.decode_ms,
+                    evaluate_ms: evaluated.evaluate_ms,
+                    write_ms: written_at.elapsed().as_secs_f64() * 1e3,
+                    total_ms: evaluated.started.elapsed().as_secs_f64() * 1e3,
+                };
+                shared
+                    .progress
+                    .done(work.item.index(), &work.item.label, &written, times);
+            }
+            Err(reason) => shared.fail(evaluated.at, &reason),
+        }
+    }
+    // Videos: whole or not at all.
+    let incomplete = shared.stopping() || shared.any_failed.load(Ordering::SeqCst);
+    for (spec, writer) in plan.outputs.iter().zip(videos) {
+        let (Some(writer), OutputTarget::Video(target)) = (writer, &spec.target) else {
+            continue;
+        };
+        if let Some(e) = &video_error {
+            return Err(e.clone());
+        }
+        if incomplete {
+            drop(writer);
+            shared.progress.note(&format!(
+                "{}: {} was not written, since not every frame reached it",
+                spec.origin,
+                target.display()
+            ));
+            continue;
+        }
+        writer
+            .finish()
+            .map_err(|e| format!("{}: {e}", spec.origin))?;
+    }
+    if let Some(e) = video_error {
+        return Err(e);
+    }
+    Ok(())
+}
