@@ -7,8 +7,9 @@
 // previous frame sampled where the current estimate says, and adds the step. The result
 // says where each pixel of the current frame was in the previous one:
 //     current(x) ~ previous(x + flow(x)).
-// Gradients are the current frame's (the template of the forward-additive form); a small
-// ridge term keeps flat regions at zero motion.
+// Gradients are the mean of both frames' at the matched places (the symmetric form, which
+// converges in fewer steps than either frame's alone); a small ridge term keeps flat
+// regions at zero motion.
 #include "lib/sampling.wgsl"
 #include "lib/color.wgsl"
 
@@ -83,6 +84,14 @@ fn sample_level(t: texture_2d<f32>, pos: vec2<f32>, level: i32) -> f32 {
 
 const RIDGE: f32 = 1e-6;
 
+// Central differences of bilinear reads, pixels of `level`.
+fn gradient(t: texture_2d<f32>, q: vec2<f32>, level: i32) -> vec2<f32> {
+    return 0.5 * vec2<f32>(
+        sample_level(t, q + vec2<f32>(1.0, 0.0), level) - sample_level(t, q - vec2<f32>(1.0, 0.0), level),
+        sample_level(t, q + vec2<f32>(0.0, 1.0), level) - sample_level(t, q - vec2<f32>(0.0, 1.0), level),
+    );
+}
+
 // The Lucas-Kanade step at `level` for the pixel at `centre` (a position of that level)
 // from the displacement `d` (pixels of that level).
 fn lucas_kanade_step(centre: vec2<f32>, d: vec2<f32>, level: i32) -> vec2<f32> {
@@ -92,10 +101,7 @@ fn lucas_kanade_step(centre: vec2<f32>, d: vec2<f32>, level: i32) -> vec2<f32> {
     for (var j = -r; j <= r; j++) {
         for (var i = -r; i <= r; i++) {
             let q = centre + vec2<f32>(f32(i), f32(j));
-            let g = 0.5 * vec2<f32>(
-                sample_level(current_pyramid, q + vec2<f32>(1.0, 0.0), level) - sample_level(current_pyramid, q - vec2<f32>(1.0, 0.0), level),
-                sample_level(current_pyramid, q + vec2<f32>(0.0, 1.0), level) - sample_level(current_pyramid, q - vec2<f32>(0.0, 1.0), level),
-            );
+            let g = 0.5 * (gradient(current_pyramid, q, level) + gradient(previous_pyramid, q + d, level));
             let e = sample_level(current_pyramid, q, level) - sample_level(previous_pyramid, q + d, level);
             a += vec3<f32>(g.x * g.x, g.x * g.y, g.y * g.y);
             b += g * e;

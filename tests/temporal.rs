@@ -5,8 +5,8 @@
 //! Flicker is the mean absolute difference between consecutive outputs after compensating
 //! the known motion (the previous output resampled, in f64, where each pixel was), minus
 //! the same for the inputs: what processing adds. Strength is the mean length of the
-//! displacement. `cargo test --release --test temporal -- --ignored --nocapture` prints
-//! the figures of docs/ALGORITHM-NOTES.md at 600x400.
+//! displacement. `cargo test --test temporal figures -- --ignored --nocapture` prints the
+//! figures of docs/ALGORITHM-NOTES.md (560x360 crops of the photograph).
 
 use std::path::Path;
 
@@ -291,7 +291,7 @@ fn the_video_graph_flickers_less_than_per_frame_processing_at_the_same_strength(
     let f = measure(&frames, DRIFT, centre, &[("alpha", "-1")], &[]);
     report("128x96, 6 frames", &f);
     // Measured here: per-frame processing adds 0.00049 to the inputs' flicker, the video
-    // graph -0.00012; the displacement jitters 0.146 px a frame alone, 0.065 px coherent;
+    // graph -0.00014; the displacement jitters 0.146 px a frame alone, 0.059 px coherent;
     // the mean displacement differs by 0.1 %.
     assert!(
         f.per_frame > 0.0003,
@@ -305,7 +305,7 @@ fn the_video_graph_flickers_less_than_per_frame_processing_at_the_same_strength(
         f.per_frame
     );
     let jitter = f.temporal_jitter / f.per_frame_jitter;
-    assert!(jitter < 0.55, "displacement jitter ratio {jitter}");
+    assert!(jitter < 0.5, "displacement jitter ratio {jitter}");
     let ratio = f.temporal_strength / f.per_frame_strength;
     assert!((0.97..=1.03).contains(&ratio), "strength ratio {ratio}");
 }
@@ -319,9 +319,6 @@ fn figures_at_full_size() {
     let frames = sequence(&photo, 560, 360, 12, DRIFT, 0.002);
     let f = measure(&frames, DRIFT, centre, &[("alpha", "-1")], &[]);
     report("photograph, 560x360, 12 frames, drift and rotation", &f);
-    if let Ok(path) = std::env::var("WARPGRAPH_TEMPORAL_STRIP") {
-        strip(&frames, Path::new(&path));
-    }
     for blend in ["0.5", "0.9"] {
         let f = measure(
             &frames,
@@ -362,9 +359,17 @@ fn figures_at_full_size() {
     report("synthetic object, 256x192, 12 frames, moving light", &f);
 }
 
+/// `docs/images/temporal_strip.png`: `cargo test --test temporal strip -- --ignored`.
+#[test]
+#[ignore = "writes the strip of the docs"]
+fn strip_for_the_docs() {
+    let frames = sequence(&photograph(), 560, 360, 10, DRIFT, 0.002);
+    strip(&frames, &checkout().join("docs/images/temporal_strip.png"));
+}
+
 /// Four consecutive frames side by side (a crop): the inputs, the per-frame and the video
-/// results, and each result's difference from the previous one after compensating the
-/// motion, times 20.
+/// results, and how much each one's displacement changed from the frame before beyond the
+/// motion (its length, grey, 1 px white).
 fn strip(frames: &[ImageData], path: &Path) {
     let alone = process("flow_warp.ron", frames, &[("alpha", "-1")]);
     let coherent = process("flow_warp_video.ron", frames, &[("alpha", "-1")]);
@@ -373,7 +378,7 @@ fn strip(frames: &[ImageData], path: &Path) {
     let photo = photograph();
     let centre = [photo.width as f64 / 2.0, photo.height as f64 / 2.0];
     let frame_centre = [frames[0].width as f64 / 2.0, frames[0].height as f64 / 2.0];
-    let difference = |now: &ImageData, then: &ImageData, t: usize, x: u32, y: u32| {
+    let change = |now: &ImageData, then: &ImageData, t: usize, x: u32, y: u32| {
         let before = DRIFT.previous_position(
             t as f64,
             [x as f64 + 0.5, y as f64 + 0.5],
@@ -382,8 +387,8 @@ fn strip(frames: &[ImageData], path: &Path) {
         );
         let a = now.get(x, y);
         let b = bilinear(then, before[0], before[1]);
-        let d = |c: usize| (20.0 * (a[c] - b[c]).abs()).min(1.0);
-        [d(0), d(1), d(2), 1.0]
+        let d = (a[0] - b[0]).hypot(a[1] - b[1]).min(1.0);
+        [d, d, d, 1.0]
     };
     let rows = 5;
     let image = ImageData::from_fn(w * columns.len() as u32, h * rows, 4, |x, y| {
@@ -393,8 +398,8 @@ fn strip(frames: &[ImageData], path: &Path) {
             0 => frames[t].get(cx, cy),
             1 => alone[t].0.get(cx, cy),
             2 => coherent[t].0.get(cx, cy),
-            3 => difference(&alone[t].0, &alone[t - 1].0, t, cx, cy),
-            _ => difference(&coherent[t].0, &coherent[t - 1].0, t, cx, cy),
+            3 => change(&alone[t].1, &alone[t - 1].1, t, cx, cy),
+            _ => change(&coherent[t].1, &coherent[t - 1].1, t, cx, cy),
         }
     });
     warpgraph_runtime::image_io::save_image(
@@ -465,4 +470,65 @@ fn a_previous_frame_node_delays_its_value_by_one_frame() {
             .any(|d| matches!(d.problem, warpgraph_graph::Problem::Cycle { .. })),
         "{problems:?}"
     );
+}
+
+/// `optical_flow` finds a known sub-pixel translation of the photograph: current(x) =
+/// previous(x + s), both resampled in f64 from the file, so the flow must be s.
+#[test]
+fn optical_flow_finds_a_known_translation() {
+    let photo = photograph();
+    let (w, h) = (160u32, 120u32);
+    let shift = [1.5f64, -0.75f64];
+    let origin = [200.0f64, 120.0f64];
+    let view = |offset: [f64; 2]| {
+        ImageData::from_fn(w, h, 4, |x, y| {
+            bilinear(
+                &photo,
+                origin[0] + offset[0] + x as f64 + 0.5,
+                origin[1] + offset[1] + y as f64 + 0.5,
+            )
+        })
+    };
+    let previous = view([0.0, 0.0]);
+    let current = view(shift);
+    let text = r#"(version: 1,
+        nodes: [
+            (id: "current", kind: "image_input"),
+            (id: "previous", kind: "image_input"),
+            (id: "motion", kind: "optical_flow"),
+        ],
+        edges: [
+            (from: "current.image", to: "motion.current"),
+            (from: "previous.image", to: "motion.previous"),
+        ])"#;
+    let flow = warpgraph_tests::run_graph(
+        text,
+        &[("current", current), ("previous", previous)],
+        "motion.flow",
+    );
+    let margin = 16;
+    let mut errors = Vec::new();
+    let mut mean = [0.0f64; 2];
+    for y in margin..h - margin {
+        for x in margin..w - margin {
+            let v = flow.get(x, y);
+            mean[0] += v[0] as f64;
+            mean[1] += v[1] as f64;
+            errors.push((v[0] as f64 - shift[0]).hypot(v[1] as f64 - shift[1]));
+        }
+    }
+    let n = errors.len() as f64;
+    mean = [mean[0] / n, mean[1] / n];
+    errors.sort_by(f64::total_cmp);
+    let median = errors[errors.len() / 2];
+    println!(
+        "mean flow ({:.4}, {:.4}), median error {median:.4} px",
+        mean[0], mean[1]
+    );
+    // Measured: mean (1.508, -0.750), median error 0.044 px.
+    assert!(
+        (mean[0] - shift[0]).abs() < 0.02 && (mean[1] - shift[1]).abs() < 0.02,
+        "mean flow {mean:?}, expected {shift:?}"
+    );
+    assert!(median < 0.06, "median error {median} px");
 }

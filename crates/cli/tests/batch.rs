@@ -261,6 +261,59 @@ fn refused_before_anything_runs_outputs_over_inputs_and_items_sharing_a_file() {
         ],
         "unsupported file type",
     );
+    let with = |extra: [&'static str; 2]| -> Vec<&'static str> {
+        [
+            "blur",
+            "--input",
+            glob,
+            "--output",
+            "blurred=out/{parent}_{stem}.png",
+        ]
+        .into_iter()
+        .chain(extra)
+        .collect()
+    };
+    refused(
+        &with([
+            "--output",
+            "luminance=out/.warpgraph-batch.jsonl/{parent}_{stem}.png",
+        ]),
+        "the name of the batch's journal",
+    );
+    refused(
+        &[
+            "blur",
+            "--input",
+            glob,
+            "--output",
+            "blurred=out/{parent}_{stem}/",
+        ],
+        "names a folder, not a file",
+    );
+    // A folder that cannot be made (a pseudo file system) is found before any work, and the
+    // folders made for the other output are removed again.
+    #[cfg(target_os = "linux")]
+    refused(
+        &with([
+            "--output",
+            "luminance=/proc/warpgraph-test/{parent}_{stem}.png",
+        ]),
+        "cannot create the folder /proc/warpgraph-test",
+    );
+    // Frames that --frames leaves out are still the sequence's files.
+    pictures(&dir.path().join("seq"), &["1.png", "2.png", "3.png"]);
+    refused(
+        &[
+            "blur",
+            "--input",
+            "image=seq/%d.png",
+            "--frames",
+            "2-3",
+            "--output",
+            "blurred=seq/{index}.png",
+        ],
+        "outside --frames",
+    );
     // Nothing was written by any of them.
     assert!(!dir.path().join("out").exists());
     // {parent} tells them apart.
@@ -272,6 +325,30 @@ fn refused_before_anything_runs_outputs_over_inputs_and_items_sharing_a_file() {
     );
     assert_ok(&o);
     assert_eq!(text(&o.stdout).lines().count(), 3);
+}
+
+/// A journal whose last line a crash cut in the middle of a character still serves: the
+/// items before it are skipped, and the next line starts on a line of its own.
+#[test]
+fn a_journal_cut_short_by_a_crash_still_serves() {
+    let dir = tempfile::tempdir().unwrap();
+    pictures(&dir.path().join("photos"), &["a.png", "b.png"]);
+    assert_ok(&finish(&mut blur_batch(dir.path())));
+    let journal = dir.path().join("out/.warpgraph-batch.jsonl");
+    let mut bytes = std::fs::read(&journal).unwrap();
+    bytes.extend_from_slice(b"{\"file\":\"p\xc3");
+    std::fs::write(&journal, &bytes).unwrap();
+    let ev = events(&finish(&mut blur_batch(dir.path())));
+    assert_eq!(count(&ev, "skipped"), 2, "{ev:?}");
+    assert_ok(&finish(blur_batch(dir.path()).arg("--force")));
+    let text = String::from_utf8_lossy(&std::fs::read(&journal).unwrap()).into_owned();
+    let parsed = text
+        .lines()
+        .filter(|l| serde_json::from_str::<serde_json::Value>(l).is_ok())
+        .count();
+    assert_eq!(parsed, 4, "the first run's lines and --force's: {text}");
+    let ev = events(&finish(&mut blur_batch(dir.path())));
+    assert_eq!(count(&ev, "skipped"), 2, "{ev:?}");
 }
 
 #[test]
@@ -531,6 +608,88 @@ fn videos_in_and_out_through_ffmpeg() {
     let leftovers = temporaries_in(&dir.path().join("out"));
     assert!(leftovers.is_empty(), "{leftovers:?}");
 
+    // Frames past the end of the video, a video with --shard: refused.
+    let o = finish(
+        warpgraph()
+            .current_dir(dir.path())
+            .args([
+                "batch",
+                "blur",
+                "--input",
+                "image=clip.mp4",
+                "--frames",
+                "50-60",
+            ])
+            .args(["--output", "blurred=f/%04d.png"]),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("the video has 8 frames"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = finish(
+        warpgraph()
+            .current_dir(dir.path())
+            .args([
+                "batch",
+                "blur",
+                "--input",
+                "image=clip.mp4",
+                "--shard",
+                "1/2",
+            ])
+            .args(["--output", "blurred=sharded.mp4"]),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("every shard would write the whole video"));
+
+    // Interrupted twice while the video is being written: the encoder is stopped before its
+    // temporary is removed, so nothing is left.
+    let made = Command::new("ffmpeg")
+        .current_dir(dir.path())
+        .args([
+            "-v",
+            "error",
+            "-f",
+            "lavfi",
+            "-i",
+            "testsrc=size=64x48:rate=10:duration=6",
+        ])
+        .args(["-c:v", "libx264", "-pix_fmt", "yuv420p", "long.mp4"])
+        .status()
+        .unwrap();
+    assert!(made.success());
+    #[cfg(unix)]
+    {
+        use std::io::{BufRead, BufReader};
+        let mut child = warpgraph()
+            .current_dir(dir.path())
+            .args(["batch", "blur", "--input", "image=long.mp4", "--json"])
+            .args(["--output", "blurred=twice/long.mp4"])
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+        while let Some(Ok(line)) = lines.next() {
+            if line.contains("\"done\"") {
+                break;
+            }
+        }
+        // SAFETY: signals a child process this test started.
+        unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+        std::thread::sleep(Duration::from_millis(20));
+        // SAFETY: as above.
+        unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+        drop(lines);
+        assert_eq!(child.wait().unwrap().code(), Some(130));
+        let left = temporaries_in(&dir.path().join("twice"));
+        assert!(left.is_empty(), "{left:?}");
+        assert!(!dir.path().join("twice/long.mp4").exists());
+    }
+
     // Without the program: an error that names it, and nothing written.
     let empty = tempfile::tempdir().unwrap();
     let o = finish(
@@ -545,6 +704,22 @@ fn videos_in_and_out_through_ffmpeg() {
     assert!(
         err.contains("`ffprobe` program") && err.contains("apt install ffmpeg"),
         "{err}"
+    );
+    assert!(!dir.path().join("none").exists());
+    // Writing a video without it: refused before any item is processed.
+    pictures(&dir.path().join("photos"), &["a.png", "b.png"]);
+    let o = finish(
+        warpgraph()
+            .current_dir(dir.path())
+            .env("PATH", empty.path())
+            .args(["batch", "blur", "--input", "image=photos/*.png"])
+            .args(["--output", "blurred=none/v.mp4"]),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("`ffmpeg` program"),
+        "{}",
+        text(&o.stderr)
     );
     assert!(!dir.path().join("none").exists());
 }

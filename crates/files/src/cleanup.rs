@@ -38,8 +38,44 @@ pub fn live_temporaries() -> Vec<PathBuf> {
     LIVE.lock().unwrap_or_else(|e| e.into_inner()).clone()
 }
 
-/// Removes every listed temporary. Holds the list so that none is created meanwhile.
+/// Child processes writing into temporaries (a video encoder): ended before the sweep, so
+/// that none recreates its file after it is removed.
+static CHILDREN: Mutex<Vec<u32>> = Mutex::new(Vec::new());
+
+/// Lists a child process to be killed on a signal that ends the process.
+pub fn list_child(pid: u32) {
+    CHILDREN.lock().unwrap_or_else(|e| e.into_inner()).push(pid);
+}
+
+/// Takes a child off the list once it has ended.
+pub fn unlist_child(pid: u32) {
+    CHILDREN
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .retain(|p| *p != pid);
+}
+
+/// Kills the listed children and waits for them, so that their files are closed.
+#[cfg(unix)]
+fn kill_children() {
+    let children = CHILDREN.lock().unwrap_or_else(|e| e.into_inner());
+    for &pid in children.iter() {
+        let Ok(pid) = libc::pid_t::try_from(pid) else {
+            continue;
+        };
+        // SAFETY: signals and reaps a child this process started and still lists.
+        unsafe {
+            libc::kill(pid, libc::SIGKILL);
+            libc::waitpid(pid, std::ptr::null_mut(), 0);
+        }
+    }
+}
+
+/// Removes every listed temporary, after ending the children that write into them. Holds
+/// the list so that none is created meanwhile.
 fn remove_all() {
+    #[cfg(unix)]
+    kill_children();
     let live = LIVE.lock().unwrap_or_else(|e| e.into_inner());
     for path in live.iter() {
         let _ = std::fs::remove_file(path);

@@ -23,7 +23,9 @@ mod write;
 use std::path::PathBuf;
 
 pub use read::{check_readable, files_in, open_regular, read_bytes, read_text};
-pub use write::{HardLinks, StagedFile, append_line, write_atomic, write_atomic_with};
+pub use write::{
+    HardLinks, StagedFile, append_line, probe_writable, write_atomic, write_atomic_with,
+};
 
 /// What a file is, for messages and size caps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

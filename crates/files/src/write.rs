@@ -143,7 +143,7 @@ pub fn append_line(path: &Path, line: &str) -> Result<(), FileError> {
         });
     }
     let mut options = std::fs::OpenOptions::new();
-    options.append(true).create(true);
+    options.read(true).append(true).create(true);
     #[cfg(unix)]
     {
         use std::os::unix::fs::OpenOptionsExt;
@@ -151,10 +151,49 @@ pub fn append_line(path: &Path, line: &str) -> Result<(), FileError> {
         options.custom_flags(libc::O_NOFOLLOW);
     }
     let mut file = options.open(path).map_err(|e| FileError::io(path, e))?;
-    let mut bytes = Vec::with_capacity(line.len() + 1);
+    let mut bytes = Vec::with_capacity(line.len() + 2);
+    // A line cut short by a crash gets its end, so that this one stays a line of its own.
+    if !ends_with_newline(&file).map_err(|e| FileError::io(path, e))? {
+        bytes.push(b'\n');
+    }
     bytes.extend_from_slice(line.as_bytes());
     bytes.push(b'\n');
     file.write_all(&bytes).map_err(|e| FileError::io(path, e))
+}
+
+/// Whether a file is empty or ends with a newline.
+fn ends_with_newline(file: &std::fs::File) -> std::io::Result<bool> {
+    use std::io::{Read, Seek, SeekFrom};
+    let len = file.metadata()?.len();
+    if len == 0 {
+        return Ok(true);
+    }
+    let mut reader = file;
+    reader.seek(SeekFrom::Start(len - 1))?;
+    let mut last = [0u8; 1];
+    reader.read_exact(&mut last)?;
+    Ok(last[0] == b'\n')
+}
+
+/// Checks that files can be created in `folder` (an existing folder) by creating and
+/// removing an empty temporary: permissions, a read-only or immutable file system and
+/// pseudo file systems are found before any work, not at the first write.
+pub fn probe_writable(folder: &Path) -> Result<(), FileError> {
+    let probe = cleanup::create_listed(|| {
+        let temp = tempfile::Builder::new()
+            .prefix(".wg-")
+            .suffix(".probe")
+            .rand_bytes(8)
+            .tempfile_in(folder)?
+            .into_temp_path();
+        let p = temp.to_path_buf();
+        Ok((temp, p))
+    })
+    .map_err(|e| FileError::io(folder, e))?;
+    let path = probe.to_path_buf();
+    let removed = probe.close();
+    cleanup::unlist(&path);
+    removed.map_err(|e| FileError::io(folder, e))
 }
 
 /// A file another program writes (a video encoder) that must appear whole or not at all:

@@ -254,7 +254,8 @@ pub fn include_target() -> Target {
     }
 }
 
-/// The command line's value parsers, and parameter text as `--set` reads it for every
+/// The command line's value parsers and `batch`'s templates, sequence patterns, frame
+/// ranges and shards, and parameter text as `--set` reads it for every
 /// parameter type.
 pub fn cli_target(catalog: Catalog) -> Target {
     let kinds: Vec<ParamKind> = catalog
@@ -277,6 +278,10 @@ pub fn cli_target(catalog: Catalog) -> Target {
             "0x0",
             "NAME=",
             "=",
+            "out/{stem}_{index}.png",
+            "shot/%04d.exr",
+            "10-200",
+            "3/8",
         ]
         .iter()
         .map(|s| s.as_bytes().to_vec())
@@ -293,10 +298,28 @@ pub fn cli_target(catalog: Catalog) -> Target {
             "9999999999",
             " ",
             "\u{0}",
+            "{",
+            "}",
+            "%",
+            "%0",
+            "d",
+            "/",
+            "{frame}",
         ],
         run: Box::new(move |bytes| {
-            use warpgraph_cli::parse;
+            use warpgraph_cli::{parse, pattern};
             let text = String::from_utf8_lossy(bytes);
+            if let Ok(template) = pattern::Template::parse(&text) {
+                let _ = template.render(&pattern::Fields::default());
+            }
+            if let Ok(Some(sequence)) = pattern::SequencePattern::parse(&text) {
+                let _ = sequence.frame_of(&text);
+            }
+            let _ = pattern::parse_frames(&text);
+            if let Ok(shard) = pattern::parse_shard(&text) {
+                let _ = shard.slice(text.len());
+            }
+            let _ = pattern::natural_cmp(&text, "img10.png");
             let _ = parse::parse_size(&text);
             let _ = parse::parse_bits(&text);
             let _ = parse::parse_seconds(&text);

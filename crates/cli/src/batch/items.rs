@@ -28,6 +28,9 @@ pub enum Collection {
     Files {
         files: Vec<(PathBuf, i64, String)>,
         numbered: bool,
+        /// Files of the sequence that `--frames` left out: not processed, but still
+        /// protected from being written.
+        outside_range: Vec<PathBuf>,
     },
     Video {
         path: PathBuf,
@@ -139,8 +142,25 @@ pub fn collect(spec: &str, frames: Option<FrameRange>) -> Result<Collection, Str
             *frame = i as i64;
         }
     }
+    let mut outside_range = Vec::new();
     if let Some(range) = frames {
-        files.retain(|(_, frame)| range.contains(*frame));
+        let (inside, outside): (Vec<_>, Vec<_>) = files
+            .into_iter()
+            .partition(|(_, frame)| range.contains(*frame));
+        files = inside;
+        outside_range = outside
+            .into_iter()
+            .map(|(p, _)| warpgraph_files::paths::absolute(&p))
+            .collect();
+    }
+    if let Some((bad, _)) = files.iter().find(|(p, _)| {
+        p.file_name().is_some_and(|n| n.to_str().is_none())
+            || p.parent().is_some_and(|f| f.to_str().is_none())
+    }) {
+        return Err(format!(
+            "{}: the name is not valid UTF-8, and output names are made from it; rename it",
+            bad.display()
+        ));
     }
     if files.is_empty() {
         return Err(format!(
@@ -162,7 +182,11 @@ pub fn collect(spec: &str, frames: Option<FrameRange>) -> Result<Collection, Str
             )
         })
         .collect();
-    Ok(Collection::Files { files, numbered })
+    Ok(Collection::Files {
+        files,
+        numbered,
+        outside_range,
+    })
 }
 
 impl Collection {
@@ -196,6 +220,7 @@ impl Collection {
         let Collection::Files {
             files,
             numbered: true,
+            ..
         } = self
         else {
             return Vec::new();

@@ -52,19 +52,22 @@ fn stamp(path: &Path) -> Option<(u64, u64)> {
 
 impl Journal {
     /// Reads the journals of `folders`; a folder without one has finished nothing. Lines
-    /// that do not parse (a line cut short by a crash) are skipped.
+    /// that do not parse (a line cut short by a crash) are skipped; the next line written
+    /// starts on a line of its own ([`warpgraph_files::append_line`]).
     pub fn load<'a>(folders: impl IntoIterator<Item = &'a Path>) -> Result<Journal, String> {
         let mut journal = Journal::default();
         for folder in folders {
             let path = journal_path(folder);
-            let text = match std::fs::symlink_metadata(&path) {
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
-                _ => warpgraph_files::read_text(&path, FileRole::Journal)
+            let bytes = match std::fs::symlink_metadata(&path) {
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+                _ => warpgraph_files::read_bytes(&path, FileRole::Journal)
                     .map_err(|e| e.to_string())?,
             };
             let entries = journal.folders.entry(folder.to_path_buf()).or_default();
-            for line in text.lines() {
-                let Ok(value) = serde_json::from_str::<serde_json::Value>(line) else {
+            // Line by line: a line cut short by a crash (even inside a character) costs
+            // only its own item.
+            for line in bytes.split(|b| *b == b'\n') {
+                let Ok(value) = serde_json::from_slice::<serde_json::Value>(line) else {
                     continue;
                 };
                 let (Some(file), Some(key), Some(size), Some(modified_ns)) = (

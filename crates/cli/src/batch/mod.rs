@@ -382,9 +382,41 @@ fn plan(
             "--fps {rate}: expected frames a second, e.g. 24 or 30000/1001"
         )));
     }
+    if all_items.is_empty() {
+        let frames = match &collection {
+            Collection::Video { info, .. } => format!(" (the video has {} frames)", info.frames),
+            Collection::Files { .. } => String::new(),
+        };
+        return Err(CliError::usage(format!(
+            "no item is in the --frames range{frames}"
+        )));
+    }
     let mut problems: Vec<String> = Vec::new();
     let single = total_items == 1;
     for spec in &outputs {
+        if let OutputTarget::Video(target) = &spec.target {
+            if args.shard.is_some() {
+                problems.push(format!(
+                    "{}: with --shard, every shard would write the whole video {}; write \
+                     numbered images (`out/%06d.png`) and join them, or run one batch",
+                    spec.origin,
+                    target.display()
+                ));
+            }
+            if let Err(e) = video::check_encoder(target) {
+                problems.push(format!("{}: {e}", spec.origin));
+            }
+        }
+        if let OutputTarget::Images(t) = &spec.target {
+            let sample = t.render(&all_items[0].fields);
+            if sample.is_empty() || sample.ends_with(['/', std::path::MAIN_SEPARATOR]) {
+                problems.push(format!(
+                    "{}: the template names a folder, not a file (e.g. `out/{{stem}}.png`)",
+                    spec.origin
+                ));
+                continue;
+            }
+        }
         match &spec.target {
             OutputTarget::Images(t) if !t.varies() && !single => problems.push(format!(
                 "{}: every item would write the same file; put {{stem}}, {{index}} or %04d in its name",
@@ -443,10 +475,21 @@ fn plan(
             }
         }
     }
-    if let Collection::Video { path, .. } = &collection {
-        protected.insert(identity(path), "the video read".to_string());
+    match &collection {
+        Collection::Video { path, .. } => {
+            protected.insert(identity(path), "the video read".to_string());
+        }
+        Collection::Files { outside_range, .. } => {
+            for file in outside_range {
+                protected.insert(
+                    identity(file),
+                    "a frame of the sequence read (outside --frames)".to_string(),
+                );
+            }
+        }
     }
-    let mut written: HashMap<PathBuf, String> = HashMap::new();
+    // Output file -> (what writes it, the item it belongs to).
+    let mut written: HashMap<PathBuf, (String, Option<usize>)> = HashMap::new();
     let mut folders: BTreeSet<PathBuf> = BTreeSet::new();
     let mut refuse = |problem: String| {
         if problems.len() < 20 {
@@ -456,26 +499,37 @@ fn plan(
         }
     };
     let video_targets = outputs.iter().filter_map(|s| match &s.target {
-        OutputTarget::Video(p) => Some((s.origin.clone(), p.clone())),
+        OutputTarget::Video(p) => Some((s.origin.clone(), None, p.clone())),
         OutputTarget::Images(_) => None,
     });
     let image_targets = work.iter().flat_map(|w| {
         outputs.iter().zip(&w.outputs).filter_map(|(spec, file)| {
-            file.as_ref()
-                .map(|f| (format!("{} of {}", spec.origin, w.item.label), f.clone()))
+            file.as_ref().map(|f| {
+                (
+                    format!("{} of {}", spec.origin, w.item.label),
+                    Some(w.item.index()),
+                    f.clone(),
+                )
+            })
         })
     });
-    for (origin, file) in video_targets.chain(image_targets) {
+    for (origin, item, file) in video_targets.chain(image_targets) {
         let id = identity(&file);
         let shown = file.display();
         if let Some(what) = protected.get(&id) {
             refuse(format!("{origin}: refusing to overwrite {shown}, {what}"));
-        } else if id.file_name().is_some_and(|n| n == journal::JOURNAL_NAME) {
-            refuse(format!("{origin}: {shown} is the batch's journal"));
-        } else if let Some(other) = written.get(&id) {
+        } else if id.iter().any(|c| c == journal::JOURNAL_NAME) {
             refuse(format!(
-                "{origin}: {shown} is written by {other} too (tell the items apart with {{parent}} or {{index}})"
+                "{origin}: {shown}: `{}` is the name of the batch's journal",
+                journal::JOURNAL_NAME
             ));
+        } else if let Some((other, other_item)) = written.get(&id) {
+            let hint = if item.is_some() && other_item.is_some() && item != *other_item {
+                " (tell the items apart with {parent} or {index})"
+            } else {
+                ""
+            };
+            refuse(format!("{origin}: {shown} is written by {other} too{hint}"));
         } else if warpgraph_files::builtin::is_builtin(&file) {
             refuse(format!(
                 "{origin}: {shown} is a built-in file: built-in files are read-only"
@@ -494,7 +548,7 @@ fn plan(
             {
                 refuse(format!("{origin}: {why}"));
             }
-            written.insert(id, origin);
+            written.insert(id, (origin, item));
         }
     }
     if !problems.is_empty() {
@@ -505,6 +559,21 @@ fn plan(
         let range = shard.slice(work.len());
         work = work.drain(range).collect();
     }
+    if !args.dry_run {
+        let mut needed: BTreeSet<PathBuf> = work
+            .iter()
+            .flat_map(|w| w.outputs.iter().flatten())
+            .filter_map(|f| f.parent().map(Path::to_path_buf))
+            .collect();
+        for spec in &outputs {
+            if let OutputTarget::Video(target) = &spec.target
+                && let Some(folder) = target.parent()
+            {
+                needed.insert(folder.to_path_buf());
+            }
+        }
+        make_folders(&needed)?;
+    }
     Ok(Plan {
         collection,
         inputs,
@@ -514,6 +583,51 @@ fn plan(
         rate,
         first_frame,
     })
+}
+
+/// Creates the output folders and checks that files can be made in each, the last check
+/// before the GPU starts: a folder that cannot be made or written (permissions, a read-only
+/// or pseudo file system) is refused with the folders made so far removed again, so a
+/// refused batch leaves nothing behind.
+fn make_folders(folders: &BTreeSet<PathBuf>) -> Result<(), CliError> {
+    let mut made: Vec<PathBuf> = Vec::new();
+    let mut failure = None;
+    for folder in folders {
+        // The folders this one needs that do not exist yet, outermost first.
+        let mut missing: Vec<PathBuf> = folder
+            .ancestors()
+            .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+            .map(Path::to_path_buf)
+            .collect();
+        missing.reverse();
+        let result = missing
+            .iter()
+            .try_for_each(|m| {
+                std::fs::create_dir(m)
+                    .map(|()| made.push(m.clone()))
+                    .map_err(|e| format!("cannot create the folder {}: {e}", m.display()))
+            })
+            .and_then(|()| {
+                warpgraph_files::probe_writable(folder).map_err(|e| {
+                    let why = match e {
+                        warpgraph_files::FileError::Io { source, .. } => source.to_string(),
+                        other => other.to_string(),
+                    };
+                    format!("cannot write in the folder {}: {why}", folder.display())
+                })
+            });
+        if let Err(e) = result {
+            failure = Some(e);
+            break;
+        }
+    }
+    let Some(failure) = failure else {
+        return Ok(());
+    };
+    for folder in made.iter().rev() {
+        let _ = std::fs::remove_dir(folder);
+    }
+    Err(CliError::usage("some outputs cannot be written").with_details([failure]))
 }
 
 fn print_dry_run(plan: &Plan, json: bool) {
@@ -549,7 +663,7 @@ fn print_dry_run(plan: &Plan, json: bool) {
             say!(
                 "{}",
                 serde_json::json!({
-                    "index": w.item.index(), "frame": w.item.fields.frame, "item": w.item.label,
+                    "event": "planned", "index": w.item.index(), "frame": w.item.fields.frame, "item": w.item.label,
                     "inputs": inputs, "outputs": outputs,
                 })
             );

@@ -149,6 +149,10 @@ pub fn run(
             scope.spawn(|| read_all(&shared, &decoders, &journal, graph_key, resumable, read_tx));
         let writer = scope.spawn(|| write_all(&shared, done_rx));
         for message in read_rx {
+            // Stopping: what the reader has queued is dropped, failures included.
+            if shared.stopping() {
+                break;
+            }
             let (at, images, keys, started, decode_ms) = match message {
                 Read::Skip(at) => {
                     let item = &plan.work[at].item;
@@ -167,9 +171,6 @@ pub fn run(
                     decode_ms,
                 } => (at, images, keys, started, decode_ms),
             };
-            if shared.stopping() {
-                break;
-            }
             let work = &plan.work[at];
             for (input, image) in plan.inputs.iter().zip(images) {
                 engine.provide_image(&input.node, Some(image));

@@ -213,13 +213,14 @@ impl Progress {
             return summary;
         }
         eprintln!(
-            "{} of {} items: {} done, {} up to date, {} failed{} in {:.1} s ({:.2} items/s)",
+            "{} {} item{}: {} done, {} up to date, {} failed{} in {:.1} s ({:.2} items/s)",
             if interrupted {
-                "interrupted after"
+                "interrupted batch of"
             } else {
-                "batch"
+                "batch of"
             },
             self.total,
+            if self.total == 1 { "" } else { "s" },
             summary.done,
             summary.skipped,
             summary.failed.len(),

@@ -57,10 +57,16 @@ struct Program {
     stderr: Option<JoinHandle<String>>,
     /// The file it works on, for messages.
     label: String,
+    /// Listed for killing on a signal (it writes a temporary).
+    listed: bool,
 }
 
 impl Program {
-    fn new(mut child: Child, label: String) -> Program {
+    /// `writes`: it writes a temporary, so a signal that ends warpgraph ends it first.
+    fn new(mut child: Child, label: String, writes: bool) -> Program {
+        if writes {
+            warpgraph_files::cleanup::list_child(child.id());
+        }
         let stderr = child.stderr.take().map(|mut stderr| {
             std::thread::spawn(move || {
                 let mut text = String::new();
@@ -72,12 +78,21 @@ impl Program {
             child,
             stderr,
             label,
+            listed: writes,
+        }
+    }
+
+    fn unlist(&mut self) {
+        if std::mem::take(&mut self.listed) {
+            warpgraph_files::cleanup::unlist_child(self.child.id());
         }
     }
 
     /// Waits for it to end; an error with the last lines it printed if it failed.
     fn wait(&mut self, what: &str) -> Result<(), String> {
-        let status = self.child.wait().map_err(|e| e.to_string())?;
+        let status = self.child.wait().map_err(|e| e.to_string());
+        self.unlist();
+        let status = status?;
         let text = self
             .stderr
             .take()
@@ -102,12 +117,32 @@ impl Drop for Program {
             let _ = self.child.kill();
             let _ = self.child.wait();
         }
+        self.unlist();
     }
 }
 
 fn last_lines(text: &str) -> String {
     let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
     lines[lines.len().saturating_sub(3)..].join("; ")
+}
+
+/// Whether the `ffmpeg` program runs, checked before a batch that writes a video starts.
+pub fn check_encoder(target: &Path) -> Result<(), String> {
+    let mut command = Command::new("ffmpeg");
+    command
+        .arg("-version")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null());
+    let what = format!("writing {}", target.display());
+    let status = spawn(command, "ffmpeg", &what)?
+        .wait()
+        .map_err(|e| format!("{what}: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{what}: `ffmpeg -version` fails"))
+    }
 }
 
 pub fn probe(path: &Path) -> Result<VideoInfo, String> {
@@ -202,7 +237,7 @@ impl VideoReader {
         let mut child = spawn(command, "ffmpeg", &what)?;
         let stdout = child.stdout.take().expect("piped");
         Ok(VideoReader {
-            program: Program::new(child, path.display().to_string()),
+            program: Program::new(child, path.display().to_string(), false),
             stdout,
             info: info.clone(),
         })
@@ -288,7 +323,7 @@ impl VideoWriter {
         let stdin = child.stdin.take();
         Ok(VideoWriter {
             stdin,
-            program: Program::new(child, label),
+            program: Program::new(child, label, true),
             staged: Some(staged),
             size: (width, height),
         })
