@@ -292,7 +292,7 @@ fn the_video_graph_flickers_less_than_per_frame_processing_at_the_same_strength(
     report("128x96, 6 frames", &f);
     // Measured here: per-frame processing adds 0.00049 to the inputs' flicker, the video
     // graph -0.00014; the displacement jitters 0.146 px a frame alone, 0.059 px coherent;
-    // the mean displacement differs by 0.1 %.
+    // the mean displacement differs by 0.2 %.
     assert!(
         f.per_frame > 0.0003,
         "per-frame processing adds flicker: {:.5}",
@@ -508,27 +508,30 @@ fn optical_flow_finds_a_known_translation() {
     );
     let margin = 16;
     let mut errors = Vec::new();
-    let mut mean = [0.0f64; 2];
+    let mut xs = Vec::new();
+    let mut ys = Vec::new();
     for y in margin..h - margin {
         for x in margin..w - margin {
             let v = flow.get(x, y);
-            mean[0] += v[0] as f64;
-            mean[1] += v[1] as f64;
+            xs.push(v[0] as f64);
+            ys.push(v[1] as f64);
             errors.push((v[0] as f64 - shift[0]).hypot(v[1] as f64 - shift[1]));
         }
     }
-    let n = errors.len() as f64;
-    mean = [mean[0] / n, mean[1] / n];
-    errors.sort_by(f64::total_cmp);
-    let median = errors[errors.len() / 2];
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let found = [median(&mut xs), median(&mut ys)];
+    let median = median(&mut errors);
     println!(
-        "mean flow ({:.4}, {:.4}), median error {median:.4} px",
-        mean[0], mean[1]
+        "median flow ({:.4}, {:.4}), median error {median:.4} px",
+        found[0], found[1]
     );
-    // Measured: mean (1.508, -0.750), median error 0.044 px.
+    // Measured: median flow (1.504, -0.748), median error 0.042 px.
     assert!(
-        (mean[0] - shift[0]).abs() < 0.02 && (mean[1] - shift[1]).abs() < 0.02,
-        "mean flow {mean:?}, expected {shift:?}"
+        (found[0] - shift[0]).abs() < 0.02 && (found[1] - shift[1]).abs() < 0.02,
+        "median flow {found:?}, expected {shift:?}"
     );
     assert!(median < 0.06, "median error {median} px");
 }

@@ -723,3 +723,72 @@ fn videos_in_and_out_through_ffmpeg() {
     );
     assert!(!dir.path().join("none").exists());
 }
+
+/// A graph that exposes `frame` and `time` gets them from each frame of a sequence: here
+/// they multiply a white image, written raw to EXR.
+#[test]
+fn frames_of_a_sequence_set_the_frame_and_time_parameters() {
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("shot");
+    std::fs::create_dir_all(&shot).unwrap();
+    for f in [2, 3, 4] {
+        image::RgbImage::from_pixel(8, 6, image::Rgb([255, 255, 255]))
+            .save(shot.join(format!("{f}.png")))
+            .unwrap();
+    }
+    std::fs::write(
+        dir.path().join("clock.ron"),
+        r#"(version: 1,
+            nodes: [
+                (id: "image", kind: "image_input"),
+                (id: "f", kind: "arithmetic", params: {"operation": "multiply", "value": (1.0, 1.0, 1.0, 1.0)}),
+                (id: "t", kind: "arithmetic", params: {"operation": "multiply", "value": (1.0, 1.0, 1.0, 1.0)}),
+            ],
+            edges: [(from: "image.image", to: "f.a"), (from: "image.image", to: "t.a")],
+            inputs: [(name: "image", node: "image")],
+            outputs: [(name: "by_frame", port: "f.output"), (name: "by_time", port: "t.output")],
+            parameters: [(name: "frame", targets: ["f.gain"]), (name: "time", targets: ["t.gain"])],
+        )"#,
+    )
+    .unwrap();
+    let o = finish(
+        warpgraph()
+            .current_dir(dir.path())
+            .args([
+                "batch",
+                "clock.ron",
+                "--input",
+                "image=shot/%d.png",
+                "--fps",
+                "10",
+            ])
+            .args([
+                "--output",
+                "by_frame=out/f%d.exr",
+                "--output",
+                "by_time=out/t%d.exr",
+            ]),
+    );
+    assert_ok(&o);
+    for (f, seconds) in [(2, 0.0f32), (3, 0.1), (4, 0.2)] {
+        let read = |name: String| image::open(dir.path().join(name)).unwrap().to_rgba32f();
+        let by_frame = read(format!("out/f{f}.exr"));
+        let by_time = read(format!("out/t{f}.exr"));
+        assert_eq!(by_frame.get_pixel(3, 3).0[0], f as f32, "frame {f}");
+        assert!(
+            (by_time.get_pixel(3, 3).0[0] - seconds).abs() < 1e-6,
+            "frame {f}: {:?}",
+            by_time.get_pixel(3, 3)
+        );
+    }
+
+    // The temporally coherent graph through the command line, frame after frame.
+    let o = finish(
+        warpgraph()
+            .current_dir(dir.path())
+            .args(["batch", "flow_warp_video", "--input", "image=shot/%d.png"])
+            .args(["--output", "result=video/%d.png", "--json"]),
+    );
+    assert_ok(&o);
+    assert_eq!(count(&events(&o), "done"), 3);
+}
