@@ -3,7 +3,7 @@
 //! binary at build time, so that a copied or installed binary needs nothing beside it.
 //!
 //! They are named by paths below the checkout (`graphs/flow_warp.ron`); users write them
-//! as `builtin:graphs/flow_warp.ron` ([`warpgraph-files`] reads those). A binary that runs
+//! as `builtin:graphs/flow_warp.ron` (`warpgraph-files` reads those). A binary that runs
 //! from the checkout it was built in reads the checkout's files instead
 //! ([`Location::Checkout`]), so that contributors' edits show at once and hot reload works.
 
