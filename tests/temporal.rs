@@ -460,6 +460,16 @@ fn a_previous_frame_node_delays_its_value_by_one_frame() {
     // A jump starts over from `initial`.
     assert_eq!(sum_at(&mut engine, Some(10), 1.0), 1.0);
     assert_eq!(sum_at(&mut engine, None, 2.0), 2.0);
+    // A failed evaluation (its outputs may be partly written) carries nothing over.
+    assert_eq!(sum_at(&mut engine, Some(20), 1.0), 1.0);
+    engine.set_frame(Some(21)).unwrap();
+    engine.provide_image("image", None);
+    let failed = engine.evaluate(&Request {
+        read: vec!["sum.output".parse().unwrap()],
+        ..Request::default()
+    });
+    assert!(failed.is_err(), "no image: the evaluation fails");
+    assert_eq!(sum_at(&mut engine, Some(22), 4.0), 4.0);
     // Without the delay the same loop is a cycle.
     let cyclic = text.replace("previous_color", "arithmetic");
     let graph = Graph::from_ron(&cyclic, Path::new("cycle.ron")).unwrap();

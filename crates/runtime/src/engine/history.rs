@@ -133,6 +133,13 @@ impl Engine {
         Ok(())
     }
 
+    /// After a failed evaluation, whose outputs may be partly written: nothing of it is
+    /// carried to the next frame, which starts over from the `initial` inputs.
+    pub(super) fn break_history(&mut self) {
+        self.forget_history();
+        self.history.frame = None;
+    }
+
     /// Forgets every previous-frame node's value.
     fn forget_history(&mut self) {
         let nodes: Vec<String> = self.history.held.keys().cloned().collect();

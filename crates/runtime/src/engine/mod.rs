@@ -550,7 +550,10 @@ impl Engine {
                 total_ms = %format!("{:.1}", report.total_ms),
                 "evaluated"
             ),
-            Err(error) => tracing::debug!(%error, "evaluation failed"),
+            Err(error) => {
+                tracing::debug!(%error, "evaluation failed");
+                self.break_history();
+            }
         }
         result
     }
