@@ -485,6 +485,16 @@ fn write_all(shared: &Shared, rx: Receiver<Evaluated>) -> Result<(), String> {
                                 VideoWriter::create(target, image.width, image.height, &plan.rate)
                                     .map_err(|e| format!("{}: {e}", spec.origin))?,
                             );
+                            if image.width % 2 == 1 || image.height % 2 == 1 {
+                                shared.progress.note(&format!(
+                                    "note: {}: {}x{} frames are padded to {}x{} (H.264 in 4:2:0 needs even sizes)",
+                                    target.display(),
+                                    image.width,
+                                    image.height,
+                                    image.width.next_multiple_of(2),
+                                    image.height.next_multiple_of(2)
+                                ));
+                            }
                         }
                         let rgb = image_io::display_rgb8(image, *ty, Encoding::Srgb);
                         let writer = videos[o].as_mut().expect("created above");
