@@ -433,10 +433,7 @@ fn check_targets(
             )),
             _ => {}
         }
-        let folder = match t.path.parent() {
-            Some(f) if !f.as_os_str().is_empty() => f,
-            _ => Path::new("."),
-        };
+        let folder = &warpgraph_files::paths::folder_of(&t.path);
         if t.in_out_dir {
             if let Err(why) = creatable_folder(folder) {
                 problems.push(format!("{}: {why}", t.origin));

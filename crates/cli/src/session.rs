@@ -225,14 +225,9 @@ pub fn load_graph_with(
         };
         let file = cli_path(file);
         if graph.input(name).is_none() {
-            let names: Vec<&str> = graph.inputs.iter().map(|i| i.name.as_str()).collect();
             problems.push(format!(
                 "--input {name}: the graph has no input `{name}` (its inputs: {})",
-                if names.is_empty() {
-                    "none".to_string()
-                } else {
-                    names.join(", ")
-                }
+                input_names(&graph)
             ));
             continue;
         }
@@ -291,16 +286,25 @@ pub fn load_graph_with(
                 .with_details(details),
         );
     }
-    let base_dir = path
-        .parent()
-        .map(Path::to_path_buf)
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or_else(|| PathBuf::from("."));
+    let base_dir = warpgraph_files::paths::folder_of(path);
     Ok(LoadedGraph {
         graph,
         path: path.to_path_buf(),
         base_dir,
     })
+}
+
+/// The graph's input names, for messages: `image, mask`, or `none`.
+pub fn input_names(graph: &Graph) -> String {
+    if graph.inputs.is_empty() {
+        return "none".to_string();
+    }
+    graph
+        .inputs
+        .iter()
+        .map(|i| i.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Every image file the graph reads must be a regular, readable file: checked before any

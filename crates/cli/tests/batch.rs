@@ -545,6 +545,18 @@ fn has_ffmpeg() -> bool {
         .is_ok_and(|s| s.success())
 }
 
+/// A 64x48 H.264 test pattern at 10 frames a second, made by ffmpeg in `dir`.
+fn test_clip(dir: &Path, name: &str, seconds: f64) {
+    let made = Command::new("ffmpeg")
+        .current_dir(dir)
+        .args(["-v", "error", "-f", "lavfi", "-i"])
+        .arg(format!("testsrc=size=64x48:rate=10:duration={seconds}"))
+        .args(["-c:v", "libx264", "-pix_fmt", "yuv420p", name])
+        .status()
+        .unwrap();
+    assert!(made.success());
+}
+
 #[test]
 fn videos_in_and_out_through_ffmpeg() {
     if !has_ffmpeg() {
@@ -552,20 +564,7 @@ fn videos_in_and_out_through_ffmpeg() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let made = Command::new("ffmpeg")
-        .current_dir(dir.path())
-        .args([
-            "-v",
-            "error",
-            "-f",
-            "lavfi",
-            "-i",
-            "testsrc=size=64x48:rate=10:duration=0.8",
-        ])
-        .args(["-c:v", "libx264", "-pix_fmt", "yuv420p", "clip.mp4"])
-        .status()
-        .unwrap();
-    assert!(made.success());
+    test_clip(dir.path(), "clip.mp4", 0.8);
     let o = finish(
         warpgraph()
             .current_dir(dir.path())
@@ -646,20 +645,7 @@ fn videos_in_and_out_through_ffmpeg() {
 
     // Interrupted twice while the video is being written: the encoder is stopped before its
     // temporary is removed, so nothing is left.
-    let made = Command::new("ffmpeg")
-        .current_dir(dir.path())
-        .args([
-            "-v",
-            "error",
-            "-f",
-            "lavfi",
-            "-i",
-            "testsrc=size=64x48:rate=10:duration=6",
-        ])
-        .args(["-c:v", "libx264", "-pix_fmt", "yuv420p", "long.mp4"])
-        .status()
-        .unwrap();
-    assert!(made.success());
+    test_clip(dir.path(), "long.mp4", 6.0);
     #[cfg(unix)]
     {
         use std::io::{BufRead, BufReader};

@@ -148,11 +148,8 @@ impl Document {
     /// The folder relative paths in the graph are resolved against.
     pub fn base_dir(&self) -> PathBuf {
         self.path
-            .as_ref()
-            .and_then(|p| p.parent())
-            .filter(|p| !p.as_os_str().is_empty())
-            .map(Path::to_path_buf)
-            .unwrap_or_else(|| PathBuf::from("."))
+            .as_deref()
+            .map_or_else(|| PathBuf::from("."), warpgraph_files::paths::folder_of)
     }
 
     /// "name.ron" with a mark when modified, for the window title.

@@ -4,6 +4,14 @@ use std::path::{Component, Path, PathBuf};
 
 use crate::builtin;
 
+/// The folder a file is in: its parent, or `.` for a bare file name.
+pub fn folder_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(folder) if !folder.as_os_str().is_empty() => folder.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
 /// `path` made absolute against the current folder, without touching the file system. A
 /// built-in path is absolute already.
 pub fn absolute(path: &Path) -> PathBuf {

@@ -36,42 +36,9 @@ pub fn write_atomic_with(
     bytes: &[u8],
     hard_links: HardLinks,
 ) -> Result<(), FileError> {
-    if crate::builtin::is_builtin(path) {
-        return Err(FileError::Refused {
-            path: path.to_path_buf(),
-            reason: "built-in files are read-only; write a copy elsewhere".into(),
-        });
-    }
-    let target = resolve_link(path)?;
-    let existing = match std::fs::metadata(&target) {
-        Ok(meta) if !meta.is_file() => {
-            return Err(FileError::NotRegular {
-                path: path.to_path_buf(),
-                found: describe(meta.file_type()),
-            });
-        }
-        Ok(meta) => Some(meta),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-        Err(e) => return Err(FileError::io(path, e)),
-    };
-    let dir = match target.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let mut temp = cleanup::create_listed(|| {
-        let mut builder = tempfile::Builder::new();
-        builder.prefix(".wg-").suffix(".tmp").rand_bytes(8);
-        // A new file gets the usual mode, 0666 less the umask (a temporary would be 0600).
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            builder.permissions(std::fs::Permissions::from_mode(0o666));
-        }
-        let temp = builder.tempfile_in(&dir)?;
-        let p = temp.path().to_path_buf();
-        Ok((temp, p))
-    })
-    .map_err(|e| FileError::io(path, e))?;
+    let (target, existing) = writable_target(path)?;
+    let mut temp = listed_temporary(&crate::paths::folder_of(&target), ".tmp")
+        .map_err(|e| FileError::io(path, e))?;
     let temp_path = temp.path().to_path_buf();
     let result = (|| {
         temp.write_all(bytes)?;
@@ -97,6 +64,48 @@ pub fn write_atomic_with(
     // Whatever happened, the temporary is gone now: renamed, or removed when `temp` dropped.
     cleanup::unlist(&temp_path);
     result.map_err(|e| FileError::io(path, e))
+}
+
+/// Where a write to `path` goes (links followed) and what is there now: refused for a
+/// built-in path and for anything but a regular file.
+fn writable_target(path: &Path) -> Result<(PathBuf, Option<std::fs::Metadata>), FileError> {
+    if crate::builtin::is_builtin(path) {
+        return Err(FileError::Refused {
+            path: path.to_path_buf(),
+            reason: "built-in files are read-only; write a copy elsewhere".into(),
+        });
+    }
+    let target = resolve_link(path)?;
+    let existing = match std::fs::metadata(&target) {
+        Ok(meta) if !meta.is_file() => {
+            return Err(FileError::NotRegular {
+                path: path.to_path_buf(),
+                found: describe(meta.file_type()),
+            });
+        }
+        Ok(meta) => Some(meta),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+        Err(e) => return Err(FileError::io(path, e)),
+    };
+    Ok((target, existing))
+}
+
+/// An empty temporary with a short random name (`.wg-XXXXXXXX` and `suffix`), created
+/// exclusively in `dir` and listed for removal on interruption (the caller unlists it).
+/// A new file gets the usual mode, 0666 less the umask (a temporary would be 0600).
+fn listed_temporary(dir: &Path, suffix: &str) -> std::io::Result<tempfile::NamedTempFile> {
+    cleanup::create_listed(|| {
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(".wg-").suffix(suffix).rand_bytes(8);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            builder.permissions(std::fs::Permissions::from_mode(0o666));
+        }
+        let temp = builder.tempfile_in(dir)?;
+        let p = temp.path().to_path_buf();
+        Ok((temp, p))
+    })
 }
 
 /// The file a path finally names: links followed, even when the file does not exist yet
@@ -179,17 +188,9 @@ fn ends_with_newline(file: &std::fs::File) -> std::io::Result<bool> {
 /// removing an empty temporary: permissions, a read-only or immutable file system and
 /// pseudo file systems are found before any work, not at the first write.
 pub fn probe_writable(folder: &Path) -> Result<(), FileError> {
-    let probe = cleanup::create_listed(|| {
-        let temp = tempfile::Builder::new()
-            .prefix(".wg-")
-            .suffix(".probe")
-            .rand_bytes(8)
-            .tempfile_in(folder)?
-            .into_temp_path();
-        let p = temp.to_path_buf();
-        Ok((temp, p))
-    })
-    .map_err(|e| FileError::io(folder, e))?;
+    let probe = listed_temporary(folder, ".probe")
+        .map_err(|e| FileError::io(folder, e))?
+        .into_temp_path();
     let path = probe.to_path_buf();
     let removed = probe.close();
     cleanup::unlist(&path);
@@ -207,42 +208,14 @@ pub struct StagedFile {
 
 impl StagedFile {
     pub fn new(target: &Path) -> Result<StagedFile, FileError> {
-        if crate::builtin::is_builtin(target) {
-            return Err(FileError::Refused {
-                path: target.to_path_buf(),
-                reason: "built-in files are read-only; write a copy elsewhere".into(),
-            });
-        }
-        let resolved = resolve_link(target)?;
-        if let Ok(meta) = std::fs::metadata(&resolved)
-            && !meta.is_file()
-        {
-            return Err(FileError::NotRegular {
-                path: target.to_path_buf(),
-                found: describe(meta.file_type()),
-            });
-        }
-        let dir = match resolved.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
+        let (resolved, _) = writable_target(target)?;
         let suffix = resolved
             .extension()
             .map(|e| format!(".{}", e.to_string_lossy()))
             .unwrap_or_default();
-        let temp = cleanup::create_listed(|| {
-            let mut builder = tempfile::Builder::new();
-            builder.prefix(".wg-").suffix(&suffix).rand_bytes(8);
-            #[cfg(unix)]
-            {
-                use std::os::unix::fs::PermissionsExt;
-                builder.permissions(std::fs::Permissions::from_mode(0o666));
-            }
-            let temp = builder.tempfile_in(&dir)?.into_temp_path();
-            let p = temp.to_path_buf();
-            Ok((temp, p))
-        })
-        .map_err(|e| FileError::io(target, e))?;
+        let temp = listed_temporary(&crate::paths::folder_of(&resolved), &suffix)
+            .map_err(|e| FileError::io(target, e))?
+            .into_temp_path();
         Ok(StagedFile {
             temp: Some(temp),
             target: resolved,

@@ -188,8 +188,9 @@ fn port_type(
     })
 }
 
-/// Whether `to` can reach `from` along edges, so that an edge `from -> to` would close a cycle.
-fn reaches(graph: &Graph, start: &str, target: &str) -> bool {
+/// Whether `start` reaches `target` along edges of one frame (delayed edges do not count),
+/// so that an edge `target -> start` would close a cycle.
+fn reaches(graph: &Graph, catalog: &Catalog, start: &str, target: &str) -> bool {
     let mut seen = BTreeSet::new();
     let mut stack = vec![start.to_string()];
     while let Some(id) = stack.pop() {
@@ -201,7 +202,7 @@ fn reaches(graph: &Graph, start: &str, target: &str) -> bool {
                 graph
                     .edges
                     .iter()
-                    .filter(|e| e.from.node == id)
+                    .filter(|e| e.from.node == id && !crate::delay::is_delayed(graph, catalog, e))
                     .map(|e| e.to.node.clone()),
             );
         }
@@ -233,8 +234,8 @@ pub fn check_connect(
             by: existing.from.clone(),
         });
     }
-    let within = crate::delay::within_frame(graph, catalog);
-    if !crate::delay::is_delayed_input(graph, catalog, to) && reaches(&within, &to.node, &from.node)
+    if !crate::delay::is_delayed_input(graph, catalog, to)
+        && reaches(graph, catalog, &to.node, &from.node)
     {
         return Err(EditError::WouldCycle {
             from: from.clone(),

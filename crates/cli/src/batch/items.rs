@@ -266,11 +266,8 @@ fn sequence_pattern(path: &Path) -> Result<Option<SequencePattern>, String> {
 }
 
 fn sequence(path: &Path, pattern: &SequencePattern) -> Result<Vec<(PathBuf, i64)>, String> {
-    let folder = match path.parent() {
-        Some(f) if !f.as_os_str().is_empty() => f,
-        _ => Path::new("."),
-    };
-    let files = warpgraph_files::files_in(folder).map_err(|e| e.to_string())?;
+    let files = warpgraph_files::files_in(&warpgraph_files::paths::folder_of(path))
+        .map_err(|e| e.to_string())?;
     Ok(files
         .into_iter()
         .filter_map(|f| {
@@ -297,10 +294,7 @@ fn from_glob(spec: &str) -> Result<Vec<(PathBuf, i64)>, String> {
 /// `#` are skipped.
 fn from_list(list: &Path) -> Result<Vec<(PathBuf, i64)>, String> {
     let text = warpgraph_files::read_text(list, FileRole::List).map_err(|e| e.to_string())?;
-    let base = match list.parent() {
-        Some(f) if !f.as_os_str().is_empty() => f.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let base = warpgraph_files::paths::folder_of(list);
     Ok(text
         .lines()
         .map(str::trim)

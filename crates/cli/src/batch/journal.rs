@@ -32,13 +32,6 @@ pub fn journal_path(folder: &Path) -> PathBuf {
     folder.join(JOURNAL_NAME)
 }
 
-fn folder_of(file: &Path) -> PathBuf {
-    match file.parent() {
-        Some(f) if !f.as_os_str().is_empty() => f.to_path_buf(),
-        _ => PathBuf::from("."),
-    }
-}
-
 fn stamp(path: &Path) -> Option<(u64, u64)> {
     let meta = std::fs::metadata(path).ok().filter(|m| m.is_file())?;
     let modified = meta
@@ -98,7 +91,7 @@ impl Journal {
         };
         let Some(entry) = self
             .folders
-            .get(&folder_of(output))
+            .get(&warpgraph_files::paths::folder_of(output))
             .and_then(|entries| entries.get(name.as_ref()))
         else {
             return false;
@@ -118,6 +111,9 @@ pub fn record(output: &Path, key: &str, item: &str) -> Result<(), String> {
         "modified_ns": modified_ns,
         "item": item,
     });
-    warpgraph_files::append_line(&journal_path(&folder_of(output)), &line.to_string())
-        .map_err(|e| format!("cannot record the finished file in the journal: {e}"))
+    warpgraph_files::append_line(
+        &journal_path(&warpgraph_files::paths::folder_of(output)),
+        &line.to_string(),
+    )
+    .map_err(|e| format!("cannot record the finished file in the journal: {e}"))
 }

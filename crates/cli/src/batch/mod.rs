@@ -204,7 +204,7 @@ pub fn batch(common: &CommonArgs, args: &BatchArgs) -> Result<(), CliError> {
             }),
             None => problems.push(format!(
                 "--input {name}: the graph has no input `{name}` (its inputs: {})",
-                input_names(&loaded.graph)
+                session::input_names(&loaded.graph)
             )),
         }
     }
@@ -265,18 +265,6 @@ pub fn batch(common: &CommonArgs, args: &BatchArgs) -> Result<(), CliError> {
     }
     let graph_key = graph_key(&loaded.graph, &plan, &library, &shared_hashes);
     pipeline::run(engine, plan, args, common, graph_key)
-}
-
-fn input_names(graph: &warpgraph_graph::Graph) -> String {
-    if graph.inputs.is_empty() {
-        return "none".to_string();
-    }
-    graph
-        .inputs
-        .iter()
-        .map(|i| i.name.as_str())
-        .collect::<Vec<_>>()
-        .join(", ")
 }
 
 /// The `--output` specs, or every graph output in OUT_DIR.
@@ -407,31 +395,25 @@ fn plan(
                 problems.push(format!("{}: {e}", spec.origin));
             }
         }
-        if let OutputTarget::Images(t) = &spec.target {
-            let sample = t.render(&all_items[0].fields);
-            if sample.is_empty() || sample.ends_with(['/', std::path::MAIN_SEPARATOR]) {
-                problems.push(format!(
-                    "{}: the template names a folder, not a file (e.g. `out/{{stem}}.png`)",
-                    spec.origin
-                ));
-                continue;
-            }
-        }
-        match &spec.target {
-            OutputTarget::Images(t) if !t.varies() && !single => problems.push(format!(
+        let OutputTarget::Images(t) = &spec.target else {
+            continue;
+        };
+        let sample = t.render(&all_items[0].fields);
+        if sample.is_empty() || sample.ends_with(['/', std::path::MAIN_SEPARATOR]) {
+            problems.push(format!(
+                "{}: the template names a folder, not a file (e.g. `out/{{stem}}.png`)",
+                spec.origin
+            ));
+        } else if !t.varies() && !single {
+            problems.push(format!(
                 "{}: every item would write the same file; put {{stem}}, {{index}} or %04d in its name",
                 spec.origin
-            )),
-            OutputTarget::Images(t) => {
-                let sample = t.render(&all_items[0].fields);
-                if !image_io::is_supported_output(Path::new(&sample)) {
-                    problems.push(format!(
-                        "{}: {sample} has an unsupported file type (use .png, .jpg, .tif or .exr, or .mp4, .mov, .mkv for a video)",
-                        spec.origin
-                    ));
-                }
-            }
-            OutputTarget::Video(_) => {}
+            ));
+        } else if !image_io::is_supported_output(Path::new(&sample)) {
+            problems.push(format!(
+                "{}: {sample} has an unsupported file type (use .png, .jpg, .tif or .exr, or .mp4, .mov, .mkv for a video)",
+                spec.origin
+            ));
         }
     }
     if !problems.is_empty() {
@@ -560,11 +542,7 @@ fn plan(
         work = work.drain(range).collect();
     }
     if !args.dry_run {
-        let mut needed: BTreeSet<PathBuf> = work
-            .iter()
-            .flat_map(|w| w.outputs.iter().flatten())
-            .filter_map(|f| f.parent().map(Path::to_path_buf))
-            .collect();
+        let mut needed = image_folders(&work);
         for spec in &outputs {
             if let OutputTarget::Video(target) = &spec.target
                 && let Some(folder) = target.parent()
@@ -583,6 +561,14 @@ fn plan(
         rate,
         first_frame,
     })
+}
+
+/// The folders the image outputs of `work` go in (where their journals are).
+fn image_folders(work: &[Work]) -> BTreeSet<PathBuf> {
+    work.iter()
+        .flat_map(|w| w.outputs.iter().flatten())
+        .filter_map(|f| f.parent().map(Path::to_path_buf))
+        .collect()
 }
 
 /// Creates the output folders and checks that files can be made in each, the last check

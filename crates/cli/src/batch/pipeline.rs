@@ -13,7 +13,6 @@
 //! A failing item is reported and the others go on (`--fail-fast` stops). The first Ctrl-C
 //! stops taking new items: the one on the GPU is finished and written whole.
 
-use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -31,7 +30,7 @@ use super::items::Collection;
 use super::journal::{self, Journal};
 use super::progress::{Mode, Progress, Times};
 use super::video::{VideoReader, VideoWriter};
-use super::{BatchArgs, OutputTarget, Plan, Work, output_key};
+use super::{BatchArgs, OutputTarget, Plan, Work, image_folders, output_key};
 use crate::CommonArgs;
 use crate::error::CliError;
 
@@ -100,14 +99,9 @@ pub fn run(
         .any(|o| matches!(o.target, OutputTarget::Video(_)));
     // A video is written whole every time: its frames cannot be skipped.
     let resumable = !has_video_output && !args.force;
-    let folders: BTreeSet<PathBuf> = plan
-        .work
-        .iter()
-        .flat_map(|w| w.outputs.iter().flatten())
-        .filter_map(|f| f.parent().map(Path::to_path_buf))
-        .collect();
     let journal = if resumable {
-        Journal::load(folders.iter().map(PathBuf::as_path)).map_err(CliError::usage)?
+        Journal::load(image_folders(&plan.work).iter().map(PathBuf::as_path))
+            .map_err(CliError::usage)?
     } else {
         Journal::default()
     };
@@ -117,10 +111,14 @@ pub fn run(
         .map(|i| engine.input_decoder(&i.node))
         .collect::<Result<_, _>>()?;
     let ports: Vec<PortRef> = plan.outputs.iter().map(|o| o.port.clone()).collect();
-    let mut read: Vec<PortRef> = Vec::new();
+    let mut request = Request {
+        ports: Vec::new(),
+        read: Vec::new(),
+        sinks: false,
+    };
     for port in &ports {
-        if !read.contains(port) {
-            read.push(port.clone());
+        if !request.read.contains(port) {
+            request.read.push(port.clone());
         }
     }
     let types: Vec<PortType> = ports
@@ -175,13 +173,9 @@ pub fn run(
             for (input, image) in plan.inputs.iter().zip(images) {
                 engine.provide_image(&input.node, Some(image));
             }
-            let evaluated = frame_params.apply(&mut engine, &plan, work).and_then(|()| {
-                engine.evaluate(&Request {
-                    ports: Vec::new(),
-                    read: read.clone(),
-                    sinks: false,
-                })
-            });
+            let evaluated = frame_params
+                .apply(&mut engine, &plan, work)
+                .and_then(|()| engine.evaluate(&request));
             let mut report = match evaluated {
                 Ok(report) => report,
                 Err(e @ (EngineError::GpuTimeout { .. } | EngineError::Gpu(_))) => {
@@ -196,15 +190,20 @@ pub fn run(
                     continue;
                 }
             };
+            // Each read-back moves to the writer; only a port written twice is copied.
             let images = ports
                 .iter()
                 .zip(&types)
-                .map(|(port, ty)| {
-                    let image = report.images.get(port).cloned().expect("read back");
-                    (image, *ty)
+                .enumerate()
+                .map(|(i, (port, ty))| {
+                    let image = if ports[i + 1..].contains(port) {
+                        report.images.get(port).cloned()
+                    } else {
+                        report.images.remove(port)
+                    };
+                    (image.expect("read back"), *ty)
                 })
                 .collect();
-            report.images.clear();
             let evaluated = Evaluated {
                 at,
                 images,
@@ -442,19 +441,6 @@ fn read_item(
     Ok(Some((images, keys)))
 }
 
-/// Creates the folder a file goes in.
-fn folder_for(file: &Path, origin: &str) -> Result<(), String> {
-    match file.parent() {
-        Some(folder) => std::fs::create_dir_all(folder).map_err(|e| {
-            format!(
-                "{origin}: cannot create the folder {}: {e}",
-                folder.display()
-            )
-        }),
-        None => Ok(()),
-    }
-}
-
 /// The writer thread: every evaluated item's files, then its journal lines. Returns the
 /// fate of the video outputs, which are put in place only when every item reached them.
 fn write_all(shared: &Shared, rx: Receiver<Evaluated>) -> Result<(), String> {
@@ -469,8 +455,8 @@ fn write_all(shared: &Shared, rx: Receiver<Evaluated>) -> Result<(), String> {
             for (o, (spec, file)) in plan.outputs.iter().zip(&work.outputs).enumerate() {
                 let (image, ty) = &evaluated.images[o];
                 match (file, &spec.target) {
+                    // Folders were made (and probed) before any work.
                     (Some(path), _) => {
-                        folder_for(path, &spec.origin)?;
                         image_io::save_image(path, image, *ty, spec.options)
                             .map_err(|e| format!("{}: {e}", spec.origin))?;
                         written.push(path.display().to_string());
@@ -480,7 +466,6 @@ fn write_all(shared: &Shared, rx: Receiver<Evaluated>) -> Result<(), String> {
                             continue;
                         }
                         if videos[o].is_none() {
-                            folder_for(target, &spec.origin)?;
                             videos[o] = Some(
                                 VideoWriter::create(target, image.width, image.height, &plan.rate)
                                     .map_err(|e| format!("{}: {e}", spec.origin))?,
@@ -519,7 +504,7 @@ fn write_all(shared: &Shared, rx: Receiver<Evaluated>) -> Result<(), String> {
                     decode_ms: evaluated.decode_ms,
                     evaluate_ms: evaluated.evaluate_ms,
                     write_ms: written_at.elapsed().as_secs_f64() * 1e3,
-                    total_ms: evaluated.started.elapsed().as_secs_f64() * 1e3,
+                    latency_ms: evaluated.started.elapsed().as_secs_f64() * 1e3,
                 };
                 shared
                     .progress
@@ -529,14 +514,14 @@ fn write_all(shared: &Shared, rx: Receiver<Evaluated>) -> Result<(), String> {
         }
     }
     // Videos: whole or not at all.
+    if let Some(e) = video_error {
+        return Err(e);
+    }
     let incomplete = shared.stopping() || shared.any_failed.load(Ordering::SeqCst);
     for (spec, writer) in plan.outputs.iter().zip(videos) {
         let (Some(writer), OutputTarget::Video(target)) = (writer, &spec.target) else {
             continue;
         };
-        if let Some(e) = &video_error {
-            return Err(e.clone());
-        }
         if incomplete {
             drop(writer);
             shared.progress.note(&format!(
@@ -549,9 +534,6 @@ fn write_all(shared: &Shared, rx: Receiver<Evaluated>) -> Result<(), String> {
         writer
             .finish()
             .map_err(|e| format!("{}: {e}", spec.origin))?;
-    }
-    if let Some(e) = video_error {
-        return Err(e);
     }
     Ok(())
 }

@@ -39,7 +39,7 @@ pub struct Times {
     pub write_ms: f64,
     /// From the start of its decoding to its last file in place (time in the queues
     /// included).
-    pub total_ms: f64,
+    pub latency_ms: f64,
 }
 
 #[derive(Default)]
@@ -149,7 +149,7 @@ impl Progress {
             Mode::Json => self.json(serde_json::json!({
                 "event": "done", "index": index, "item": label, "outputs": outputs,
                 "decode_ms": round(times.decode_ms), "evaluate_ms": round(times.evaluate_ms),
-                "write_ms": round(times.write_ms), "latency_ms": round(times.total_ms),
+                "write_ms": round(times.write_ms), "latency_ms": round(times.latency_ms),
                 "time": now(),
             })),
             Mode::Lines => eprintln!(

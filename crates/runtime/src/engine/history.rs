@@ -41,10 +41,6 @@ impl History {
         )
     }
 
-    pub(super) fn frame(&self) -> Option<i64> {
-        self.frame
-    }
-
     pub(super) fn nodes(&self) -> impl Iterator<Item = String> + '_ {
         self.held.keys().cloned()
     }
@@ -67,11 +63,6 @@ impl Engine {
         }
         self.history.frame = frame;
         Ok(())
-    }
-
-    /// The frame set by [`Engine::set_frame`].
-    pub fn frame(&self) -> Option<i64> {
-        self.history.frame()
     }
 
     /// Copies each previous-frame node's `value`, as the last evaluation left it, into the
