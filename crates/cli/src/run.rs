@@ -502,11 +502,7 @@ pub fn print_stats(engine: &Engine, report: &Report) {
     );
     for r in &report.ran {
         let gpu = r.gpu_ms.map_or("-".to_string(), |ms| format!("{ms:.3}"));
-        let why = match &r.reason {
-            warpgraph_graph::RunReason::NotComputed => "not computed yet".to_string(),
-            warpgraph_graph::RunReason::SettingsChanged => "settings changed".to_string(),
-            warpgraph_graph::RunReason::InputChanged { port } => format!("input `{port}` changed"),
-        };
+        let why = &r.reason;
         say!(
             "  {:id_width$}  {:kind_width$}  {:>10}  {:>9}  {why}",
             r.id,

@@ -5,9 +5,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use warpgraph_files::FileRole;
-use warpgraph_graph::validate::has_errors;
-use warpgraph_graph::{Graph, Severity, edit, validate};
+use warpgraph_graph::{Graph, edit};
 use warpgraph_runtime::engine::graph_input_files;
+use warpgraph_runtime::open;
 use warpgraph_runtime::{
     AdapterRequest, GpuContext, GpuError, LibraryPaths, NodeLibrary, NodeSourceKind,
 };
@@ -150,35 +150,11 @@ impl Problems {
 /// regular file of that name in the current folder wins over the standard graph, with a
 /// note saying so.
 pub fn graph_path(arg: &Path) -> Result<PathBuf, CliError> {
-    let standard = warpgraph_runtime::standard_graph_named(arg);
-    if warpgraph_files::builtin::is_builtin(arg) || arg.is_file() {
-        if let Some((_, shadowed)) = &standard {
-            eprintln!(
-                "note: running the file {} of this folder; the standard graph of that name \
-                 is {}",
-                arg.display(),
-                shadowed.display()
-            );
-        }
-        return Ok(arg.to_path_buf());
+    let (path, note) = open::locate_graph(arg).map_err(CliError::usage)?;
+    if let Some(note) = note {
+        eprintln!("note: {note}");
     }
-    if let Some((_, path)) = standard {
-        return Ok(path);
-    }
-    let bare = arg.extension().is_none() && arg.components().count() == 1;
-    if bare && !arg.exists() {
-        let names: Vec<String> = warpgraph_runtime::standard_graphs()
-            .into_iter()
-            .map(|(name, _)| name)
-            .collect();
-        return Err(CliError::usage(format!(
-            "{}: no such file, and no standard graph of that name (they are: {}; \
-             `warpgraph graphs` describes them)",
-            arg.to_string_lossy().escape_debug(),
-            names.join(", ")
-        )));
-    }
-    Ok(arg.to_path_buf())
+    Ok(path)
 }
 
 /// Loads the graph, applies every `--input` and `--set`, and validates it. Problems of the
@@ -249,42 +225,13 @@ pub fn load_graph_with(
             Err(e) => problems.push(e.message),
         }
     }
-    let diagnostics = validate(&graph, catalog);
-    for d in diagnostics
-        .iter()
-        .filter(|d| d.severity == Severity::Warning)
-    {
+    let warnings = open::check_graph(&graph, library, path).map_err(|invalid| {
+        let mut details = std::mem::take(&mut problems.0);
+        details.extend(invalid.details);
+        CliError::usage(invalid.summary).with_details(details)
+    })?;
+    for d in &warnings {
         eprintln!("{}: {d}", path.display());
-    }
-    if has_errors(&diagnostics) {
-        let mut details: Vec<String> = diagnostics
-            .iter()
-            .filter(|d| d.severity == Severity::Error)
-            .map(|d| d.to_string())
-            .collect();
-        // A kind that is unknown because its files were refused, or its folder unreadable:
-        // say why.
-        for node in &graph.nodes {
-            if catalog.get(&node.kind).is_none() {
-                details.extend(
-                    library
-                        .errors_for(&node.kind)
-                        .iter()
-                        .map(|e| format!("because: {e}")),
-                );
-            }
-        }
-        if graph.nodes.iter().any(|n| catalog.get(&n.kind).is_none()) {
-            details.extend(library.folder_errors().map(|e| format!("because: {e}")));
-        }
-        details.dedup();
-        let mut all = std::mem::take(&mut problems.0);
-        all.extend(details);
-        let details = all;
-        return Err(
-            CliError::usage(format!("{} is not a valid graph", path.display()))
-                .with_details(details),
-        );
     }
     let base_dir = warpgraph_files::paths::folder_of(path);
     Ok(LoadedGraph {

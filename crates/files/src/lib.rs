@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! The one place warpgraph touches the file system. Every path a graph, a manifest, a shader
 //! or the command line names is opened here, so the rules hold everywhere:
 //!
@@ -30,9 +31,13 @@ pub use write::{
 /// What a file is, for messages and size caps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FileRole {
+    /// A graph file.
     Graph,
+    /// A node-kind manifest.
     Manifest,
+    /// A WGSL shader source.
     Shader,
+    /// An image that is read or written.
     Image,
     /// A list of recent files, settings and the like.
     Settings,
@@ -60,6 +65,7 @@ impl FileRole {
         }
     }
 
+    /// What the file is called in messages (`graph file`, `node manifest`...).
     pub fn noun(self) -> &'static str {
         match self {
             FileRole::Graph => "graph file",
@@ -74,12 +80,27 @@ impl FileRole {
     }
 }
 
+/// Why a file could not be read or written; every variant names the path as it was given.
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
+    /// Nothing is at the path, or a `builtin:` path names no shipped file.
     #[error("{}: the {} does not exist", path.display(), role.noun())]
-    Missing { path: PathBuf, role: FileRole },
+    Missing {
+        /// The path as given.
+        path: PathBuf,
+        /// What the file was to be.
+        role: FileRole,
+    },
+    /// The path names a folder, a FIFO, a device or another thing that is not a regular
+    /// file (links are followed first).
     #[error("{}: is {found}, not a regular file", path.display())]
-    NotRegular { path: PathBuf, found: &'static str },
+    NotRegular {
+        /// The path as given.
+        path: PathBuf,
+        /// What is there instead, in a few words (`a folder`, `a named pipe (FIFO)`).
+        found: &'static str,
+    },
+    /// The file is larger than its role's [`FileRole::cap`], found before or while reading.
     #[error(
         "{}: {size} bytes is more than the {} bytes a {} may have",
         path.display(),
@@ -87,26 +108,44 @@ pub enum FileError {
         role.noun()
     )]
     TooLarge {
+        /// The path as given.
         path: PathBuf,
+        /// What the file was to be, which sets the cap.
         role: FileRole,
+        /// The file's size (or the bytes read so far), in bytes.
         size: u64,
     },
+    /// A file read as text is not valid UTF-8.
     #[error("{}: line {line}, column {column}: the text is not valid UTF-8", path.display())]
     NotUtf8 {
+        /// The path as given.
         path: PathBuf,
+        /// The line of the first invalid byte, counted from 1.
         line: usize,
+        /// The column of the first invalid byte, in characters counted from 1.
         column: usize,
     },
+    /// warpgraph itself will not do it: a write to a built-in file, or a write through a
+    /// symbolic link that does not lead to a file.
     #[error("{}: {reason}", path.display())]
-    Refused { path: PathBuf, reason: String },
+    Refused {
+        /// The path as given.
+        path: PathBuf,
+        /// Why, as words that follow the path in the message.
+        reason: String,
+    },
+    /// Any other error from the operating system.
     #[error("{}: {source}", path.display())]
     Io {
+        /// The path as given.
         path: PathBuf,
+        /// The error the operating system reported.
         source: std::io::Error,
     },
 }
 
 impl FileError {
+    /// The path the error is about, as it was given.
     pub fn path(&self) -> &std::path::Path {
         match self {
             FileError::Missing { path, .. }

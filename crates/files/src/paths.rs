@@ -157,8 +157,11 @@ pub fn creatable_folder(folder: &Path) -> Result<(), String> {
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("`{}` {reason} {}", written.display().to_string().replace('\0', "\\0"), folder.display())]
 pub struct Escape {
+    /// The path as written in the file.
     pub written: PathBuf,
+    /// The folder the path must stay in.
     pub folder: PathBuf,
+    /// How it leaves, as words placed between the two paths in the message (`leaves`).
     pub reason: &'static str,
 }
 

@@ -207,6 +207,8 @@ pub struct StagedFile {
 }
 
 impl StagedFile {
+    /// Creates the temporary beside `target` (links followed); refused for a built-in path
+    /// or a target that exists and is not a regular file.
     pub fn new(target: &Path) -> Result<StagedFile, FileError> {
         let (resolved, _) = writable_target(target)?;
         let suffix = resolved

@@ -22,6 +22,7 @@ pub struct CatalogReport {
 }
 
 impl Catalog {
+    /// An empty catalog.
     pub fn new() -> Self {
         Catalog::default()
     }
@@ -31,10 +32,12 @@ impl Catalog {
         self.kinds.insert(kind.name.clone(), Arc::new(kind))
     }
 
+    /// Removes a kind by name; returns it if it was there.
     pub fn remove(&mut self, name: &str) -> Option<Arc<NodeKind>> {
         self.kinds.remove(name)
     }
 
+    /// The kind of that name, if there is one.
     pub fn get(&self, name: &str) -> Option<&Arc<NodeKind>> {
         self.kinds.get(name)
     }
@@ -44,10 +47,12 @@ impl Catalog {
         self.kinds.values()
     }
 
+    /// The number of kinds.
     pub fn len(&self) -> usize {
         self.kinds.len()
     }
 
+    /// Whether the catalog holds no kind.
     pub fn is_empty(&self) -> bool {
         self.kinds.is_empty()
     }

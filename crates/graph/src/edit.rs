@@ -9,40 +9,80 @@ use crate::kind::NodeKind;
 use crate::param::{ParamKind, ParamValue};
 use crate::types::PortType;
 
+/// Why an edit was refused.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum EditError {
+    /// The edit names a node id the graph does not have.
     #[error("there is no node `{0}`")]
     UnknownNode(String),
+    /// A node's kind (or the kind of a node to add) is not in the catalog.
     #[error("node `{node}`: node kind `{kind}` is not available")]
-    UnknownKind { node: String, kind: String },
+    UnknownKind {
+        /// The node's id; empty when the node was to be added.
+        node: String,
+        /// The kind name that is missing.
+        kind: String,
+    },
+    /// The node's kind declares no parameter of that name.
     #[error("node `{node}` (kind `{kind}`) has no parameter `{param}`")]
     UnknownParam {
+        /// The node's id.
         node: String,
+        /// The node's kind.
         kind: String,
+        /// The parameter name asked for.
         param: String,
     },
+    /// A parameter name is neither an exposed parameter of the graph nor `node.parameter`.
     #[error("`{0}` is neither an exposed parameter nor of the form `node.parameter`")]
     UnknownName(String),
+    /// The graph has no input of that name.
     #[error("there is no graph input `{0}`")]
     UnknownInput(String),
+    /// A value of the wrong type or out of range, or text that cannot be read as one.
     #[error("node `{}`, parameter `{}`: {message}", .param.node, .param.param)]
-    BadValue { param: ParamRef, message: String },
+    BadValue {
+        /// The parameter it was meant for.
+        param: ParamRef,
+        /// Why it was refused (a [`ParamError`](crate::param::ParamError) as text).
+        message: String,
+    },
+    /// The node's kind has no such port in that direction.
     #[error("node `{}` has no {direction} port `{}`", .port.node, .port.port)]
     UnknownPort {
+        /// The port asked for.
         port: PortRef,
+        /// `input` or `output`.
         direction: &'static str,
     },
+    /// The output's type cannot feed the input's (see [`PortType::connects_to`]).
     #[error("cannot connect `{from}` ({from_type}) to `{to}` ({to_type}): the types differ")]
     TypeMismatch {
+        /// The output port.
         from: PortRef,
+        /// The type it gives.
         from_type: PortType,
+        /// The input port.
         to: PortRef,
+        /// The type it takes.
         to_type: PortType,
     },
+    /// The input already has an edge; an input takes one.
     #[error("`{to}` is already fed by `{by}`: an input takes one edge; disconnect it first")]
-    InputTaken { to: PortRef, by: PortRef },
+    InputTaken {
+        /// The input port.
+        to: PortRef,
+        /// The output port that feeds it now.
+        by: PortRef,
+    },
+    /// The edge would close a cycle within one frame (one not through a delayed input).
     #[error("connecting `{from}` to `{to}` would close a cycle")]
-    WouldCycle { from: PortRef, to: PortRef },
+    WouldCycle {
+        /// The output port.
+        from: PortRef,
+        /// The input port.
+        to: PortRef,
+    },
 }
 
 /// A node of `graph` and the catalog's declaration of its kind.
@@ -131,7 +171,6 @@ pub fn set_param_text(
     Ok(())
 }
 
-/// Points a graph input at a file: sets its image-input node's `path`.
 /// Binds every graph input that has an example file to it: what a graph run with no input
 /// given at all reads (the standard graphs' sample photograph and mask). Returns the inputs
 /// that could not be bound, with why.
@@ -152,6 +191,7 @@ pub fn bind_examples(graph: &mut Graph, catalog: &Catalog) -> Vec<(String, EditE
         .collect()
 }
 
+/// Points a graph input at a file: sets its image-input node's `path`.
 pub fn bind_input(
     graph: &mut Graph,
     catalog: &Catalog,

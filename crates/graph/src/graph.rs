@@ -19,11 +19,15 @@ pub const GRAPH_VERSION: u32 = 1;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Graph {
+    /// The file format version; [`GRAPH_VERSION`] in every graph that loads.
     pub version: u32,
+    /// What the graph does, for listings and help.
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub description: String,
+    /// The nodes, in file order, which also orders evaluation where the edges leave a choice.
     #[serde(default)]
     pub nodes: Vec<Node>,
+    /// The connections between ports.
     #[serde(default)]
     pub edges: Vec<Edge>,
     /// Named image inputs, each bound to an image-input node whose `path` it sets.
@@ -44,7 +48,9 @@ pub struct Graph {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Frame {
+    /// The title drawn on the frame.
     pub label: String,
+    /// The ids of the grouped nodes.
     pub nodes: Vec<String>,
     /// sRGB colour of the frame, components in [0, 1].
     #[serde(default = "default_frame_colour")]
@@ -58,10 +64,13 @@ fn default_frame_colour() -> (f32, f32, f32) {
     (0.35, 0.45, 0.6)
 }
 
+/// A node of a graph: an instance of a node kind with its own parameter values.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Node {
+    /// The node's id, which edges and references use; unique in a valid graph.
     pub id: String,
+    /// The name of the node's kind in the catalog.
     pub kind: String,
     /// Where the editor draws the node.
     #[serde(default)]
@@ -75,13 +84,17 @@ pub struct Node {
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Edge {
+    /// The output port that gives the data.
     pub from: PortRef,
+    /// The input port that receives it.
     pub to: PortRef,
 }
 
+/// A named image input of a graph, which a caller binds to a file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GraphInput {
+    /// The name a caller binds a file to.
     pub name: String,
     /// An image-input node; the input sets its `path`.
     pub node: String,
@@ -89,6 +102,7 @@ pub struct GraphInput {
     /// connected to behave as unconnected.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub optional: bool,
+    /// What the input expects, for help text.
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub description: String,
     /// The file bound when the graph runs as its own example, with no input given at all
@@ -97,11 +111,15 @@ pub struct GraphInput {
     pub example: String,
 }
 
+/// A named output of a graph: a port a caller asks for by name.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GraphOutput {
+    /// The name a caller asks for.
     pub name: String,
+    /// The output port it gives.
     pub port: PortRef,
+    /// What the output holds, for help text.
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub description: String,
 }
@@ -111,8 +129,11 @@ pub struct GraphOutput {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExposedParam {
+    /// The graph-level name.
     pub name: String,
+    /// The node parameters it sets.
     pub targets: Vec<ParamRef>,
+    /// What the parameter does, for help text.
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub description: String,
 }
@@ -120,14 +141,18 @@ pub struct ExposedParam {
 /// `node.port`, the way graph files and command lines name a port.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct PortRef {
+    /// The node's id.
     pub node: String,
+    /// The port's name.
     pub port: String,
 }
 
 /// `node.param`, the way graph files and command lines name a node's parameter.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct ParamRef {
+    /// The node's id.
     pub node: String,
+    /// The parameter's name.
     pub param: String,
 }
 
@@ -145,6 +170,7 @@ fn split_dotted(text: &str) -> Option<(String, String)> {
 }
 
 impl PortRef {
+    /// Port `port` of node `node`.
     pub fn new(node: impl Into<String>, port: impl Into<String>) -> Self {
         PortRef {
             node: node.into(),
@@ -154,6 +180,7 @@ impl PortRef {
 }
 
 impl ParamRef {
+    /// Parameter `param` of node `node`.
     pub fn new(node: impl Into<String>, param: impl Into<String>) -> Self {
         ParamRef {
             node: node.into(),
@@ -213,18 +240,34 @@ serde_as_string!(ParamRef);
 /// Why a graph file could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum GraphFileError {
+    /// The file could not be read or written.
     #[error(transparent)]
     File(#[from] warpgraph_files::FileError),
+    /// The text is not a valid graph: bad RON, a field of the wrong shape, or an unknown field.
     #[error("{}: {source}", path.display())]
     Syntax {
+        /// The graph file.
         path: PathBuf,
+        /// Where and why reading failed.
         #[source]
         source: TextError,
     },
+    /// The file declares a version other than [`GRAPH_VERSION`].
     #[error("{}: graph file version {found} is not supported (this build reads version {GRAPH_VERSION})", path.display())]
-    Version { path: PathBuf, found: u32 },
+    Version {
+        /// The graph file.
+        path: PathBuf,
+        /// The version the file declares.
+        found: u32,
+    },
+    /// The graph could not be written as RON.
     #[error("{}: cannot serialise the graph: {message}", path.display())]
-    Serialize { path: PathBuf, message: String },
+    Serialize {
+        /// The file it was to be saved to.
+        path: PathBuf,
+        /// What RON reported.
+        message: String,
+    },
 }
 
 /// Only the version, read leniently first so that a file from another version gets a clear
@@ -235,6 +278,7 @@ struct VersionProbe {
 }
 
 impl Graph {
+    /// An empty graph of the current version.
     pub fn new() -> Self {
         Graph {
             version: GRAPH_VERSION,
@@ -267,10 +311,12 @@ impl Graph {
         ron_util::from_str(text).map_err(syntax)
     }
 
+    /// The graph as RON text, laid out as [`Graph::save`] writes it.
     pub fn to_ron(&self) -> Result<String, ron::Error> {
         ron_util::to_string(self)
     }
 
+    /// Reads and parses a graph file; a `builtin:` path reads a shipped one.
     pub fn load(path: &Path) -> Result<Graph, GraphFileError> {
         let text = warpgraph_files::read_text(path, warpgraph_files::FileRole::Graph)?;
         Graph::from_ron(&text, path)
@@ -286,10 +332,12 @@ impl Graph {
         Ok(warpgraph_files::write_atomic(path, text.as_bytes())?)
     }
 
+    /// The node of that id.
     pub fn node(&self, id: &str) -> Option<&Node> {
         self.nodes.iter().find(|n| n.id == id)
     }
 
+    /// The node of that id, to change.
     pub fn node_mut(&mut self, id: &str) -> Option<&mut Node> {
         self.nodes.iter_mut().find(|n| n.id == id)
     }
@@ -299,14 +347,17 @@ impl Graph {
         self.edges.iter().find(|e| &e.to == to)
     }
 
+    /// The named output of that name.
     pub fn output(&self, name: &str) -> Option<&GraphOutput> {
         self.outputs.iter().find(|o| o.name == name)
     }
 
+    /// The named input of that name.
     pub fn input(&self, name: &str) -> Option<&GraphInput> {
         self.inputs.iter().find(|i| i.name == name)
     }
 
+    /// The exposed parameter of that name.
     pub fn exposed(&self, name: &str) -> Option<&ExposedParam> {
         self.parameters.iter().find(|p| p.name == name)
     }

@@ -17,20 +17,27 @@ use crate::types::PortType;
 pub struct NodeKind {
     /// The name graph files use in `kind: "..."`.
     pub name: String,
+    /// The group the kind is listed under in node menus and listings.
     #[serde(default)]
     pub category: String,
+    /// What the node does, for help text and tooltips.
     #[serde(default)]
     pub description: String,
+    /// The input ports, in order: shaders see which are connected as the bits of one `u32`,
+    /// bit `i` for input `i`.
     #[serde(default)]
     pub inputs: Vec<InputPort>,
+    /// The output ports.
     #[serde(default)]
     pub outputs: Vec<TextureSpec>,
+    /// The parameters a graph may set on nodes of this kind.
     #[serde(default)]
     pub params: Vec<ParamSpec>,
     /// Textures a node uses between its passes; they come from the runtime's pool and go
     /// back to it as soon as the node has been recorded.
     #[serde(default)]
     pub temporaries: Vec<TextureSpec>,
+    /// The compute passes, run in order; empty for host kinds.
     #[serde(default)]
     pub passes: Vec<PassSpec>,
     /// Set for the few kinds the runtime implements in Rust (file input and output).
@@ -67,17 +74,23 @@ pub const DELAYED_INPUT: &str = "value";
 /// Its input that gives the output where there is no previous frame.
 pub const INITIAL_INPUT: &str = "initial";
 
+/// An input port of a node kind.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InputPort {
+    /// The port's name, used by graph edges and matched to a WGSL variable.
     pub name: String,
+    /// What the port accepts.
     #[serde(rename = "type")]
     pub ty: PortType,
     /// An optional input may be left unconnected; the shader then reads `default` everywhere.
     #[serde(default)]
     pub optional: bool,
+    /// What an unconnected optional input reads everywhere, as RGBA; channels its format lacks
+    /// are dropped.
     #[serde(default)]
     pub default: [f64; 4],
+    /// What the input is for, for help text.
     #[serde(default)]
     pub description: String,
 }
@@ -86,14 +99,19 @@ pub struct InputPort {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TextureSpec {
+    /// The texture's name: the port name graph edges use for an output, and the WGSL
+    /// variable it binds unless a pass's `bind` says otherwise.
     pub name: String,
+    /// The port type the texture holds.
     #[serde(rename = "type")]
     pub ty: PortType,
     /// Required for shader nodes; host nodes decide the size themselves.
     #[serde(default)]
     pub size: Option<SizeRule>,
+    /// How many mip levels it has.
     #[serde(default)]
     pub levels: Levels,
+    /// What the texture is, for help text.
     #[serde(default)]
     pub description: String,
 }
@@ -104,21 +122,34 @@ pub enum SizeRule {
     /// The size of another texture of this node (an input, or an earlier output/temporary).
     Like(String),
     /// Another texture's size times a factor, rounded, at least 1.
-    Scaled { like: String, factor: Num },
+    Scaled {
+        /// The texture whose size is scaled.
+        like: String,
+        /// The factor both sides are multiplied by; it must be positive.
+        factor: Num,
+    },
     /// A size of its own, in pixels.
-    Fixed { width: Num, height: Num },
+    Fixed {
+        /// The width in pixels, rounded; at least 1.
+        width: Num,
+        /// The height in pixels, rounded; at least 1.
+        height: Num,
+    },
 }
 
 /// A number fixed in the manifest or read from a numeric parameter.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 pub enum Num {
+    /// A number written in the manifest.
     Const(f64),
+    /// The value of the node's number parameter of this name.
     Param(String),
 }
 
 /// Mip levels of a texture. Level 0 is full size; each next level halves, rounding down.
 #[derive(Clone, Debug, PartialEq, Default, Deserialize)]
 pub enum Levels {
+    /// Level 0 only.
     #[default]
     Single,
     /// This many levels (clamped to the full chain).
@@ -136,6 +167,7 @@ pub enum Levels {
 pub struct PassSpec {
     /// WGSL file, relative to the manifest's folder or to a shader root.
     pub shader: String,
+    /// The WGSL entry point.
     #[serde(default = "default_entry")]
     pub entry: String,
     /// WGSL variable name -> texture name.
@@ -172,7 +204,9 @@ pub const MAX_REPEAT: u32 = 4096;
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{}: {message}", file.display())]
 pub struct ManifestError {
+    /// The manifest file (or folder of manifests) the error is about.
     pub file: PathBuf,
+    /// What is wrong.
     pub message: String,
 }
 
@@ -196,18 +230,22 @@ impl NodeKind {
         }
     }
 
+    /// The input port of that name.
     pub fn input(&self, name: &str) -> Option<&InputPort> {
         self.inputs.iter().find(|p| p.name == name)
     }
 
+    /// The output port of that name.
     pub fn output(&self, name: &str) -> Option<&TextureSpec> {
         self.outputs.iter().find(|p| p.name == name)
     }
 
+    /// The parameter of that name.
     pub fn param(&self, name: &str) -> Option<&ParamSpec> {
         self.params.iter().find(|p| p.name == name)
     }
 
+    /// The temporary of that name.
     pub fn temporary(&self, name: &str) -> Option<&TextureSpec> {
         self.temporaries.iter().find(|p| p.name == name)
     }

@@ -10,8 +10,12 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ParamSpec {
+    /// The name graph files use; the shader's `var<uniform> params` member of that name receives
+    /// the value.
     pub name: String,
+    /// The parameter's type, default and allowed range.
     pub value: ParamKind,
+    /// What the parameter does, for help text.
     #[serde(default)]
     pub description: String,
 }
@@ -20,10 +24,14 @@ pub struct ParamSpec {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum ParamKind {
+    /// A number; shaders receive it as `f32`.
     Float {
+        /// The value of a node that does not set it.
         default: f64,
+        /// The smallest value allowed, if any.
         #[serde(default)]
         min: Option<f64>,
+        /// The largest value allowed, if any.
         #[serde(default)]
         max: Option<f64>,
         /// The span of the editor's slider when it is narrower than `min..max` (the useful
@@ -31,43 +39,63 @@ pub enum ParamKind {
         #[serde(default)]
         slider: Option<(f64, f64)>,
     },
+    /// An integer within 32 bits; shaders receive it as `i32`, or as `u32` if they declare
+    /// that and `min` is at least 0.
     Int {
+        /// The value of a node that does not set it.
         default: i64,
+        /// The smallest value allowed, if any.
         #[serde(default)]
         min: Option<i64>,
+        /// The largest value allowed, if any.
         #[serde(default)]
         max: Option<i64>,
+        /// The span of the editor's slider when it is narrower than `min..max`, as for floats.
         #[serde(default)]
         slider: Option<(i64, i64)>,
     },
+    /// A switch; shaders receive it as a `u32`, 1 or 0.
     Bool {
+        /// The value of a node that does not set it.
         default: bool,
     },
     /// One of a fixed list of names; shaders receive the index as `u32`.
     Enum {
+        /// The choice of a node that does not set it.
         default: String,
+        /// The names allowed, in the order that gives their indices.
         choices: Vec<String>,
     },
+    /// Two numbers; shaders receive them as `vec2<f32>`.
     Vec2 {
+        /// The value of a node that does not set it.
         default: [f64; 2],
+        /// The smallest value allowed for each component, if any.
         #[serde(default)]
         min: Option<f64>,
+        /// The largest value allowed for each component, if any.
         #[serde(default)]
         max: Option<f64>,
     },
+    /// Four numbers; shaders receive them as `vec4<f32>`.
     Vec4 {
+        /// The value of a node that does not set it.
         default: [f64; 4],
+        /// The smallest value allowed for each component, if any.
         #[serde(default)]
         min: Option<f64>,
+        /// The largest value allowed for each component, if any.
         #[serde(default)]
         max: Option<f64>,
     },
     /// Linear RGBA.
     Color {
+        /// The colour of a node that does not set it.
         default: [f64; 4],
     },
     /// A file path, resolved against the graph file's folder. Never reaches a shader.
     Path {
+        /// The path of a node that does not set it; empty if the manifest gives none.
         #[serde(default)]
         default: String,
     },
@@ -157,6 +185,7 @@ impl ParamKind {
         }
     }
 
+    /// The type's name in listings and messages (`float`, `vec2`, `colour`...).
     pub fn type_name(&self) -> &'static str {
         match self {
             ParamKind::Float { .. } => "float",
@@ -170,6 +199,7 @@ impl ParamKind {
         }
     }
 
+    /// The declared default, as a typed value.
     pub fn default_value(&self) -> ParamValue {
         match self {
             ParamKind::Float { default, .. } => ParamValue::Float(*default),
@@ -368,20 +398,39 @@ pub fn format_number(v: f64) -> String {
 /// Why a parameter value was refused.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ParamError {
+    /// A value or literal of another type than the parameter's.
     #[error("expected a {expected} value, found {found}")]
     WrongType {
+        /// The parameter's type name.
         expected: &'static str,
+        /// What was given instead: a type name, or a literal's kind and value.
         found: String,
     },
+    /// A number lies outside the declared `min` and `max`, or an `int` outside 32 bits.
     #[error("value {value} is outside the allowed range {range}")]
-    OutOfRange { value: String, range: String },
+    OutOfRange {
+        /// The number, as messages write it.
+        value: String,
+        /// The allowed range, in words (`[0.0, 1.0]`, `>= 1`).
+        range: String,
+    },
+    /// An enum value is not one of its choices.
     #[error("`{value}` is not one of: {}", choices.join(", "))]
-    UnknownChoice { value: String, choices: Vec<String> },
+    UnknownChoice {
+        /// The name given.
+        value: String,
+        /// The names allowed.
+        choices: Vec<String>,
+    },
+    /// A float (or a component) is NaN or infinite, or too large for a 32-bit float.
     #[error("value is not a finite number (as a 32-bit float, which shaders use)")]
     NotFinite,
+    /// Text from a command line cannot be read as a value of the parameter's type.
     #[error("cannot read `{text}` as a {expected} value")]
     Unparsable {
+        /// The parameter's type name.
         expected: &'static str,
+        /// The text as given, trimmed.
         text: String,
     },
 }
@@ -389,17 +438,26 @@ pub enum ParamError {
 /// A typed parameter value.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ParamValue {
+    /// A `float`; shaders receive it as `f32`.
     Float(f64),
+    /// An `int`, within 32 bits once checked; shaders receive it as `i32` or `u32`.
     Int(i64),
+    /// A `bool`; shaders receive it as a `u32`, 1 or 0.
     Bool(bool),
+    /// The chosen name of an `enum`; shaders receive its index as `u32`.
     Enum(String),
+    /// A `vec2`; shaders receive it as `vec2<f32>`.
     Vec2([f64; 2]),
+    /// A `vec4`; shaders receive it as `vec4<f32>`.
     Vec4([f64; 4]),
+    /// A linear RGBA colour; shaders receive it as `vec4<f32>`.
     Color([f64; 4]),
+    /// A file path as written, resolved against the graph file's folder; never reaches a shader.
     Path(String),
 }
 
 impl ParamValue {
+    /// The name of the value's type, as [`ParamKind::type_name`] spells it.
     pub fn type_name(&self) -> &'static str {
         match self {
             ParamValue::Float(_) => "float",
@@ -425,6 +483,7 @@ impl ParamValue {
         }
     }
 
+    /// The value of a `float` or an `int`; `None` for other types.
     pub fn as_f64(&self) -> Option<f64> {
         match self {
             ParamValue::Float(v) => Some(*v),
@@ -445,14 +504,20 @@ impl fmt::Display for ParamValue {
 /// edit them; the node's manifest decides what they mean.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Literal {
+    /// An integer (`3`).
     Int(i64),
+    /// A number with a decimal point or an exponent (`2.5`).
     Float(f64),
+    /// `true` or `false`.
     Bool(bool),
+    /// A string (`"linear"`): an enum choice or a path.
     Str(String),
+    /// A list of numbers (`[1.0, 0.5]`): a vector or a colour.
     List(Vec<f64>),
 }
 
 impl Literal {
+    /// The literal's kind and value, for messages (`integer 3`, `list of 2 numbers`).
     pub fn describe(&self) -> String {
         match self {
             Literal::Int(v) => format!("integer {v}"),

@@ -21,37 +21,50 @@ pub enum RunReason {
     /// Its kind, parameters or incoming edges changed.
     SettingsChanged,
     /// The node feeding this input port produced new data.
-    InputChanged { port: String },
+    InputChanged {
+        /// The input port whose data is new.
+        port: String,
+    },
 }
 
+/// A node that runs in a plan, and why.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PlannedNode {
+    /// The node's id.
     pub id: String,
+    /// Why it runs (the first reason found).
     pub reason: RunReason,
 }
 
 /// The nodes to run, in topological order, and every node the request depends on.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Plan {
+    /// The nodes that run, in topological order.
     pub run: Vec<PlannedNode>,
     /// All nodes the requested ones depend on (themselves included), in topological order.
     pub needed: Vec<String>,
 }
 
 impl Plan {
+    /// Whether the node `id` runs in this plan.
     pub fn runs(&self, id: &str) -> bool {
         self.run.iter().any(|n| n.id == id)
     }
 
+    /// The ids of the nodes that run, in order.
     pub fn run_ids(&self) -> Vec<&str> {
         self.run.iter().map(|n| n.id.as_str()).collect()
     }
 }
 
+/// Why a plan cannot be made.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PlanError {
+    /// A requested id names no node of the graph.
     #[error("requested node `{0}` does not exist")]
     UnknownNode(String),
+    /// The requested nodes and their ancestors hold a cycle; the id is a node it leaves
+    /// unordered (on the cycle or downstream of it).
     #[error("the graph has a cycle through node `{0}`")]
     Cycle(String),
 }
@@ -103,6 +116,7 @@ pub fn node_fingerprint(graph: &Graph, id: &str, kind_revision: u64, extra: u64)
 }
 
 impl EvalState {
+    /// A state with nothing computed: every node runs at the first plan.
     pub fn new() -> Self {
         EvalState::default()
     }
@@ -265,4 +279,15 @@ fn needed_in_order(graph: &Graph, requested: &[String]) -> Result<Vec<String>, P
         return Err(PlanError::Cycle(stuck));
     }
     Ok(order)
+}
+
+/// How reports say why a node ran: `not computed yet`, `input `image` changed`.
+impl std::fmt::Display for RunReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunReason::NotComputed => f.write_str("not computed yet"),
+            RunReason::SettingsChanged => f.write_str("settings changed"),
+            RunReason::InputChanged { port } => write!(f, "input `{port}` changed"),
+        }
+    }
 }

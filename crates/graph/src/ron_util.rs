@@ -8,8 +8,11 @@ use serde::de::DeserializeOwned;
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("line {line}, column {column}: {message}")]
 pub struct TextError {
+    /// The line where reading failed, counted from 1.
     pub line: usize,
+    /// The column where reading failed, counted from 1.
     pub column: usize,
+    /// What is wrong, as RON reports it.
     pub message: String,
 }
 
@@ -17,6 +20,7 @@ fn options() -> ron::Options {
     ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
 }
 
+/// Reads `text` as a `T`, with implicit `Some` around optional values.
 pub fn from_str<T: DeserializeOwned>(text: &str) -> Result<T, TextError> {
     options().from_str(text).map_err(|e| TextError {
         line: e.span.start.line,

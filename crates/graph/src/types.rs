@@ -27,8 +27,11 @@ pub enum PortType {
 /// Texel formats a port type maps to. Mirrors the wgpu formats without depending on wgpu.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum StorageFormat {
+    /// Four-byte floats, one channel.
     R32Float,
+    /// Four-byte floats, two channels.
     Rg32Float,
+    /// Four-byte floats, four channels.
     Rgba32Float,
 }
 
@@ -60,6 +63,7 @@ impl StorageFormat {
 }
 
 impl PortType {
+    /// Every port type, in declaration order.
     pub const ALL: [PortType; 7] = [
         PortType::Color,
         PortType::Scalar,
@@ -85,6 +89,7 @@ impl PortType {
         input == PortType::Any || self == input
     }
 
+    /// The type in a few words, for messages and node help.
     pub fn describe(self) -> &'static str {
         match self {
             PortType::Color => "linear RGBA colour image",

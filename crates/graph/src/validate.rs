@@ -12,102 +12,167 @@ use crate::kind::HostKind;
 use crate::param::{ParamError, ParamKind, ParamValue};
 use crate::types::PortType;
 
+/// How much a problem matters.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Severity {
+    /// Worth a look; the graph still runs.
     Warning,
+    /// The graph cannot run.
     Error,
 }
 
+/// Which side of a node a port is on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Direction {
+    /// An input port.
     Input,
+    /// An output port.
     Output,
 }
 
 /// One thing wrong with a graph.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Problem {
+    /// The graph declares a version other than [`GRAPH_VERSION`].
     UnsupportedVersion {
+        /// The version it declares.
         found: u32,
     },
+    /// A node id is empty or uses characters other than ASCII letters, digits, `_` and `-`.
     InvalidNodeId {
+        /// The id as written.
         node: String,
     },
+    /// Two nodes share an id.
     DuplicateNode {
+        /// The shared id.
         node: String,
     },
+    /// A node's kind is not in the catalog.
     UnknownKind {
+        /// The node's id.
         node: String,
+        /// The kind name it gives.
         kind: String,
     },
     /// An edge, output or exposed parameter names a node that does not exist.
     UnknownNode {
+        /// The id named.
         node: String,
+        /// What names it, as a message prefix: an edge, a graph input or output, an exposed
+        /// parameter or a frame.
         context: String,
     },
+    /// An edge or a graph output names a port that the node's kind does not have.
     UnknownPort {
+        /// The port named.
         port: PortRef,
+        /// The side it was looked for on.
         direction: Direction,
+        /// What names it, as a message prefix: an edge or a graph output.
         context: String,
     },
+    /// An edge joins ports whose types do not connect (see [`PortType::connects_to`]).
     TypeMismatch {
+        /// The output port.
         from: PortRef,
+        /// The type it gives.
         from_type: PortType,
+        /// The input port.
         to: PortRef,
+        /// The type it takes.
         to_type: PortType,
     },
+    /// More than one edge feeds one input.
     MultipleWriters {
+        /// The input port.
         to: PortRef,
+        /// The output ports that feed it, in edge order.
         from: Vec<PortRef>,
     },
+    /// The edges within one frame (delayed inputs do not count) form a cycle, or a node feeds
+    /// itself.
     Cycle {
+        /// The nodes on the cycle (one strongly connected set), in file order.
         nodes: Vec<String>,
     },
+    /// A required input of a node has no edge.
     MissingInput {
+        /// The input port.
         port: PortRef,
     },
     /// A required input is fed only by an optional graph input, which may stay unbound.
     RequiredFromOptional {
+        /// The required input port.
         port: PortRef,
+        /// The optional graph input whose node feeds it.
         input: String,
     },
+    /// A node sets, or an exposed parameter targets, a parameter its kind does not declare.
     UnknownParam {
+        /// The parameter named.
         param: ParamRef,
     },
+    /// A node's parameter value is of the wrong type or out of range.
     BadParam {
+        /// The parameter.
         param: ParamRef,
+        /// Why the value is refused.
         error: ParamError,
     },
     /// Two parameters the kind orders (`ordered` in its manifest) set the other way round.
     ParamsOutOfOrder {
+        /// The node's id.
         node: String,
+        /// The parameter that may not exceed `high`.
         low: String,
+        /// Its value on the node, set or default.
         low_value: f64,
+        /// The parameter it may not exceed.
         high: String,
+        /// Its value on the node, set or default.
         high_value: f64,
     },
+    /// Two graph inputs, two graph outputs or two exposed parameters share a name.
     DuplicateName {
+        /// Which list: `graph input`, `graph output` or `exposed parameter`.
         what: &'static str,
+        /// The shared name.
         name: String,
     },
+    /// A graph input names a node that is not an image-input node.
     InputNotImageSource {
+        /// The graph input's name.
         input: String,
+        /// The node it names.
         node: String,
+        /// That node's kind.
         kind: String,
     },
+    /// Targets of one exposed parameter have different types (or enums of different choices).
     ExposedTypeMismatch {
+        /// The exposed parameter's name.
         name: String,
+        /// Its first target whose kind is known.
         first: ParamRef,
+        /// A target whose type differs from the first's.
         other: ParamRef,
     },
+    /// Targets of one exposed parameter hold different values: a warning, since setting the
+    /// parameter makes them agree.
     ExposedValuesDiffer {
+        /// The exposed parameter's name.
         name: String,
+        /// Its first target whose kind is known.
         first: ParamRef,
+        /// A target whose value differs from the first's.
         other: ParamRef,
     },
 }
 
 impl Problem {
+    /// How much the problem matters: a warning for [`Problem::ExposedValuesDiffer`], an error
+    /// for every other problem.
     pub fn severity(&self) -> Severity {
         match self {
             Problem::ExposedValuesDiffer { .. } => Severity::Warning,
@@ -256,7 +321,9 @@ impl fmt::Display for Problem {
 /// A problem with its severity, as reported to users.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Diagnostic {
+    /// How much it matters.
     pub severity: Severity,
+    /// What is wrong.
     pub problem: Problem,
 }
 

@@ -7,13 +7,18 @@ use crate::image_io::ImageData;
 /// Summary of repeated timings, in milliseconds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Timing {
+    /// The median of the samples (the mean of the middle two for an even count); NaN for none.
     pub median_ms: f64,
+    /// The fastest sample; NaN for none.
     pub min_ms: f64,
+    /// The slowest sample; NaN for none.
     pub max_ms: f64,
+    /// How many samples there were.
     pub samples: usize,
 }
 
 impl Timing {
+    /// Summarises samples given in milliseconds, in any order.
     pub fn from_samples(samples: &[f64]) -> Timing {
         let mut sorted = samples.to_vec();
         sorted.sort_by(f64::total_cmp);

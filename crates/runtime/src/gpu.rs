@@ -49,9 +49,13 @@ pub struct AdapterRequest {
 /// [`crate::NodeLibrary::needs`] computes it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct LibraryNeeds {
+    /// The most storage textures (written) one pass binds.
     pub storage_textures: u32,
+    /// The most sampled textures (read) one pass binds.
     pub sampled_textures: u32,
+    /// The most uniform buffers (parameters and pass info) one pass binds.
     pub uniform_buffers: u32,
+    /// The most invocations of one workgroup (x * y * z) any pass declares.
     pub workgroup_invocations: u32,
     /// The largest of each dimension of the workgroup sizes.
     pub workgroup_size: [u32; 3],
@@ -72,9 +76,13 @@ pub fn unknown_backends(list: &str) -> Vec<&str> {
 /// One adapter that was found.
 #[derive(Clone, Debug)]
 pub struct AdapterSummary {
+    /// The adapter's name, as its driver reports it.
     pub name: String,
+    /// The API wgpu reaches it through.
     pub backend: wgpu::Backend,
+    /// Discrete, integrated, virtual, CPU or other.
     pub device_type: wgpu::DeviceType,
+    /// The driver's name and details, space-separated; empty where the driver gives none.
     pub driver: String,
     /// Why the library cannot run on it, if it cannot.
     pub unusable: Option<String>,
@@ -94,22 +102,54 @@ impl fmt::Display for AdapterSummary {
     }
 }
 
+/// Why no GPU device could be had.
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
+    /// No adapter was found at all (for the backends asked for, if any).
     #[error(
         "no GPU adapter found{filter}.\n  On Linux without a GPU, install Mesa's software drivers: \
          `apt-get install mesa-vulkan-drivers` (Vulkan, lavapipe) or `libegl-mesa0 libgl1-mesa-dri` (OpenGL, llvmpipe).\n  \
          Otherwise install your GPU vendor's Vulkan driver."
     )]
-    NoAdapter { filter: String },
+    NoAdapter {
+        /// The backends asked for (in the request or `WGPU_BACKEND`), as a phrase for the
+        /// message; empty when none were named.
+        filter: String,
+    },
+    /// No adapter found has the name asked for (in the request or `WGPU_ADAPTER_NAME`) in
+    /// its own.
     #[error("no adapter matches the name `{wanted}`; found: {found}")]
-    NoMatchingAdapter { wanted: String, found: String },
+    NoMatchingAdapter {
+        /// The name asked for.
+        wanted: String,
+        /// Every adapter found, described, separated by `; `.
+        found: String,
+    },
+    /// Adapters were found, but none can run the node library.
     #[error("no adapter found{filter} can run warpgraph's node library:\n{reasons}")]
-    NoUsableAdapter { filter: String, reasons: String },
+    NoUsableAdapter {
+        /// The backends asked for, as in [`GpuError::NoAdapter`].
+        filter: String,
+        /// One indented line per adapter, with why it cannot.
+        reasons: String,
+    },
+    /// The adapter asked for by name, or the one a window was created on, cannot run the
+    /// node library.
     #[error("the adapter {adapter} cannot run warpgraph's node library: {reason}")]
-    Unusable { adapter: String, reason: String },
+    Unusable {
+        /// The adapter, described (name, backend, type, driver).
+        adapter: String,
+        /// Why it cannot.
+        reason: String,
+    },
+    /// The chosen adapter refused to create a device.
     #[error("the adapter `{adapter}` refused to create a device: {message}")]
-    Device { adapter: String, message: String },
+    Device {
+        /// The adapter's name.
+        adapter: String,
+        /// The error wgpu reported.
+        message: String,
+    },
 }
 
 /// The texture format each storage format of the library is kept in on one device: itself
@@ -257,10 +297,15 @@ fn unusable_reason(adapter: &wgpu::Adapter, needs: &LibraryNeeds) -> Option<Stri
 
 /// The device every part of warpgraph shares.
 pub struct GpuContext {
+    /// The wgpu instance that found the adapter.
     pub instance: wgpu::Instance,
+    /// The adapter chosen.
     pub adapter: wgpu::Adapter,
+    /// The device created on it, shared by every engine.
     pub device: wgpu::Device,
+    /// The device's queue; submit through [`GpuContext::submit`].
     pub queue: wgpu::Queue,
+    /// The chosen adapter, described.
     pub chosen: AdapterSummary,
     /// Why this adapter was chosen.
     pub reason: String,

@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! The warpgraph GPU runtime on wgpu: adapter and device, the node library (manifests and
 //! WGSL checked with naga), the texture pool and the executor that evaluates graphs.
 
@@ -7,6 +8,7 @@ pub mod gpu;
 pub mod image_io;
 pub mod library;
 pub mod logging;
+pub mod open;
 pub mod pool;
 pub mod shader;
 pub mod standard;

@@ -40,6 +40,8 @@ pub enum NodeSourceKind {
 }
 
 impl NodeSourceKind {
+    /// How listings name the source (`standard library`, `user folder`, `$WARPGRAPH_NODES`,
+    /// `--nodes`).
     pub fn label(self) -> &'static str {
         match self {
             NodeSourceKind::Standard => "standard library",
@@ -53,7 +55,9 @@ impl NodeSourceKind {
 /// One folder of the lookup.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct NodeSource {
+    /// Where the folder comes from.
     pub kind: NodeSourceKind,
+    /// The folder.
     pub dir: PathBuf,
     /// Whether it exists; an absent user folder is skipped, any other is an error.
     pub present: bool,
@@ -125,19 +129,29 @@ pub const PASS_INFO_FIELDS: [&str; 5] = ["iteration", "iterations", "level", "le
 #[derive(Clone, Debug, PartialEq)]
 pub enum BindingRole {
     /// A texture read with `textureLoad` (an input, output or temporary of the node).
-    Read { texture: String },
+    Read {
+        /// The texture's name in the manifest.
+        texture: String,
+    },
     /// A storage texture written by the pass (an output or temporary).
-    Write { texture: String },
+    Write {
+        /// The texture's name in the manifest.
+        texture: String,
+    },
     /// The node's parameters.
     Params(UniformLayout),
     /// The pass's iteration, level and connected-inputs mask.
     PassInfo(UniformLayout),
 }
 
+/// One binding of a pass's entry point, with what it is bound to.
 #[derive(Clone, Debug)]
 pub struct PassBinding {
+    /// Its `@binding` number (node shaders use `@group(0)` only).
     pub binding: u32,
+    /// The WGSL variable's name.
     pub var: String,
+    /// What it is bound to.
     pub role: BindingRole,
 }
 
@@ -146,35 +160,52 @@ pub struct PassBinding {
 pub struct PassProgram {
     /// Labels the wgpu objects: `kind/pass-index:entry`.
     pub label: String,
+    /// The shader with its includes spliced in.
     pub source: Arc<ShaderSource>,
+    /// The WGSL entry point.
     pub entry: String,
+    /// The entry point's `@workgroup_size`: x, y and z.
     pub workgroup_size: [u32; 3],
+    /// The bindings the entry point uses, sorted by binding number.
     pub bindings: Vec<PassBinding>,
+    /// Values for the shader's `override` constants, from the manifest.
     pub constants: Vec<(String, f64)>,
     /// Whether the shader declares [`UNIFORM_LEVEL_READS`], which the engine sets for the
     /// device.
     pub reads_levels_uniformly: bool,
+    /// How many times the pass runs, from the manifest; `None`: once.
     pub repeat: Option<Num>,
     /// Indices into `bindings` of the read and write bindings that alternate.
     pub ping_pong: Option<(usize, usize)>,
+    /// The texture whose pyramid the pass builds, one run per level after the first.
     pub mip_chain: Option<String>,
 }
 
+/// The checked passes of one node kind.
 #[derive(Clone, Debug)]
 pub struct KindProgram {
+    /// The passes, in the manifest's order.
     pub passes: Vec<PassProgram>,
 }
 
 /// Why a manifest or its shaders were refused.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum LibraryError {
+    /// A manifest or a node folder could not be read, or a manifest is wrong on its own.
     #[error("{0}")]
     Manifest(ManifestError),
+    /// A pass's shader cannot be read, is invalid WGSL, or does not match the manifest.
     #[error("{error} (node kind `{kind}`)")]
-    Shader { kind: String, error: ShaderError },
+    Shader {
+        /// The node kind whose pass it is.
+        kind: String,
+        /// What is wrong, located in the WGSL file (or the manifest).
+        error: ShaderError,
+    },
 }
 
 impl LibraryError {
+    /// The node kind a shader error belongs to; `None` for a manifest error.
     pub fn kind(&self) -> Option<&str> {
         match self {
             LibraryError::Manifest(_) => None,
@@ -279,14 +310,17 @@ impl NodeLibrary {
         })
     }
 
+    /// The kinds that loaded.
     pub fn catalog(&self) -> &Catalog {
         &self.catalog
     }
 
+    /// The kind of that name, if it loaded.
     pub fn kind(&self, name: &str) -> Option<&Arc<NodeKind>> {
         self.catalog.get(name)
     }
 
+    /// The passes of the kind of that name, if it loaded.
     pub fn program(&self, kind: &str) -> Option<&Arc<KindProgram>> {
         self.programs.get(kind)
     }
@@ -312,6 +346,7 @@ impl NodeLibrary {
         &self.overrides
     }
 
+    /// The folders the library was read from.
     pub fn paths(&self) -> &LibraryPaths {
         &self.paths
     }

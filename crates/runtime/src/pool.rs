@@ -10,11 +10,14 @@ use warpgraph_graph::StorageFormat;
 /// Size, format and mip levels: what makes two textures interchangeable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct TextureDesc {
+    /// Width of level 0, in pixels.
     pub width: u32,
+    /// Height of level 0, in pixels.
     pub height: u32,
     /// The format the texture is stored in on this device
     /// ([`crate::gpu::StoredFormats`]), which may be wider than the port's type.
     pub format: StorageFormat,
+    /// The number of mip levels, at least 1.
     pub levels: u32,
 }
 
@@ -24,6 +27,7 @@ impl TextureDesc {
         ((self.width >> level).max(1), (self.height >> level).max(1))
     }
 
+    /// The bytes its texels take, every level counted (4 bytes a channel).
     pub fn bytes(&self) -> u64 {
         let texel = self.format.channels() as u64 * 4;
         (0..self.levels)
@@ -40,6 +44,7 @@ pub fn full_chain_levels(width: u32, height: u32) -> u32 {
     32 - width.max(height).max(1).leading_zeros()
 }
 
+/// The wgpu texture format of a storage format.
 pub fn wgpu_format(format: StorageFormat) -> wgpu::TextureFormat {
     match format {
         StorageFormat::R32Float => wgpu::TextureFormat::R32Float,
@@ -54,16 +59,24 @@ static NEXT_TEXTURE_ID: AtomicU64 = AtomicU64::new(1);
 /// (for writing, and for reading a single level while building a pyramid).
 #[derive(Debug)]
 pub struct GpuTexture {
+    /// A number no other texture of this process has (counted from 1), for caches keyed by
+    /// texture.
     pub id: u64,
+    /// Its size, format and levels.
     pub desc: TextureDesc,
+    /// The texture itself.
     pub texture: wgpu::Texture,
+    /// A view of every level.
     pub all_levels: wgpu::TextureView,
+    /// One view per level, level 0 first.
     pub level_views: Vec<wgpu::TextureView>,
     /// The pool's count of the bytes its textures hold, decreased when this one goes.
     accounting: Option<Arc<AtomicU64>>,
 }
 
 impl GpuTexture {
+    /// A new texture of `desc` outside any pool, usable for sampling, storage writes and copies
+    /// both ways; `label` names it in GPU debuggers and errors.
     pub fn new(device: &wgpu::Device, desc: TextureDesc, label: &str) -> GpuTexture {
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some(label),
@@ -174,22 +187,30 @@ impl std::fmt::Debug for TexturePool {
 /// Counters of a pool, for reports and tests.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct PoolStats {
+    /// Textures the pool has created.
     pub created: u64,
+    /// Acquires served by a free texture instead of a new one.
     pub reused: u64,
     /// Free textures dropped for the budget or for being unused.
     pub evicted: u64,
+    /// Free textures held now.
     pub free: usize,
+    /// Bytes of the free textures held now.
     pub free_bytes: u64,
     /// Bytes of every live texture the pool made, in use or free.
     pub allocated_bytes: u64,
+    /// The budget's cap on free bytes ([`PoolBudget::free_bytes`]).
     pub budget_bytes: u64,
 }
 
 /// A texture the budget has no room for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct OverBudget {
+    /// Bytes the texture would take.
     pub needed: u64,
+    /// Bytes the pool's textures held when it was asked for (after free ones were dropped).
     pub allocated: u64,
+    /// The pool's device budget ([`PoolBudget::device_bytes`]).
     pub budget: u64,
 }
 
@@ -205,11 +226,13 @@ impl TexturePool {
         }
     }
 
+    /// Replaces the budget; free textures over its cap on free bytes are dropped at once.
     pub fn set_budget(&mut self, budget: PoolBudget) {
         self.budget = budget;
         self.evict_over_budget();
     }
 
+    /// The budget now in force.
     pub fn budget(&self) -> PoolBudget {
         self.budget
     }
@@ -301,6 +324,7 @@ impl TexturePool {
         }
     }
 
+    /// The counters now.
     pub fn stats(&self) -> PoolStats {
         PoolStats {
             created: self.created,

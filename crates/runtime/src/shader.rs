@@ -12,10 +12,13 @@ use warpgraph_graph::StorageFormat;
 /// A WGSL error located in the file where the offending line was written.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub struct ShaderError {
+    /// The file the offending line was written in, includes traced back.
     pub file: PathBuf,
     /// 1-based; 0 when the error has no position.
     pub line: u32,
+    /// 1-based, in bytes; 0 when the error has no position.
     pub column: u32,
+    /// What is wrong.
     pub message: String,
 }
 
@@ -326,8 +329,11 @@ pub fn with_stored_formats<'a>(
 
 /// A parsed and validated shader.
 pub struct ParsedShader {
+    /// The source it was parsed from.
     pub source: ShaderSource,
+    /// The module naga parsed.
     pub module: naga::Module,
+    /// naga's validation results, which tell reflection the globals each entry point uses.
     pub info: naga::valid::ModuleInfo,
 }
 
@@ -365,10 +371,15 @@ pub fn parse(source: ShaderSource) -> Result<ParsedShader, ShaderError> {
 /// The scalar and vector types a uniform member may have.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum UniformType {
+    /// An `f32` scalar.
     F32,
+    /// An `i32` scalar.
     I32,
+    /// A `u32` scalar.
     U32,
+    /// A `vec2<f32>`.
     Vec2F32,
+    /// A `vec4<f32>`.
     Vec4F32,
 }
 
@@ -384,19 +395,25 @@ impl fmt::Display for UniformType {
     }
 }
 
+/// A member of a uniform struct, as naga laid it out.
 #[derive(Clone, Debug, PartialEq)]
 pub struct UniformMember {
+    /// The member's name.
     pub name: String,
+    /// Its offset from the start of the struct, in bytes.
     pub offset: u32,
     /// `None` for a type no parameter can fill; the library reports it.
     pub ty: Option<UniformType>,
+    /// Its type as WGSL writes it, for messages.
     pub type_text: String,
 }
 
 /// Layout of a uniform struct, as naga computed it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct UniformLayout {
+    /// The struct's size, in bytes.
     pub size: u32,
+    /// Its members, in declaration order.
     pub members: Vec<UniformMember>,
 }
 
@@ -407,31 +424,43 @@ pub enum GlobalKind {
     SampledTexture,
     /// `texture_storage_2d<FORMAT, write>`.
     StorageTexture {
+        /// The texel format it declares.
         format: naga::StorageFormat,
+        /// Whether its access is `write` only (not `read` or `read_write`).
         write_only: bool,
     },
+    /// A `var<uniform>` of a struct type, with its layout.
     Uniform(UniformLayout),
     /// Anything else (samplers, buffers, arrays...), described for the error message.
     Unsupported(String),
 }
 
+/// A global variable an entry point uses, with its binding.
 #[derive(Clone, Debug)]
 pub struct ReflectedGlobal {
+    /// The variable's name in WGSL.
     pub name: String,
+    /// Its `@group`.
     pub group: u32,
+    /// Its `@binding`.
     pub binding: u32,
+    /// What it is.
     pub kind: GlobalKind,
+    /// Where it is declared in the combined text (see [`ShaderSource::error_at`]).
     pub span: naga::Span,
 }
 
 /// The interface of one compute entry point.
 #[derive(Clone, Debug)]
 pub struct EntryReflection {
+    /// The entry point's `@workgroup_size`: x, y and z.
     pub workgroup_size: [u32; 3],
+    /// The bound globals it uses, sorted by group and binding.
     pub globals: Vec<ReflectedGlobal>,
 }
 
 impl ParsedShader {
+    /// The names of the shader's `override` constants.
     pub fn override_names(&self) -> Vec<String> {
         self.module
             .overrides

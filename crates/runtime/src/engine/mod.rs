@@ -45,8 +45,11 @@ pub struct Request {
 /// One node that ran.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NodeRun {
+    /// The node's id.
     pub id: String,
+    /// The node's kind.
     pub kind: String,
+    /// Why it ran.
     pub reason: RunReason,
     /// Compute dispatches recorded for it.
     pub dispatches: u32,
@@ -70,6 +73,7 @@ pub struct Report {
 }
 
 impl Report {
+    /// The ids of the nodes that ran, in order.
     pub fn ran_ids(&self) -> Vec<&str> {
         self.ran.iter().map(|r| r.id.as_str()).collect()
     }
@@ -87,64 +91,120 @@ impl Report {
     }
 }
 
+/// Why an evaluation, or a change to the engine's graph or inputs, failed.
 #[derive(Debug, thiserror::Error)]
 pub enum EngineError {
+    /// The graph has errors; holds them (warnings are left out).
     #[error("the graph is not valid:\n{}", list(.0))]
     Invalid(Vec<Diagnostic>),
+    /// A requested port is not an output of a node in the graph being evaluated (optional
+    /// graph inputs left unbound drop out of it, with their nodes).
     #[error("there is no output port `{0}`")]
     UnknownPort(PortRef),
+    /// The graph has no named output of that name.
     #[error("there is no graph output `{0}`")]
     UnknownOutput(String),
+    /// The name is neither a graph input nor the id of an image-input node.
     #[error("there is no graph input or image-input node `{0}`")]
     UnknownInput(String),
+    /// An edit of the graph was refused.
     #[error(transparent)]
     Edit(#[from] EditError),
+    /// A needed image-input node has no image: no `path` and none given from memory (or a
+    /// previous-frame node has no `initial` input).
     #[error("node `{node}`: no image is bound (set its `path`{hint})")]
-    UnboundInput { node: String, hint: String },
+    UnboundInput {
+        /// The node.
+        node: String,
+        /// Other ways to bind it, as words that end the message's parenthesis; may be empty.
+        hint: String,
+    },
+    /// An image-input node's file could not be read, or an image-output node's not written.
     #[error("node `{node}`: {error}")]
-    Image { node: String, error: ImageError },
+    Image {
+        /// The image-input or image-output node.
+        node: String,
+        /// What went wrong with the image.
+        error: ImageError,
+    },
+    /// An image-output node would write a file this run reads, or one [`Engine::protect`] names.
     #[error("node `{node}`: refusing to overwrite {}, which this run reads", path.display())]
-    WouldOverwriteInput { node: String, path: PathBuf },
+    WouldOverwriteInput {
+        /// The image-output node.
+        node: String,
+        /// The file it would overwrite.
+        path: PathBuf,
+    },
+    /// An image-output node's path leaves the output folder, which was not allowed.
     #[error(
         "node `{node}`: its path {escape}; image-output paths are relative to the output folder (allow others with --allow-outside-out-dir)"
     )]
     SinkOutside {
+        /// The image-output node.
         node: String,
+        /// The path and how it leaves.
         escape: warpgraph_files::paths::Escape,
     },
+    /// Two image-output nodes would write the same file.
     #[error("node `{node}`: {} is written by node `{other}` too", path.display())]
     SameSinkFile {
+        /// The node found second.
         node: String,
+        /// The node found first.
         other: String,
+        /// The file both would write.
         path: PathBuf,
     },
+    /// A texture of a node would have a size the adapter cannot make: less than 1x1, a side
+    /// beyond its limit, or a scale factor that is not positive.
     #[error("node `{node}`, texture `{texture}`: {message}")]
     Size {
+        /// The node.
         node: String,
+        /// The output or temporary.
         texture: String,
+        /// What is wrong with the size.
         message: String,
     },
+    /// wgpu refused to build the compute pipeline of one of a node's passes.
     #[error("node `{node}` (kind `{kind}`): cannot build the pipeline: {message}")]
     Pipeline {
+        /// The node.
         node: String,
+        /// The node's kind.
         kind: String,
+        /// The error wgpu reported.
         message: String,
     },
+    /// wgpu reported an error (a validation or internal error, a failed wait or map), or the
+    /// evaluation could not be planned.
     #[error("GPU error during evaluation: {0}")]
     Gpu(String),
+    /// The GPU did not finish within the timeout ([`Engine::set_gpu_timeout`]).
     #[error(
         "the GPU did not finish within {seconds} s (nodes in flight: {}); raise --timeout if the graph is just slow",
         nodes.join(", ")
     )]
-    GpuTimeout { seconds: f64, nodes: Vec<String> },
+    GpuTimeout {
+        /// The timeout, in seconds.
+        seconds: f64,
+        /// The nodes with GPU work in the submission that did not finish.
+        nodes: Vec<String>,
+    },
+    /// The GPU ran out of memory while the evaluation was recorded or ran; holds wgpu's error.
     #[error("the GPU ran out of memory during the evaluation ({0})")]
     OutOfMemory(String),
+    /// A texture would take the engine's textures beyond the device budget of its pool; refused
+    /// before anything is created or submitted.
     #[error(
         "the graph needs about {needed_mb} MB of GPU memory, more than this adapter's budget of {budget_mb} MB ({detail})"
     )]
     TooMuchMemory {
+        /// What all textures would take with the new one, in MiB (2^20 bytes), rounded up.
         needed_mb: u64,
+        /// The budget, in MiB, rounded down.
         budget_mb: u64,
+        /// Which node asks for what texture.
         detail: String,
     },
 }
@@ -204,11 +264,15 @@ pub struct Engine {
 pub struct MemoryStats {
     /// Node outputs kept for the next evaluation, and previous-frame values.
     pub live_bytes: u64,
+    /// How many textures `live_bytes` counts.
     pub live_textures: usize,
+    /// The texture pool's counters, free textures included.
     pub pool: crate::pool::PoolStats,
 }
 
 impl Engine {
+    /// An engine with an empty graph on `gpu`, whose pool may take what
+    /// [`GpuContext::memory_budget`] allows; the graph's folder is the current one.
     pub fn new(gpu: Arc<GpuContext>, library: Arc<NodeLibrary>) -> Engine {
         let pool = TexturePool::with_device_budget(gpu.memory_budget());
         Engine {
@@ -255,6 +319,7 @@ impl Engine {
         self.protected.push(path.to_path_buf());
     }
 
+    /// The graph as it is now, edits included.
     pub fn graph(&self) -> &Graph {
         &self.graph
     }
@@ -265,14 +330,17 @@ impl Engine {
         &mut self.graph
     }
 
+    /// The folder relative input paths resolve against.
     pub fn base_dir(&self) -> &Path {
         &self.base_dir
     }
 
+    /// The node library in use.
     pub fn library(&self) -> &Arc<NodeLibrary> {
         &self.library
     }
 
+    /// The device the engine runs on.
     pub fn gpu(&self) -> &Arc<GpuContext> {
         &self.gpu
     }
@@ -379,6 +447,7 @@ impl Engine {
         self.outputs.get(&port.node)?.get(&port.port)
     }
 
+    /// The texture pool's counters.
     pub fn pool_stats(&self) -> crate::pool::PoolStats {
         self.pool.stats()
     }
@@ -400,6 +469,7 @@ impl Engine {
         self.pool.set_budget(budget);
     }
 
+    /// What the texture pool may hold now.
     pub fn pool_budget(&self) -> crate::pool::PoolBudget {
         self.pool.budget()
     }
@@ -410,6 +480,7 @@ impl Engine {
         self.gpu_timeout = timeout;
     }
 
+    /// Limits and policies for image files read by image-input nodes.
     pub fn load_options(&self) -> LoadOptions {
         self.load_options
     }

@@ -100,6 +100,36 @@ impl InputDecoder {
     ) -> Result<ImageData, String> {
         image_io::from_rgb16(width, height, values, self.ty, self.encoding, &self.options)
     }
+
+    /// An image handed over in memory ([`image_io::from_samples`]), its values encoded as
+    /// `encoding` says, or as the node's `encoding` parameter says for `None`.
+    pub fn from_samples(
+        &self,
+        width: u32,
+        height: u32,
+        channels: usize,
+        samples: image_io::Samples,
+        encoding: Option<Encoding>,
+    ) -> Result<ImageData, EngineError> {
+        image_io::from_samples(
+            width,
+            height,
+            channels,
+            samples,
+            self.ty,
+            encoding.unwrap_or(self.encoding),
+            &self.options,
+        )
+        .map_err(|message| EngineError::Image {
+            node: self.node.clone(),
+            error: image_io::ImageError::Array { message },
+        })
+    }
+
+    /// The type of the port the node feeds.
+    pub fn port_type(&self) -> PortType {
+        self.ty
+    }
 }
 
 impl Engine {
@@ -458,10 +488,13 @@ pub fn resolve_sinks(
 /// A file an image-output node writes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sink {
+    /// The image-output node's id.
     pub node: String,
     /// The port feeding it (none when its input is not connected).
     pub port: Option<PortRef>,
+    /// Where the file goes: the node's `path` resolved inside the output folder.
     pub path: PathBuf,
+    /// The bit depth and encoding the node's parameters choose.
     pub options: SaveOptions,
 }
 

@@ -8,13 +8,20 @@ use image::{DynamicImage, ImageFormat};
 use warpgraph_graph::PortType;
 
 mod grey_float;
+mod samples;
+
+pub use samples::{Samples, from_samples};
 
 /// Float pixels, row-major, `channels` values per pixel (1, 2 or 4).
 #[derive(Clone, PartialEq)]
 pub struct ImageData {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
+    /// Values per pixel: 1, 2 or 4.
     pub channels: usize,
+    /// `width * height * channels` values, row by row from the top.
     pub pixels: Vec<f32>,
 }
 
@@ -37,6 +44,7 @@ impl std::fmt::Debug for ImageData {
 }
 
 impl ImageData {
+    /// An image of zeros.
     pub fn new(width: u32, height: u32, channels: usize) -> Self {
         ImageData {
             width,
@@ -64,6 +72,7 @@ impl ImageData {
         img
     }
 
+    /// Where the pixel at (x, y) starts in `pixels`.
     pub fn index(&self, x: u32, y: u32) -> usize {
         (y as usize * self.width as usize + x as usize) * self.channels
     }
@@ -98,16 +107,41 @@ pub enum Encoding {
     Linear,
 }
 
+/// Why an image could not be read, written or taken from memory.
 #[derive(Debug, thiserror::Error)]
 pub enum ImageError {
+    /// The file cannot be read or decoded, or its pixels are refused (too large, values
+    /// that are not finite, a truncated JPEG).
     #[error("{}: cannot read the image: {message}", path.display())]
-    Read { path: PathBuf, message: String },
+    Read {
+        /// The image file.
+        path: PathBuf,
+        /// Why, without the path.
+        message: String,
+    },
+    /// The image cannot be encoded or the file cannot be written.
     #[error("{}: cannot write the image: {message}", path.display())]
-    Write { path: PathBuf, message: String },
+    Write {
+        /// The image file.
+        path: PathBuf,
+        /// Why, without the path.
+        message: String,
+    },
+    /// The path's extension names no file type that can be written.
     #[error("{}: unsupported file type (use .png, .jpg, .tif or .exr)", path.display())]
-    UnsupportedType { path: PathBuf },
+    UnsupportedType {
+        /// The path as given.
+        path: PathBuf,
+    },
+    /// An image handed over in memory does not fit the port it is for.
+    #[error("the array cannot be used: {message}")]
+    Array {
+        /// What does not fit.
+        message: String,
+    },
 }
 
+/// Undoes the sRGB transfer curve: an encoded value in [0, 1] to linear light.
 pub fn srgb_to_linear(c: f32) -> f32 {
     if c <= 0.04045 {
         c / 12.92
@@ -116,6 +150,7 @@ pub fn srgb_to_linear(c: f32) -> f32 {
     }
 }
 
+/// Applies the sRGB transfer curve to a linear value, clamped to [0, 1] first.
 pub fn linear_to_srgb(c: f32) -> f32 {
     let c = c.clamp(0.0, 1.0);
     if c <= 0.003_130_8 {
@@ -163,6 +198,7 @@ pub struct LoadOptions {
     pub max_side: u32,
     /// The most pixels accepted (width x height), also checked from the header.
     pub max_pixels: u64,
+    /// What to do with NaN and infinite values in a float file.
     pub non_finite: NonFinitePolicy,
     /// Accept a JPEG that ends before its end-of-image marker (its missing part decodes
     /// grey). Refused by default.
@@ -459,6 +495,7 @@ pub fn apply_non_finite_policy(
 /// Options for writing 8/16-bit files.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SaveOptions {
+    /// Bits per channel of PNG and TIFF files, 8 or 16 (JPEG is always 8; EXR keeps the floats).
     pub bits: u8,
     /// Transfer curve for colour ports: sRGB for pictures, linear for data held in colour
     /// images (encoded normal maps).
