@@ -36,6 +36,13 @@ from typing import Any, Iterable, Mapping, Optional, Sequence, Union
 
 import warpgraph
 
+try:
+    from distributed import WorkerPlugin, get_worker, progress
+except ImportError as e:  # pragma: no cover - depends on what is installed
+    raise ImportError(
+        "warpgraph.dask needs Dask's distributed scheduler: pip install 'warpgraph[dask]'"
+    ) from e
+
 __all__ = ["WarpgraphPlugin", "PLUGIN_NAME", "process", "plan"]
 
 #: The name the worker plugin is registered under.
@@ -47,7 +54,7 @@ PLACEHOLDERS = ("stem", "name", "ext", "parent", "index")
 PathLike = Union[str, "os.PathLike[str]"]
 
 
-class WarpgraphPlugin:
+class WarpgraphPlugin(WorkerPlugin):
     """A Dask worker plugin holding one open ``warpgraph.Graph`` per graph and settings,
     reused by every task the worker runs. At most ``max_graphs`` stay open (the least
     recently used is closed first), so a worker serving many different graphs stays
@@ -190,8 +197,6 @@ def _run_item(work: dict, spec: dict) -> dict:
     atomically. A fault of the item (an unreadable file) is returned, not raised, so that
     Dask does not retry what cannot succeed; a fault of the GPU is raised, so that Dask
     retries it (on another worker if this one is lost)."""
-    from distributed import get_worker
-
     worker = get_worker()
     plugin = worker.plugins.get(PLUGIN_NAME)
     if plugin is None:  # a worker that joined before the plugin was registered
@@ -285,8 +290,6 @@ def process(
     (the default), a ``warpgraph.Error`` listing the failed items is raised once every item
     has finished; with ``errors="return"`` they are only in the results.
     """
-    from distributed import progress
-
     if errors not in ("raise", "return"):
         raise warpgraph.UsageError(f"errors: {errors!r}: expected 'raise' or 'return'")
     work = plan(files, outputs, inputs)
