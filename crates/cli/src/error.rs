@@ -50,20 +50,7 @@ impl From<EngineError> for CliError {
         match e {
             EngineError::Invalid(diagnostics) => CliError::usage("the graph is not valid")
                 .with_details(diagnostics.iter().map(|d| d.to_string())),
-            EngineError::Edit(_) | EngineError::UnknownPort(_) | EngineError::UnknownOutput(_) => {
-                CliError::usage(e.to_string())
-            }
-            EngineError::UnboundInput { .. }
-            | EngineError::WouldOverwriteInput { .. }
-            | EngineError::SinkOutside { .. }
-            | EngineError::SameSinkFile { .. }
-            | EngineError::Size { .. }
-            | EngineError::Image {
-                error:
-                    warpgraph_runtime::image_io::ImageError::Read { .. }
-                    | warpgraph_runtime::image_io::ImageError::UnsupportedType { .. },
-                ..
-            } => CliError::usage(e.to_string()),
+            e if e.is_callers_fault() => CliError::usage(e.to_string()),
             other => CliError::failure(other.to_string()),
         }
     }

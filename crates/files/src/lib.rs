@@ -1,4 +1,3 @@
-#![warn(missing_docs)]
 //! The one place warpgraph touches the file system. Every path a graph, a manifest, a shader
 //! or the command line names is opened here, so the rules hold everywhere:
 //!
@@ -14,6 +13,8 @@
 //! - Paths from files someone may have sent (a graph's sinks) are confined to a folder
 //!   ([`paths::confine`]); comparisons of paths that may not exist yet are done on
 //!   [`paths::identity`], which resolves what exists and normalises the rest lexically.
+
+#![warn(missing_docs)]
 
 pub mod builtin;
 pub mod cleanup;

@@ -1,6 +1,7 @@
-#![warn(missing_docs)]
 //! The warpgraph graph model, with no GPU dependency: node-kind manifests, graph files,
 //! validation and evaluation planning. Everything here runs and is tested without an adapter.
+
+#![warn(missing_docs)]
 
 pub mod catalog;
 pub mod delay;

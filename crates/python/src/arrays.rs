@@ -81,7 +81,8 @@ pub fn from_numpy(array: &Bound<'_, PyAny>, what: &str) -> PyResult<ArrayImage> 
         Samples::F32(a.as_array().iter().map(|&v| v as f32).collect())
     } else {
         return Err(usage(format!(
-            "{what}: arrays of {dtype} are not images; use uint8, uint16 or float32"
+            "{what}: arrays of {dtype} are not images; use uint8, uint16 or float32 in the \
+             machine's byte order (`array.astype(np.float32)`)"
         )));
     };
     Ok(ArrayImage {

@@ -38,17 +38,22 @@ pyo3::create_exception!(
 /// A [`ValidationError`] carrying its problems.
 pub fn validation(py: Python<'_>, problems: GraphProblems) -> PyErr {
     let err = ValidationError::new_err(problems.to_string());
-    let list = PyList::new(py, &problems.details).map(|l| err.value(py).setattr("problems", l));
+    // A graph that cannot be read at all has one problem: that.
+    let listed = if problems.details.is_empty() {
+        vec![problems.summary.clone()]
+    } else {
+        problems.details.clone()
+    };
+    let list = PyList::new(py, &listed).map(|l| err.value(py).setattr("problems", l));
     match list {
         Ok(Ok(())) => err,
         Ok(Err(e)) | Err(e) => e,
     }
 }
 
-/// The class an engine error belongs to, as the command line decides its exit code: what
-/// the caller gave (2) or the run itself (1).
+/// The class an engine error belongs to: what the caller gave (as for the command line's
+/// exit code 2), the GPU, or anything else.
 pub fn engine(py: Python<'_>, e: EngineError) -> PyErr {
-    use warpgraph_runtime::image_io::ImageError;
     match e {
         EngineError::Invalid(diagnostics) => validation(
             py,
@@ -57,17 +62,7 @@ pub fn engine(py: Python<'_>, e: EngineError) -> PyErr {
                 details: diagnostics.iter().map(|d| d.to_string()).collect(),
             },
         ),
-        EngineError::Edit(_)
-        | EngineError::UnknownPort(_)
-        | EngineError::UnknownOutput(_)
-        | EngineError::UnknownInput(_)
-        | EngineError::UnboundInput { .. }
-        | EngineError::Size { .. }
-        | EngineError::Image {
-            error:
-                ImageError::Read { .. } | ImageError::UnsupportedType { .. } | ImageError::Array { .. },
-            ..
-        } => UsageError::new_err(e.to_string()),
+        e if e.is_callers_fault() => UsageError::new_err(e.to_string()),
         EngineError::Gpu(_)
         | EngineError::GpuTimeout { .. }
         | EngineError::OutOfMemory(_)

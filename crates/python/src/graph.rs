@@ -44,6 +44,8 @@ struct State {
 enum Given {
     File(PathBuf),
     Array(ArrayImage, Option<Encoding>),
+    /// `None`: the input is unbound (an optional one then takes its default).
+    Nothing,
 }
 
 /// What a run returns for an output: its values, or its visualisation.
@@ -121,31 +123,23 @@ impl Graph {
                 )));
             }
         }
-        let nodes: Vec<PathBuf> = nodes
-            .iter()
-            .map(|p| warpgraph_files::paths::absolute(p))
-            .collect();
+        let nodes = shared::node_dirs(&nodes).map_err(usage)?;
         let opened = py.detach(|| {
             let library = shared::library(&nodes);
             warpgraph_runtime::open::open_graph(&library, &graph).map(|opened| (library, opened))
         });
         let (library, opened) = opened.map_err(|problems| errors::validation(py, problems))?;
+        if !nodes.is_empty() {
+            // A kind someone is writing that does not load must not pass unnoticed.
+            for error in library.errors() {
+                warn(py, &format!("node library: {error}"))?;
+            }
+        }
         if let Some(note) = &opened.note {
-            PyErr::warn(
-                py,
-                &py.get_type::<pyo3::exceptions::PyUserWarning>(),
-                &std::ffi::CString::new(note.as_str()).unwrap_or_default(),
-                1,
-            )?;
+            warn(py, note)?;
         }
         for warning in &opened.warnings {
-            let text = format!("{}: {warning}", opened.path.display());
-            PyErr::warn(
-                py,
-                &py.get_type::<pyo3::exceptions::PyUserWarning>(),
-                &std::ffi::CString::new(text).unwrap_or_default(),
-                1,
-            )?;
+            warn(py, &format!("{}: {warning}", opened.path.display()))?;
         }
         let gpu = py
             .detach(|| shared::device(backend, adapter, &library))
@@ -345,7 +339,15 @@ impl Graph {
         for (name, value) in inputs.into_iter().flatten() {
             let name: String = name.extract()?;
             let what = format!("input `{name}`");
-            let item = if value.is_instance_of::<PyString>() || value.hasattr("__fspath__")? {
+            let item = if value.is_none() {
+                Given::Nothing
+            } else if value.is_instance_of::<PyString>() || value.hasattr("__fspath__")? {
+                if encodings.by_input.contains_key(&name) {
+                    return Err(usage(format!(
+                        "encoding of `{name}`: it is given as a file, which is decoded as the \
+                         input node's `encoding` parameter says (set that instead)"
+                    )));
+                }
                 Given::File(warpgraph_files::paths::absolute(
                     &value.extract::<PathBuf>()?,
                 ))
@@ -359,7 +361,9 @@ impl Graph {
             given.push((name, item));
         }
         let visualize = Visualize::from_py(visualize.as_ref())?;
-        let (produced, report) = self.with_state(py, move |s| s.run(outputs, given, &visualize))?;
+        let encoded: Vec<String> = encodings.by_input.into_keys().collect();
+        let (produced, report) =
+            self.with_state(py, move |s| s.run(outputs, given, &encoded, &visualize))?;
         let result = PyDict::new(py);
         for (name, value) in produced {
             match value {
@@ -408,6 +412,7 @@ impl State {
         &mut self,
         outputs: Option<Vec<String>>,
         given: Vec<(String, Given)>,
+        encoded: &[String],
         visualize: &Visualize,
     ) -> Result<(Vec<(String, Produced)>, Report), Failure> {
         let engine = &mut self.engine;
@@ -417,6 +422,12 @@ impl State {
             .iter()
             .map(|i| i.name.clone())
             .collect();
+        if let Some(stray) = encoded.iter().find(|n| !input_names.contains(n)) {
+            return Err(Failure::Usage(format!(
+                "encoding: the graph has no input `{stray}` (its inputs: {})",
+                input_names.join(", ")
+            )));
+        }
         for (name, item) in given {
             if !input_names.contains(&name) {
                 return Err(Failure::Usage(format!(
@@ -436,6 +447,11 @@ impl State {
                     engine.provide_image(decoder.node(), None);
                     self.arrays.remove(&name);
                     engine.set_input_path(&name, &path)?;
+                }
+                Given::Nothing => {
+                    engine.provide_image(decoder.node(), None);
+                    self.arrays.remove(&name);
+                    engine.set_input_path(&name, Path::new(""))?;
                 }
                 Given::Array(array, encoding) => {
                     let digest = array.digest(encoding);
@@ -505,11 +521,17 @@ impl State {
         };
         let mut report = engine.evaluate(&request)?;
         let mut produced = Vec::new();
+        let mut produced_later: Vec<PortRef> = ports.iter().map(|(_, p, _)| p.clone()).collect();
         for (name, port, ty) in ports {
-            let image = report
-                .images
-                .remove(&port)
-                .ok_or_else(|| EngineError::UnknownPort(port.clone()))?;
+            // A port asked for twice (by two names) is copied for all but the last.
+            let asked_again = produced_later.iter().filter(|p| **p == port).count() > 1;
+            produced_later.remove(0);
+            let image = if asked_again {
+                report.images.get(&port).cloned()
+            } else {
+                report.images.remove(&port)
+            }
+            .ok_or_else(|| EngineError::UnknownPort(port.clone()))?;
             let value = if visualize.wants(&name) {
                 let rgb = image_io::display_rgb8(&image, ty, Encoding::Srgb);
                 Produced::Picture {
@@ -537,6 +559,17 @@ fn output_port(engine: &Engine, name: &str) -> Result<PortRef, EngineError> {
             .ok_or(EngineError::UnknownPort(port));
     }
     engine.output_port(name)
+}
+
+/// A `UserWarning` (what the command line prints as a warning or a note).
+pub fn warn(py: Python<'_>, text: &str) -> PyResult<()> {
+    let text = std::ffi::CString::new(text.replace('\0', " ")).unwrap_or_default();
+    PyErr::warn(
+        py,
+        &py.get_type::<pyo3::exceptions::PyUserWarning>(),
+        &text,
+        1,
+    )
 }
 
 /// Each input's example file, or the file its node reads when the graph file binds one.

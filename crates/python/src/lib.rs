@@ -80,11 +80,13 @@ fn write_image(
 #[pyfunction]
 #[pyo3(signature = (nodes = Vec::new()))]
 fn nodes(py: Python<'_>, nodes: Vec<PathBuf>) -> PyResult<Vec<info::NodeKindInfo>> {
-    let dirs: Vec<PathBuf> = nodes
-        .iter()
-        .map(|p| warpgraph_files::paths::absolute(p))
-        .collect();
+    let dirs = shared::node_dirs(&nodes).map_err(usage)?;
     let library = py.detach(|| shared::library(&dirs));
+    if !dirs.is_empty() {
+        for error in library.errors() {
+            graph::warn(py, &format!("node library: {error}"))?;
+        }
+    }
     let mut kinds: Vec<_> = library.catalog().iter().collect();
     kinds.sort_by(|a, b| a.name.cmp(&b.name));
     kinds
@@ -115,6 +117,20 @@ fn adapters(
         .collect())
 }
 
+/// The standard graphs, by name, with what each does: the names `Graph.open` takes.
+#[pyfunction]
+fn graphs() -> Vec<(String, String)> {
+    warpgraph_runtime::standard_graphs()
+        .into_iter()
+        .map(|(name, path)| {
+            let description = warpgraph_graph::Graph::load(&path)
+                .map(|g| g.description)
+                .unwrap_or_default();
+            (name, description)
+        })
+        .collect()
+}
+
 /// The port types, by the names the package uses.
 #[pyfunction]
 fn port_types() -> Vec<String> {
@@ -128,7 +144,7 @@ fn port_types() -> Vec<String> {
 #[pymodule]
 mod _warpgraph {
     #[pymodule_export]
-    use super::{adapters, nodes, port_types, read_image, write_image};
+    use super::{adapters, graphs, nodes, port_types, read_image, write_image};
     #[pymodule_export]
     use crate::errors::{Error, GpuError, UsageError, ValidationError};
     #[pymodule_export]

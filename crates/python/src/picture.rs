@@ -59,7 +59,7 @@ impl Picture {
                 .map_err(|e| e.to_string())?;
             Ok::<_, String>(png.into_inner())
         })
-        .map_err(|e| crate::errors::Error::new_err(e))
+        .map_err(crate::errors::Error::new_err)
     }
 
     fn __repr__(&self) -> String {

@@ -15,6 +15,21 @@ type DeviceKey = (Option<String>, Option<String>);
 static LIBRARIES: Mutex<Vec<(LibraryKey, Arc<NodeLibrary>)>> = Mutex::new(Vec::new());
 static DEVICES: Mutex<Vec<(DeviceKey, Arc<GpuContext>)>> = Mutex::new(Vec::new());
 
+/// Extra node folders as given: made absolute, each checked to be a folder (a folder that
+/// cannot be read is an error of the call, not a list of unknown kinds later).
+pub fn node_dirs(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+    dirs.iter()
+        .map(|dir| {
+            let dir = warpgraph_files::paths::absolute(dir);
+            match std::fs::metadata(&dir) {
+                Ok(meta) if meta.is_dir() => Ok(dir),
+                Ok(_) => Err(format!("nodes: {}: not a folder", dir.display())),
+                Err(e) => Err(format!("nodes: {}: {e}", dir.display())),
+            }
+        })
+        .collect()
+}
+
 /// The library of the standard kinds, the user's folders and `node_dirs`, loaded once.
 pub fn library(node_dirs: &[PathBuf]) -> Arc<NodeLibrary> {
     let mut libraries = LIBRARIES.lock().unwrap_or_else(|e| e.into_inner());

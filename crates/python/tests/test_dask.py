@@ -127,3 +127,17 @@ def test_outputs_over_inputs_or_each_other_are_refused(collection):
         warpgraph.dask.plan(collection / "photos" / "*.png", {"result": "out/same.png"})
     with pytest.raises(warpgraph.UsageError, match="unknown placeholder"):
         warpgraph.dask.plan(collection / "photos" / "*.png", {"result": "out/{frame}.png"})
+
+
+def test_inputs_bound_by_an_earlier_call_do_not_carry_over(collection, client):
+    items = [collection / "photos" / f"shot{i}.png" for i in range(4)]
+    warpgraph.dask.process(client, "flow_warp", items,
+                           outputs={"result": str(collection / "masked" / "{stem}.exr")},
+                           inputs={"mask": collection / "mask.png"})
+    warpgraph.dask.process(client, "flow_warp", items,
+                           outputs={"result": str(collection / "bare" / "{stem}.exr")})
+    local = warpgraph.Graph.open("flow_warp")
+    for item in items:
+        expected = local.run(image=item, outputs=["result"])["result"]
+        got = warpgraph.read_image(collection / "bare" / f"{item.stem}.exr", "color", "linear")
+        assert np.array_equal(got, expected), item.name

@@ -1,6 +1,7 @@
 """The package against the command line and against independent computations."""
 
 import ast
+import os
 import pathlib
 import subprocess
 import threading
@@ -244,3 +245,31 @@ def test_the_stubs_name_everything_the_module_exports():
     assert public - stubbed == set()
     assert warpgraph.Graph.run.__doc__ and warpgraph.read_image.__doc__
     assert (pathlib.Path(warpgraph.__file__).parent / "py.typed").exists()
+
+
+def test_a_file_changed_on_disk_is_read_again(tmp_path):
+    g = warpgraph.Graph.open("blur")
+    path = tmp_path / "photo.png"
+    write_png(path, make_image(9))
+    first = g.run(image=path, outputs=["blurred"])["blurred"]
+    g.run(image=path, outputs=["blurred"])
+    assert g.report.nodes_run == []
+    write_png(path, make_image(10))
+    os.utime(path, (time.time() + 5, time.time() + 5))
+    second = g.run(image=path, outputs=["blurred"])["blurred"]
+    assert "blur" in g.report.nodes_run
+    fresh = warpgraph.Graph.open("blur").run(image=path, outputs=["blurred"])["blurred"]
+    assert np.array_equal(second, fresh) and not np.array_equal(first, second)
+
+
+def test_none_unbinds_an_optional_input_and_a_port_may_be_asked_for_twice():
+    image, mask = make_image(11), make_mask()
+    g = warpgraph.Graph.open("flow_warp")
+    masked = g.run(image=image, mask=mask, outputs=["result"])["result"]
+    unmasked = g.run(mask=None, outputs=["result", "compose.output"])
+    reference = warpgraph.Graph.open("flow_warp").run(image=image, outputs=["result"])["result"]
+    assert np.array_equal(unmasked["result"], reference)
+    assert np.array_equal(unmasked["compose.output"], reference)
+    assert not np.array_equal(masked, reference)
+    with pytest.raises(warpgraph.UsageError, match="no input `imag`"):
+        g.run(image=image, encoding={"imag": "linear"})

@@ -1,6 +1,7 @@
-#![warn(missing_docs)]
 //! The warpgraph GPU runtime on wgpu: adapter and device, the node library (manifests and
 //! WGSL checked with naga), the texture pool and the executor that evaluates graphs.
+
+#![warn(missing_docs)]
 
 pub mod bench;
 pub mod engine;

@@ -141,10 +141,11 @@ class Graph:
         outputs: Optional[Sequence[str]] = None,
         encoding: Union[None, str, Mapping[str, str]] = None,
         visualize: Union[None, bool, str, Sequence[str]] = None,
-        **inputs: Union[ImageArray, PathLike],
+        **inputs: Union[ImageArray, PathLike, None],
     ) -> dict[str, npt.NDArray[Any]]:
         """Evaluates the graph: float32 arrays of the outputs' values (uint8 pictures for
-        those in `visualize`). Inputs are arrays or file paths; only what changed runs."""
+        those in `visualize`). Inputs are arrays, file paths, or None (unbound); only what
+        changed runs."""
 
 def read_image(
     path: PathLike, type: str = "color", encoding: Optional[str] = None
@@ -168,6 +169,9 @@ def nodes(nodes: Sequence[PathLike] = ...) -> list[NodeKindInfo]:
 
 def adapters(*, backend: Optional[str] = None, adapter: Optional[str] = None) -> list[Adapter]:
     """The GPU adapters found, best first, and which one graphs run on."""
+
+def graphs() -> list[tuple[str, str]]:
+    """The standard graphs: (name, description), the names `Graph.open` takes."""
 
 def port_types() -> list[str]:
     """The port types' names."""

@@ -53,6 +53,9 @@ PLACEHOLDERS = ("stem", "name", "ext", "parent", "index")
 
 PathLike = Union[str, "os.PathLike[str]"]
 
+#: The image files items are taken from in a folder, and outputs may be written as.
+IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".exr")
+
 
 class WarpgraphPlugin(WorkerPlugin):
     """A Dask worker plugin holding one open ``warpgraph.Graph`` per graph and settings,
@@ -77,7 +80,7 @@ class WarpgraphPlugin(WorkerPlugin):
         """The open graph for ``spec`` (graph, parameters, node folders, adapter choice)."""
         key = (
             spec["graph"],
-            tuple(sorted(spec["params"].items())),
+            repr(sorted(spec["params"].items())),
             tuple(spec["nodes"]),
             spec["backend"],
             spec["adapter"],
@@ -128,11 +131,13 @@ def _collect(files: Union[PathLike, Iterable[PathLike]]) -> list[Path]:
     """The items: a glob pattern, a folder (its image files), or a list of paths."""
     if isinstance(files, (str, os.PathLike)):
         text = os.fspath(files)
-        if os.path.isdir(text):
+        if os.path.isfile(text):
+            found = [text]
+        elif os.path.isdir(text):
             found = [
                 os.path.join(text, n)
                 for n in os.listdir(text)
-                if n.lower().endswith((".png", ".jpg", ".jpeg", ".tif", ".tiff", ".exr"))
+                if n.lower().endswith(IMAGE_EXTENSIONS)
             ]
         else:
             found = _glob.glob(text)
@@ -146,14 +151,20 @@ def plan(
     files: Union[PathLike, Iterable[PathLike]],
     outputs: Mapping[str, str],
     inputs: Optional[Mapping[str, PathLike]] = None,
+    input: Optional[str] = None,
 ) -> list[dict]:
     """The work of each item, checked before anything runs: its input files and the files
     it writes. Refuses an output that would overwrite an input (of any item) or that two
-    items would both write, and templates with unknown placeholders."""
+    items would both write, an output file type that cannot be written, templates with
+    unknown placeholders, and ``inputs`` binding ``input`` (the items' input) too."""
     items = _collect(files)
     if not outputs:
         raise warpgraph.UsageError("outputs: name at least one output to write")
     inputs = dict(inputs or {})
+    if input is not None and input in inputs:
+        raise warpgraph.UsageError(
+            f"input `{input}` takes the items; it cannot also be bound in inputs="
+        )
     per_item = {n: _check_template(os.fspath(t), f"input `{n}`") for n, t in inputs.items()}
     for name, template in outputs.items():
         if not _check_template(template, f"output `{name}`") and len(items) > 1:
@@ -172,6 +183,13 @@ def plan(
             for name, template in outputs.items()
         }
         work.append({"index": index, "item": str(item), "inputs": bound, "outputs": written})
+    for w in work:
+        for name, path in w["outputs"].items():
+            if os.path.splitext(path)[1].lower() not in IMAGE_EXTENSIONS:
+                raise warpgraph.UsageError(
+                    f"output `{name}`: {path}: unsupported file type "
+                    "(use .png, .jpg, .tif or .exr)"
+                )
     read = {os.path.realpath(w["item"]) for w in work}
     read |= {os.path.realpath(p) for w in work for p in w["inputs"].values()}
     writers: dict[str, str] = {}
@@ -207,16 +225,19 @@ def _run_item(work: dict, spec: dict) -> dict:
     try:
         graph = plugin.graph(spec)
         input_name = spec["input"] or _first_input(graph)
-        arrays = graph.run(
-            outputs=list(work["outputs"]),
-            **{input_name: work["item"]},
-            **work["inputs"],
-        )
+        # Every input is bound afresh: what an earlier call bound on this warm graph must
+        # not carry over (an input not given is unbound).
+        bound = {name: None for name in graph.inputs if name != input_name}
+        bound.update(work["inputs"])
+        bound[input_name] = work["item"]
+        arrays = graph.run(outputs=list(work["outputs"]), **bound)
         types = graph.outputs
         for name, path in work["outputs"].items():
             port_type = types[name].type if name in types else None
             warpgraph.write_image(path, arrays[name], type=port_type, bits=spec["bits"])
-    except (warpgraph.UsageError, warpgraph.ValidationError) as e:
+    except warpgraph.GpuError:
+        raise  # the device's fault: Dask retries it, on another worker if need be
+    except warpgraph.Error as e:
         result.update(error=str(e), seconds=time.perf_counter() - started)
         return result
     report = graph.report
@@ -292,7 +313,7 @@ def process(
     """
     if errors not in ("raise", "return"):
         raise warpgraph.UsageError(f"errors: {errors!r}: expected 'raise' or 'return'")
-    work = plan(files, outputs, inputs)
+    work = plan(files, outputs, inputs, input)
     for folder in sorted({os.path.dirname(p) for w in work for p in w["outputs"].values()}):
         os.makedirs(folder, exist_ok=True)
     graph_arg = os.fspath(graph)

@@ -209,6 +209,33 @@ pub enum EngineError {
     },
 }
 
+impl EngineError {
+    /// Whether what the caller gave is at fault (the graph, a parameter, a port or input
+    /// name, an input file or image, an output path) rather than the run itself (the GPU,
+    /// memory, a time-out, an output that cannot be written): the command line's exit code 2
+    /// against 1, the Python package's `UsageError` against the others.
+    pub fn is_callers_fault(&self) -> bool {
+        match self {
+            EngineError::Invalid(_)
+            | EngineError::Edit(_)
+            | EngineError::UnknownPort(_)
+            | EngineError::UnknownOutput(_)
+            | EngineError::UnknownInput(_)
+            | EngineError::UnboundInput { .. }
+            | EngineError::WouldOverwriteInput { .. }
+            | EngineError::SinkOutside { .. }
+            | EngineError::SameSinkFile { .. }
+            | EngineError::Size { .. } => true,
+            EngineError::Image { error, .. } => !matches!(error, ImageError::Write { .. }),
+            EngineError::Pipeline { .. }
+            | EngineError::Gpu(_)
+            | EngineError::GpuTimeout { .. }
+            | EngineError::OutOfMemory(_)
+            | EngineError::TooMuchMemory { .. } => false,
+        }
+    }
+}
+
 fn list(diagnostics: &[Diagnostic]) -> String {
     diagnostics
         .iter()
@@ -222,10 +249,20 @@ fn list(diagnostics: &[Diagnostic]) -> String {
 struct ImageSlot {
     /// Set by [`Engine::set_image`]; wins over the node's `path`.
     provided: Option<Arc<ImageData>>,
-    /// The decoded file and the path it came from.
-    decoded: Option<(PathBuf, Arc<ImageData>)>,
+    /// The decoded file, the path it came from and the file's stamp when it was read.
+    decoded: Option<(PathBuf, Arc<ImageData>, Option<FileStamp>)>,
     /// Bumped whenever `provided` changes or files are reloaded.
     revision: u64,
+}
+
+/// What tells that a file changed: its size and modification time.
+pub(super) type FileStamp = (u64, std::time::SystemTime);
+
+/// The stamp of the file at `path`, where the file system gives one (not for `builtin:`
+/// files, which do not change).
+pub(super) fn file_stamp(path: &Path) -> Option<FileStamp> {
+    let meta = std::fs::metadata(path).ok()?;
+    Some((meta.len(), meta.modified().ok()?))
 }
 
 /// How long an evaluation may keep the GPU busy before it is given up, by default: far
@@ -417,6 +454,19 @@ impl Engine {
         for slot in self.images.values_mut() {
             slot.decoded = None;
             slot.revision += 1;
+        }
+    }
+
+    /// Forgets decoded input files that changed on disk since they were read (their size or
+    /// modification time), so that they are read again and what depends on them re-runs.
+    fn forget_changed_files(&mut self) {
+        for slot in self.images.values_mut() {
+            let changed =
+                matches!(&slot.decoded, Some((path, _, stamp)) if file_stamp(path) != *stamp);
+            if changed {
+                slot.decoded = None;
+                slot.revision += 1;
+            }
         }
     }
 
@@ -614,6 +664,7 @@ impl Engine {
     pub fn evaluate(&mut self, request: &Request) -> Result<Report, EngineError> {
         let span = tracing::info_span!("evaluate", nodes = self.graph.nodes.len());
         let _in_evaluation = span.enter();
+        self.forget_changed_files();
         let result = self.evaluate_in_span(request);
         match &result {
             Ok(report) => tracing::info!(

@@ -185,7 +185,7 @@ impl Engine {
                 };
                 let path = warpgraph_files::paths::resolve(&self.base_dir, Path::new(&path_text));
                 match &slot.decoded {
-                    Some((decoded_path, image)) if *decoded_path == path => image.clone(),
+                    Some((decoded_path, image, _)) if *decoded_path == path => image.clone(),
                     _ => {
                         let decoder = InputDecoder::new(
                             id,
@@ -194,8 +194,10 @@ impl Engine {
                             self.load_options,
                             self.gpu.device.limits().max_texture_dimension_2d,
                         );
+                        // Stamped before reading: a change while it is read shows next time.
+                        let stamp = super::file_stamp(&path);
                         let image = Arc::new(decoder.load(&path)?);
-                        slot.decoded = Some((path, image.clone()));
+                        slot.decoded = Some((path, image.clone(), stamp));
                         image
                     }
                 }
