@@ -48,6 +48,12 @@ enum Given {
     Nothing,
 }
 
+/// An input checked and ready to bind: a file (empty: unbound) or a converted image.
+enum Binding {
+    File(PathBuf),
+    Image(Arc<ImageData>, blake3::Hash),
+}
+
 /// What a run returns for an output: its values, or its visualisation.
 enum Produced {
     Values(ImageData),
@@ -62,6 +68,7 @@ enum Produced {
 enum Failure {
     Engine(EngineError),
     Usage(String),
+    Invalid(warpgraph_runtime::open::GraphProblems),
 }
 
 impl From<EngineError> for Failure {
@@ -75,6 +82,7 @@ impl Failure {
         match self {
             Failure::Engine(e) => errors::engine(py, e),
             Failure::Usage(message) => usage(message),
+            Failure::Invalid(problems) => errors::validation(py, problems),
         }
     }
 }
@@ -103,16 +111,27 @@ impl Graph {
     /// choice share one device.
     ///
     /// Raises `ValidationError` (with every problem) if the graph is not valid, `GpuError`
-    /// if no adapter can run it.
+    /// if no adapter can run it. `nonfinite` (`"error"`, `"zero"` or `"clamp"`) and
+    /// `accept_truncated` are the command line's `--nonfinite` and `--accept-truncated`:
+    /// what to do with NaN and infinite values in float inputs (arrays and files), and
+    /// whether a JPEG that ends early is accepted.
     #[staticmethod]
-    #[pyo3(signature = (graph, *, nodes = Vec::new(), backend = None, adapter = None))]
+    #[pyo3(signature = (
+        graph, *, nodes = Vec::new(), backend = None, adapter = None, nonfinite = "error",
+        accept_truncated = false
+    ))]
     fn open(
         py: Python<'_>,
         graph: PathBuf,
         nodes: Vec<PathBuf>,
         backend: Option<String>,
         adapter: Option<String>,
+        nonfinite: &str,
+        accept_truncated: bool,
     ) -> PyResult<Graph> {
+        let non_finite: image_io::NonFinitePolicy = nonfinite
+            .parse()
+            .map_err(|e: String| usage(format!("nonfinite: {e}")))?;
         if let Some(list) = &backend {
             let unknown = warpgraph_runtime::gpu::unknown_backends(list);
             if !unknown.is_empty() {
@@ -147,6 +166,11 @@ impl Graph {
         let examples = examples(&opened.graph, &opened.base_dir);
         let mut engine = Engine::new(gpu, library);
         engine.set_graph(opened.graph, &opened.base_dir);
+        engine.set_load_options(image_io::LoadOptions {
+            non_finite,
+            accept_truncated,
+            ..engine.load_options()
+        });
         Ok(Graph {
             path: opened.path,
             examples,
@@ -273,32 +297,10 @@ impl Graph {
     /// range first; nothing changes unless every value is accepted.
     #[pyo3(signature = (**params))]
     fn set(&self, py: Python<'_>, params: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
-        let mut literals = Vec::new();
-        for (name, value) in params.into_iter().flatten() {
-            let name: String = name.extract()?;
-            let literal = info::literal(&value).map_err(|e| usage(format!("{name}: {e}")))?;
-            literals.push((name, literal));
-        }
+        let literals = literals(params)?;
         self.with_state(py, move |s| {
             let engine = &mut s.engine;
-            // Every value checked against every target before any is set.
-            let mut values = Vec::new();
-            for (name, literal) in &literals {
-                let graph = engine.graph();
-                let catalog = engine.library().catalog();
-                let targets = edit::resolve_name(graph, name).map_err(EngineError::from)?;
-                for target in targets {
-                    let kind =
-                        edit::param_kind(graph, catalog, &target).map_err(EngineError::from)?;
-                    let value = kind.coerce(literal).map_err(|e| {
-                        EngineError::from(edit::EditError::BadValue {
-                            param: target.clone(),
-                            message: e.to_string(),
-                        })
-                    })?;
-                    values.push((target, value));
-                }
-            }
+            let values = checked_values(engine.graph(), engine.library().catalog(), &literals)?;
             for (target, value) in values {
                 engine.set_param(&target, value)?;
             }
@@ -428,6 +430,9 @@ impl State {
                 input_names.join(", ")
             )));
         }
+        // Every input is checked and converted before any is bound, so that a call that
+        // fails changes nothing.
+        let mut bindings = Vec::new();
         for (name, item) in given {
             if !input_names.contains(&name) {
                 return Err(Failure::Usage(format!(
@@ -440,19 +445,13 @@ impl State {
                 )));
             }
             let decoder = engine.input_decoder(&name)?;
-            match item {
+            let binding = match item {
                 Given::File(path) => {
                     warpgraph_files::check_readable(&path, FileRole::Image)
                         .map_err(|e| Failure::Usage(format!("input `{name}`: {e}")))?;
-                    engine.provide_image(decoder.node(), None);
-                    self.arrays.remove(&name);
-                    engine.set_input_path(&name, &path)?;
+                    Binding::File(path)
                 }
-                Given::Nothing => {
-                    engine.provide_image(decoder.node(), None);
-                    self.arrays.remove(&name);
-                    engine.set_input_path(&name, Path::new(""))?;
-                }
+                Given::Nothing => Binding::File(PathBuf::new()),
                 Given::Array(array, encoding) => {
                     let digest = array.digest(encoding);
                     if self.arrays.get(&name) == Some(&digest) {
@@ -465,7 +464,20 @@ impl State {
                         array.samples,
                         encoding,
                     )?;
-                    engine.provide_image(decoder.node(), Some(Arc::new(image)));
+                    Binding::Image(Arc::new(image), digest)
+                }
+            };
+            bindings.push((name, decoder.node().to_string(), binding));
+        }
+        for (name, node, binding) in bindings {
+            match binding {
+                Binding::File(path) => {
+                    engine.provide_image(&node, None);
+                    self.arrays.remove(&name);
+                    engine.set_input_path(&name, &path)?;
+                }
+                Binding::Image(image, digest) => {
+                    engine.provide_image(&node, Some(image));
                     self.arrays.insert(name, digest);
                 }
             }
@@ -546,6 +558,88 @@ impl State {
         }
         Ok((produced, Report::from_engine(&report)))
     }
+}
+
+/// Checks a job without a GPU, as a client that hands work to other machines does: the
+/// graph opens and is valid, every parameter value is accepted, every output exists.
+/// Returns the port type of each output asked for (all graph outputs by default). Raises
+/// what `Graph.open`, `set` and `run` would.
+#[pyfunction]
+#[pyo3(signature = (graph, *, outputs = None, params = None, nodes = Vec::new()))]
+pub fn check(
+    py: Python<'_>,
+    graph: PathBuf,
+    outputs: Option<Vec<String>>,
+    params: Option<&Bound<'_, PyDict>>,
+    nodes: Vec<PathBuf>,
+) -> PyResult<Vec<(String, String)>> {
+    let dirs = shared::node_dirs(&nodes).map_err(usage)?;
+    let literals = literals(params)?;
+    let checked = py.detach(move || {
+        let library = shared::library(&dirs);
+        let catalog = library.catalog();
+        let opened =
+            warpgraph_runtime::open::open_graph(&library, &graph).map_err(Failure::Invalid)?;
+        let mut graph = opened.graph;
+        for (target, value) in checked_values(&graph, catalog, &literals)? {
+            edit::set_param(&mut graph, catalog, &target, value).map_err(EngineError::from)?;
+        }
+        let names =
+            outputs.unwrap_or_else(|| graph.outputs.iter().map(|o| o.name.clone()).collect());
+        names
+            .into_iter()
+            .map(|name| {
+                let port = match graph.output(&name) {
+                    Some(output) => output.port.clone(),
+                    None => name
+                        .parse::<PortRef>()
+                        .map_err(|_| EngineError::UnknownOutput(name.clone()))?,
+                };
+                let ty = graph
+                    .node(&port.node)
+                    .and_then(|n| catalog.get(&n.kind))
+                    .and_then(|k| k.outputs.iter().find(|o| o.name == port.port))
+                    .map(|o| o.ty)
+                    .ok_or(EngineError::UnknownPort(port))?;
+                Ok((name, info::type_name(ty)))
+            })
+            .collect::<Result<Vec<_>, Failure>>()
+    });
+    checked.map_err(|failure| failure.into_py(py))
+}
+
+/// `set`'s keyword arguments as graph-file literals, by parameter name.
+pub fn literals(params: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(String, Literal)>> {
+    let mut literals = Vec::new();
+    for (name, value) in params.into_iter().flatten() {
+        let name: String = name.extract()?;
+        let literal = info::literal(&value).map_err(|e| usage(format!("{name}: {e}")))?;
+        literals.push((name, literal));
+    }
+    Ok(literals)
+}
+
+/// Every target of every named parameter with its value, each checked against the target's
+/// type and range: nothing is set unless all are accepted.
+pub fn checked_values(
+    graph: &warpgraph_graph::Graph,
+    catalog: &warpgraph_graph::Catalog,
+    literals: &[(String, Literal)],
+) -> Result<Vec<(warpgraph_graph::ParamRef, warpgraph_graph::ParamValue)>, EngineError> {
+    let mut values = Vec::new();
+    for (name, literal) in literals {
+        for target in edit::resolve_name(graph, name)? {
+            let kind = edit::param_kind(graph, catalog, &target)?;
+            let value = kind
+                .coerce(literal)
+                .map_err(|e| edit::EditError::BadValue {
+                    param: target.clone(),
+                    message: e.to_string(),
+                })?;
+            values.push((target, value));
+        }
+    }
+    Ok(values)
 }
 
 /// The port a requested output names: a graph output, or `node.port`.

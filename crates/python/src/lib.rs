@@ -148,7 +148,7 @@ mod _warpgraph {
     #[pymodule_export]
     use crate::errors::{Error, GpuError, UsageError, ValidationError};
     #[pymodule_export]
-    use crate::graph::Graph;
+    use crate::graph::{Graph, check};
     #[pymodule_export]
     use crate::info::{Adapter, NodeKindInfo, NodeRun, Parameter, Port, Report};
     #[pymodule_export]

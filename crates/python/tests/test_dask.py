@@ -119,6 +119,16 @@ def test_no_worker_with_the_resource_is_refused_not_hung(collection, client):
         )
 
 
+def test_a_job_that_cannot_run_is_refused_before_anything_is_submitted(collection, client):
+    with pytest.raises(warpgraph.UsageError, match="no graph output `nope`"):
+        warpgraph.dask.process(client, "flow_warp", collection / "photos" / "*.png",
+                               outputs={"nope": str(collection / "none" / "{stem}.png")})
+    with pytest.raises(warpgraph.UsageError, match="alpha"):
+        warpgraph.dask.process(client, "flow_warp", collection / "photos" / "*.png",
+                               outputs={"result": str(collection / "none" / "{stem}.png")},
+                               params={"alpha": 100.0})
+
+
 def test_outputs_over_inputs_or_each_other_are_refused(collection):
     with pytest.raises(warpgraph.UsageError, match="refusing to overwrite"):
         warpgraph.dask.plan(collection / "photos" / "*.png",

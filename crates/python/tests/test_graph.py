@@ -273,3 +273,33 @@ def test_none_unbinds_an_optional_input_and_a_port_may_be_asked_for_twice():
     assert not np.array_equal(masked, reference)
     with pytest.raises(warpgraph.UsageError, match="no input `imag`"):
         g.run(image=image, encoding={"imag": "linear"})
+
+
+def test_a_job_is_checked_without_a_gpu_and_nonfinite_values_follow_the_policy():
+    assert warpgraph.check("flow_warp", outputs=["result", "flow", "compose.output"]) == [
+        ("result", "color"), ("flow", "vector"), ("compose.output", "color")]
+    with pytest.raises(warpgraph.UsageError, match="no graph output `nope`"):
+        warpgraph.check("flow_warp", outputs=["nope"])
+    with pytest.raises(warpgraph.UsageError, match="alpha"):
+        warpgraph.check("flow_warp", params={"alpha": 100.0})
+    with pytest.raises(warpgraph.ValidationError):
+        warpgraph.check("no_such_graph")
+    image = (make_image(12) / 255.0).astype(np.float32)
+    image[3, 4, 1] = np.nan
+    with pytest.raises(warpgraph.UsageError, match="1 NaN"):
+        warpgraph.Graph.open("blur").run(image=image)
+    zeroed = warpgraph.Graph.open("blur", nonfinite="zero")
+    decoded = zeroed.run(image=image, outputs=["photo.image"])["photo.image"]
+    assert decoded[3, 4, 1] == 0.0 and np.isfinite(decoded).all()
+    with pytest.raises(warpgraph.UsageError, match="nonfinite"):
+        warpgraph.Graph.open("blur", nonfinite="sometimes")
+
+
+def test_a_call_that_fails_binds_nothing(tmp_path):
+    g = warpgraph.Graph.open("flow_warp")
+    first, second = make_image(13), make_image(14)
+    before = g.run(image=first, outputs=["result"])["result"]
+    with pytest.raises(warpgraph.UsageError, match="missing.png"):
+        g.run(image=second, mask=tmp_path / "missing.png", outputs=["result"])
+    after = g.run(outputs=["result"])["result"]
+    assert g.report.nodes_run == [] and np.array_equal(before, after)

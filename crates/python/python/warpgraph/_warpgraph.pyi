@@ -109,9 +109,13 @@ class Graph:
         nodes: Sequence[PathLike] = ...,
         backend: Optional[str] = None,
         adapter: Optional[str] = None,
+        nonfinite: str = "error",
+        accept_truncated: bool = False,
     ) -> "Graph":
         """Opens a standard graph by name (`"flow_warp"`) or a graph file. Raises
-        ValidationError (with every problem) or GpuError."""
+        ValidationError (with every problem) or GpuError. `nonfinite` ("error", "zero",
+        "clamp") and `accept_truncated` are the command line's `--nonfinite` and
+        `--accept-truncated`."""
     @property
     def path(self) -> str: ...
     @property
@@ -169,6 +173,16 @@ def nodes(nodes: Sequence[PathLike] = ...) -> list[NodeKindInfo]:
 
 def adapters(*, backend: Optional[str] = None, adapter: Optional[str] = None) -> list[Adapter]:
     """The GPU adapters found, best first, and which one graphs run on."""
+
+def check(
+    graph: PathLike,
+    *,
+    outputs: Optional[Sequence[str]] = None,
+    params: Optional[Mapping[str, Any]] = None,
+    nodes: Sequence[PathLike] = ...,
+) -> list[tuple[str, str]]:
+    """Checks a job without a GPU: the graph is valid, the parameters accepted, the outputs
+    exist. Returns (output, port type) pairs."""
 
 def graphs() -> list[tuple[str, str]]:
     """The standard graphs: (name, description), the names `Graph.open` takes."""

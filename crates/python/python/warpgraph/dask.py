@@ -314,6 +314,9 @@ def process(
     if errors not in ("raise", "return"):
         raise warpgraph.UsageError(f"errors: {errors!r}: expected 'raise' or 'return'")
     work = plan(files, outputs, inputs, input)
+    # The graph, its parameters and its outputs checked here, once, without a GPU: a job
+    # that cannot run fails before anything is submitted, not once per item.
+    warpgraph.check(graph, outputs=list(outputs), params=dict(params or {}), nodes=list(nodes))
     for folder in sorted({os.path.dirname(p) for w in work for p in w["outputs"].values()}):
         os.makedirs(folder, exist_ok=True)
     graph_arg = os.fspath(graph)
