@@ -288,3 +288,48 @@ fn one_channel_exr_and_float_tiff_are_read_as_scalars_and_grey() {
         assert!(err.to_string().contains("needs two"), "{err}");
     }
 }
+
+#[test]
+fn an_input_file_changed_on_disk_is_read_again_and_what_depends_on_it_reruns() {
+    let dir = scratch("changed");
+    let path = dir.join("in.png");
+    let write = |value: u8| {
+        ImageBuffer::from_pixel(8, 6, Rgb([value, value, value]))
+            .save(&path)
+            .unwrap()
+    };
+    write(0);
+    let text = format!(
+        r#"(version: 1, nodes: [(id: "in", kind: "image_input", params: {{"path": "{}"}}),
+            (id: "blur", kind: "gaussian_blur")],
+           edges: [(from: "in.image", to: "blur.input")])"#,
+        path.display()
+    );
+    let mut engine = engine_for(&text, Path::new("."), &[]);
+    let dark = read_port(&mut engine, "blur.output");
+    assert_eq!(dark.get(3, 3)[0], 0.0);
+    let request = Request {
+        read: vec!["blur.output".parse().unwrap()],
+        ..Request::default()
+    };
+    let unchanged = engine.evaluate(&request).unwrap();
+    assert!(unchanged.ran.is_empty(), "{:?}", unchanged.ran_ids());
+    // A 255 grey written over it (a different size on disk, and a later time).
+    write(255);
+    let later = std::time::SystemTime::now() + std::time::Duration::from_secs(5);
+    std::fs::File::options()
+        .write(true)
+        .open(&path)
+        .unwrap()
+        .set_modified(later)
+        .unwrap();
+    let report = engine.evaluate(&request).unwrap();
+    assert_eq!(report.ran_ids(), ["in", "blur"]);
+    let bright = &report.images[&"blur.output".parse().unwrap()];
+    assert!(
+        (bright.get(3, 3)[0] - 1.0).abs() < 1e-6,
+        "{:?}",
+        bright.get(3, 3)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
