@@ -104,7 +104,7 @@ impl Graph {
 
 #[pymethods]
 impl Graph {
-    /// Opens a graph: a standard graph's name (`"flow_warp"`; `warpgraph graphs` lists them)
+    /// Opens a graph: a standard graph's name (`"flow_warp"`; `warpgraph.graphs()` lists them)
     /// or a graph file. `nodes` adds folders of node kinds to the standard library; `backend`
     /// (`"vulkan"`, `"gl"`, `"metal"`, `"dx12"`, comma-separated) and `adapter` (part of its
     /// name) choose the GPU, as `--backend` and `--adapter` do. Graphs opened with the same
