@@ -335,39 +335,9 @@ pub fn resolve_port(
     library: &warpgraph_runtime::NodeLibrary,
     name: &str,
 ) -> Result<PortRef, CliError> {
-    if let Some(output) = graph.output(name) {
-        return Ok(output.port.clone());
-    }
-    let names: Vec<&str> = graph.outputs.iter().map(|o| o.name.as_str()).collect();
-    let port: PortRef = name.parse().map_err(|_| {
-        CliError::usage(format!(
-            "`{name}` is neither a graph output ({}) nor of the form `node.port`",
-            if names.is_empty() {
-                "this graph has none".to_string()
-            } else {
-                names.join(", ")
-            }
-        ))
-    })?;
-    let node = graph
-        .node(&port.node)
-        .ok_or_else(|| CliError::usage(format!("`{name}`: there is no node `{}`", port.node)))?;
-    let kind = library.kind(&node.kind).expect("validated graph");
-    if kind.output(&port.port).is_none() {
-        let outputs: Vec<&str> = kind.outputs.iter().map(|o| o.name.as_str()).collect();
-        return Err(CliError::usage(format!(
-            "`{name}`: node `{}` (kind `{}`) has no output `{}` (outputs: {})",
-            port.node,
-            node.kind,
-            port.port,
-            if outputs.is_empty() {
-                "none".to_string()
-            } else {
-                outputs.join(", ")
-            }
-        )));
-    }
-    Ok(port)
+    warpgraph_runtime::open::resolve_port(graph, library, name)
+        .map(|(port, _)| port)
+        .map_err(CliError::usage)
 }
 
 /// Refuses, before any GPU work: unsupported file types, a file this run reads (through any

@@ -521,10 +521,9 @@ impl State {
         }
         let mut ports = Vec::new();
         for name in &names {
-            let port = output_port(engine, name)?;
-            let ty = engine
-                .port_type(&port)
-                .ok_or_else(|| EngineError::UnknownPort(port.clone()))?;
+            let (port, ty) =
+                warpgraph_runtime::open::resolve_port(engine.graph(), engine.library(), name)
+                    .map_err(Failure::Usage)?;
             ports.push((name.clone(), port, ty));
         }
         let request = Request {
@@ -589,18 +588,8 @@ pub fn check(
         names
             .into_iter()
             .map(|name| {
-                let port = match graph.output(&name) {
-                    Some(output) => output.port.clone(),
-                    None => name
-                        .parse::<PortRef>()
-                        .map_err(|_| EngineError::UnknownOutput(name.clone()))?,
-                };
-                let ty = graph
-                    .node(&port.node)
-                    .and_then(|n| catalog.get(&n.kind))
-                    .and_then(|k| k.outputs.iter().find(|o| o.name == port.port))
-                    .map(|o| o.ty)
-                    .ok_or(EngineError::UnknownPort(port))?;
+                let (_, ty) = warpgraph_runtime::open::resolve_port(&graph, &library, &name)
+                    .map_err(Failure::Usage)?;
                 Ok((name, info::type_name(ty)))
             })
             .collect::<Result<Vec<_>, Failure>>()
@@ -640,19 +629,6 @@ pub fn checked_values(
         }
     }
     Ok(values)
-}
-
-/// The port a requested output names: a graph output, or `node.port`.
-fn output_port(engine: &Engine, name: &str) -> Result<PortRef, EngineError> {
-    if engine.graph().output(name).is_none()
-        && let Ok(port) = name.parse::<PortRef>()
-    {
-        return engine
-            .port_type(&port)
-            .map(|_| port.clone())
-            .ok_or(EngineError::UnknownPort(port));
-    }
-    engine.output_port(name)
 }
 
 /// A `UserWarning` (what the command line prints as a warning or a note).

@@ -120,7 +120,7 @@ def test_no_worker_with_the_resource_is_refused_not_hung(collection, client):
 
 
 def test_a_job_that_cannot_run_is_refused_before_anything_is_submitted(collection, client):
-    with pytest.raises(warpgraph.UsageError, match="no graph output `nope`"):
+    with pytest.raises(warpgraph.UsageError, match="`nope` is neither a graph output"):
         warpgraph.dask.process(client, "flow_warp", collection / "photos" / "*.png",
                                outputs={"nope": str(collection / "none" / "{stem}.png")})
     with pytest.raises(warpgraph.UsageError, match="alpha"):

@@ -127,7 +127,7 @@ def test_errors_are_exceptions_with_the_cli_texts(flow_warp, tmp_path, cli):
         flow_warp.run(image=np.zeros((2, 3, 4, 5), np.uint8))
     with pytest.raises(warpgraph.UsageError, match="int32"):
         flow_warp.run(image=np.zeros((8, 8), np.int32))
-    with pytest.raises(warpgraph.UsageError, match="no graph output `nope`"):
+    with pytest.raises(warpgraph.UsageError, match="`nope` is neither a graph output"):
         flow_warp.run(image=make_image(5), outputs=["nope"])
     with pytest.raises(warpgraph.UsageError, match="missing.png"):
         flow_warp.run(image=tmp_path / "missing.png")
@@ -278,7 +278,7 @@ def test_none_unbinds_an_optional_input_and_a_port_may_be_asked_for_twice():
 def test_a_job_is_checked_without_a_gpu_and_nonfinite_values_follow_the_policy():
     assert warpgraph.check("flow_warp", outputs=["result", "flow", "compose.output"]) == [
         ("result", "color"), ("flow", "vector"), ("compose.output", "color")]
-    with pytest.raises(warpgraph.UsageError, match="no graph output `nope`"):
+    with pytest.raises(warpgraph.UsageError, match="`nope` is neither a graph output"):
         warpgraph.check("flow_warp", outputs=["nope"])
     with pytest.raises(warpgraph.UsageError, match="alpha"):
         warpgraph.check("flow_warp", params={"alpha": 100.0})

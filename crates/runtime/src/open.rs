@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 #[cfg(doc)]
 use warpgraph_graph::edit;
 use warpgraph_graph::validate::has_errors;
-use warpgraph_graph::{Diagnostic, Graph, Severity, validate};
+use warpgraph_graph::{Diagnostic, Graph, PortRef, PortType, Severity, validate};
 
 use crate::NodeLibrary;
 
@@ -137,4 +137,55 @@ pub fn check_graph(
         summary: format!("{} is not a valid graph", path.display()),
         details,
     })
+}
+
+/// The port an output name means, and its type: a graph output, or any node's output as
+/// `node.port`. The message says what the graph has instead.
+pub fn resolve_port(
+    graph: &Graph,
+    library: &NodeLibrary,
+    name: &str,
+) -> Result<(PortRef, PortType), String> {
+    let port = match graph.output(name) {
+        Some(output) => output.port.clone(),
+        None => {
+            let names: Vec<&str> = graph.outputs.iter().map(|o| o.name.as_str()).collect();
+            name.parse().map_err(|_| {
+                format!(
+                    "`{name}` is neither a graph output ({}) nor of the form `node.port`",
+                    if names.is_empty() {
+                        "this graph has none".to_string()
+                    } else {
+                        names.join(", ")
+                    }
+                )
+            })?
+        }
+    };
+    let node = graph
+        .node(&port.node)
+        .ok_or_else(|| format!("`{name}`: there is no node `{}`", port.node))?;
+    let kind = library.kind(&node.kind).ok_or_else(|| {
+        format!(
+            "`{name}`: node `{}` has an unknown kind `{}`",
+            port.node, node.kind
+        )
+    })?;
+    match kind.output(&port.port) {
+        Some(output) => Ok((port, output.ty)),
+        None => {
+            let outputs: Vec<&str> = kind.outputs.iter().map(|o| o.name.as_str()).collect();
+            Err(format!(
+                "`{name}`: node `{}` (kind `{}`) has no output `{}` (outputs: {})",
+                port.node,
+                node.kind,
+                port.port,
+                if outputs.is_empty() {
+                    "none".to_string()
+                } else {
+                    outputs.join(", ")
+                }
+            ))
+        }
+    }
 }
