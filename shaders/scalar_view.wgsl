@@ -1,5 +1,6 @@
 // A scalar field as colour: the colour map (or grey) over [min, max], taken from the field
-// itself when `auto_range` is on.
+// itself when `auto_range` is on; or the diverging map, white at zero, blue below and red
+// above, full colour at the range's larger magnitude.
 #include "lib/range_passes.wgsl"
 
 struct Params {
@@ -32,10 +33,14 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         r = range_of(range);
     }
     let v = textureLoad(value, vec2<i32>(id.xy), 0).r;
-    let t = (v - r.x) / max(r.y - r.x, 1e-30);
-    var rgb = colour_map(t);
-    if params.map == 1u {
-        rgb = vec3<f32>(clamp(t, 0.0, 1.0));
+    var rgb: vec3<f32>;
+    if params.map == 2u {
+        // Symmetric about zero: the range's larger magnitude maps to full colour.
+        let m = max(max(abs(r.x), abs(r.y)), 1e-30);
+        rgb = diverging_map(0.5 + 0.5 * v / m);
+    } else {
+        let t = (v - r.x) / max(r.y - r.x, 1e-30);
+        rgb = select(colour_map(t), vec3<f32>(clamp(t, 0.0, 1.0)), params.map == 1u);
     }
     textureStore(output, vec2<i32>(id.xy), vec4<f32>(rgb, 1.0));
 }

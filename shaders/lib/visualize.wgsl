@@ -19,6 +19,15 @@ fn colour_map(t: f32) -> vec3<f32> {
     return mix(a, b, f);
 }
 
+// A diverging map for signed fields, t in [0, 1] with 0.5 at zero: blue below, white at
+// zero, red above (linear RGB).
+fn diverging_map(t: f32) -> vec3<f32> {
+    let x = clamp(t, 0.0, 1.0) * 2.0 - 1.0;
+    let blue = vec3<f32>(0.02, 0.08, 0.55);
+    let red = vec3<f32>(0.60, 0.02, 0.02);
+    return select(mix(vec3<f32>(1.0), blue, -x), mix(vec3<f32>(1.0), red, x), x >= 0.0);
+}
+
 // HSV to linear RGB, all in [0, 1].
 fn hsv(h: f32, s: f32, v: f32) -> vec3<f32> {
     let k = vec3<f32>(5.0, 3.0, 1.0);

@@ -188,6 +188,25 @@ pub struct PassSpec {
     /// on level `l - 1` and its write binding on level `l`.
     #[serde(default)]
     pub mip_chain: Option<String>,
+    /// With `mip_chain`: go down the pyramid instead, from the coarsest level to the finest,
+    /// once per level `l` from `levels - 2` to 0, reading level `l + 1` and writing level `l`
+    /// (a multigrid's prolongation). The coarsest level is only read.
+    #[serde(default)]
+    pub coarse_to_fine: bool,
+    /// This pass and the next `passes - 1` run as a group, `repeat` times over (a solver's
+    /// cycle); `pass_info.group_iteration` counts the rounds.
+    #[serde(default)]
+    pub group: Option<PassGroup>,
+}
+
+/// Passes that run together, several times over: see [`PassSpec::group`].
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PassGroup {
+    /// How many passes the group holds, counting the one that starts it.
+    pub passes: u32,
+    /// How many times the group runs (at least once).
+    pub repeat: Num,
 }
 
 fn default_entry() -> String {
@@ -284,6 +303,37 @@ impl NodeKind {
                 None => {}
             },
             _ => {}
+        }
+    }
+
+    /// Groups lie within the pass list and neither overlap nor nest, and their repeat counts
+    /// are bounded like a pass's.
+    fn check_groups(&self, problems: &mut Vec<String>) {
+        let mut covered_until = 0;
+        for (i, pass) in self.passes.iter().enumerate() {
+            let Some(group) = &pass.group else { continue };
+            let what = format!("the group starting at pass {} (`{}`)", i + 1, pass.entry);
+            let end = i + group.passes as usize;
+            if group.passes == 0 || end > self.passes.len() {
+                problems.push(format!(
+                    "{what} holds {} passes; it must hold from 1 to the {} passes from there to the end",
+                    group.passes,
+                    self.passes.len() - i
+                ));
+            }
+            if i < covered_until {
+                problems.push(format!(
+                    "{what} lies inside an earlier group; groups do not nest"
+                ));
+            }
+            covered_until = covered_until.max(end);
+            let what = format!("the repeat count of {what}");
+            if let Num::Param(name) = &group.repeat
+                && self.param(name).is_none()
+            {
+                problems.push(format!("{what} reads the unknown parameter `{name}`"));
+            }
+            self.check_repeat_bound(&group.repeat, &what, problems);
         }
     }
 
@@ -560,8 +610,11 @@ impl NodeKind {
                         "{what}: `mip_chain` and `ping_pong` cannot be combined"
                     ));
                 }
+            } else if pass.coarse_to_fine {
+                problems.push(format!("{what} has `coarse_to_fine` but no `mip_chain`"));
             }
         }
+        self.check_groups(&mut problems);
         problems
     }
 }

@@ -22,7 +22,7 @@ pub use graph::{
 };
 pub use kind::{
     DELAYED_INPUT, HostKind, INITIAL_INPUT, InputPort, Levels, ManifestError, NodeKind, Num,
-    PassSpec, SizeRule, TextureSpec,
+    PassGroup, PassSpec, SizeRule, TextureSpec,
 };
 pub use param::{Literal, ParamError, ParamKind, ParamSpec, ParamValue};
 pub use plan::{EvalState, Plan, PlannedNode, RunReason};

@@ -426,3 +426,60 @@ fn a_float_beyond_f32_is_not_finite_and_huge_bounds_print_briefly() {
         "{text:?}"
     );
 }
+
+#[test]
+fn pass_groups_must_fit_the_pass_list_and_not_nest_and_chains_down_need_a_chain() {
+    let manifest = |passes: &str| {
+        format!(
+            r#"(name: "g", category: "Test", inputs: [(name: "input", type: Color)],
+                outputs: [(name: "output", type: Color, size: Like("input"), levels: Full)],
+                params: [(name: "n", value: Int(default: 2, min: 1, max: 8)), (name: "big", value: Int(default: 2, min: 1))],
+                passes: [{passes}])"#
+        )
+    };
+    let refusal = |passes: &str| {
+        warpgraph_graph::NodeKind::from_ron(&manifest(passes), std::path::Path::new("g.ron"))
+            .err()
+            .map(|e| e.message)
+    };
+    let pass = r#"(shader: "g.wgsl")"#;
+    let grouped = |n: &str, repeat: &str| {
+        format!(r#"(shader: "g.wgsl", group: (passes: {n}, repeat: {repeat}))"#)
+    };
+    assert_eq!(
+        refusal(&format!("{}, {pass}", grouped("2", "Param(\"n\")"))),
+        None
+    );
+    let cases = [
+        (
+            format!("{}, {pass}", grouped("3", "Const(2.0)")),
+            "it must hold from 1 to the 2 passes",
+        ),
+        (
+            format!("{}, {pass}", grouped("0", "Const(2.0)")),
+            "it must hold from 1",
+        ),
+        (
+            format!(
+                "{}, {}, {pass}",
+                grouped("3", "Const(2.0)"),
+                grouped("1", "Const(2.0)")
+            ),
+            "groups do not nest",
+        ),
+        (
+            grouped("1", "Param(\"nothing\")"),
+            "unknown parameter `nothing`",
+        ),
+        (grouped("1", "Param(\"big\")"), "no `max`"),
+        (grouped("1", "Const(100000.0)"), "must be from 0 to 4096"),
+        (
+            r#"(shader: "g.wgsl", coarse_to_fine: true)"#.to_string(),
+            "`coarse_to_fine` but no `mip_chain`",
+        ),
+    ];
+    for (passes, expected) in cases {
+        let message = refusal(&passes).unwrap_or_else(|| panic!("accepted: {passes}"));
+        assert!(message.contains(expected), "{passes}: {message}");
+    }
+}

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use warpgraph_graph::catalog::manifest_files;
-use warpgraph_graph::{Catalog, ManifestError, NodeKind, Num, ParamKind, StorageFormat};
+use warpgraph_graph::{Catalog, ManifestError, NodeKind, Num, ParamKind, PassGroup, StorageFormat};
 
 use crate::gpu::LibraryNeeds;
 use crate::shader::{
@@ -123,7 +123,14 @@ impl LibraryPaths {
 pub const UNIFORM_LEVEL_READS: &str = "uniform_level_reads";
 
 /// The members a `pass_info` uniform may declare, all `u32`.
-pub const PASS_INFO_FIELDS: [&str; 5] = ["iteration", "iterations", "level", "levels", "connected"];
+pub const PASS_INFO_FIELDS: [&str; 6] = [
+    "iteration",
+    "iterations",
+    "group_iteration",
+    "level",
+    "levels",
+    "connected",
+];
 
 /// What a binding of a pass is bound to.
 #[derive(Clone, Debug, PartialEq)]
@@ -179,6 +186,10 @@ pub struct PassProgram {
     pub ping_pong: Option<(usize, usize)>,
     /// The texture whose pyramid the pass builds, one run per level after the first.
     pub mip_chain: Option<String>,
+    /// With `mip_chain`: the pass goes down the pyramid, reading level `l + 1`, writing `l`.
+    pub coarse_to_fine: bool,
+    /// The group of passes this pass starts, which runs several times over.
+    pub group: Option<PassGroup>,
 }
 
 /// The checked passes of one node kind.
@@ -714,6 +725,8 @@ fn build_program(
             repeat: pass.repeat.clone(),
             ping_pong,
             mip_chain: pass.mip_chain.clone(),
+            coarse_to_fine: pass.coarse_to_fine,
+            group: pass.group.clone(),
         });
     }
     // Only meaningful when every pass could be read: a broken shader already has its error.

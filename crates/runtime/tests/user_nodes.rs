@@ -197,6 +197,145 @@ fn a_mip_chain_pass_builds_every_level_of_a_pyramid() {
     assert_eq!(out.get(0, 0)[1], 1.0);
 }
 
+const GROUP_RON: &str = r#"(
+    name: "grouped",
+    category: "Test",
+    inputs: [(name: "input", type: Color)],
+    outputs: [(name: "output", type: Color, size: Like("input"))],
+    params: [(name: "rounds", value: Int(default: 1, min: 1, max: 16))],
+    temporaries: [(name: "step", type: Color, size: Like("input"))],
+    passes: [
+        (shader: "grouped.wgsl", entry: "start", bind: {"dst": "output"}),
+        (shader: "grouped.wgsl", entry: "add_one", bind: {"src": "output", "dst": "step"}, group: (passes: 2, repeat: Param("rounds"))),
+        (shader: "grouped.wgsl", entry: "double", bind: {"src": "step", "dst": "output"}),
+    ],
+)"#;
+
+const GROUP_WGSL: &str = r#"
+struct PassInfo {
+    group_iteration: u32,
+}
+
+@group(0) @binding(0) var src: texture_2d<f32>;
+@group(0) @binding(1) var dst: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(2) var<uniform> pass_info: PassInfo;
+@group(0) @binding(3) var input: texture_2d<f32>;
+
+@compute @workgroup_size(8, 8)
+fn start(@builtin(global_invocation_id) id: vec3<u32>) {
+    textureStore(dst, vec2<i32>(id.xy), textureLoad(input, vec2<i32>(id.xy), 0));
+}
+
+@compute @workgroup_size(8, 8)
+fn add_one(@builtin(global_invocation_id) id: vec3<u32>) {
+    textureStore(dst, vec2<i32>(id.xy), textureLoad(src, vec2<i32>(id.xy), 0) + vec4<f32>(1.0, 0.0, 0.0, 0.0));
+}
+
+// Doubles red, and records which round of the group this is in green.
+@compute @workgroup_size(8, 8)
+fn double(@builtin(global_invocation_id) id: vec3<u32>) {
+    let v = textureLoad(src, vec2<i32>(id.xy), 0);
+    textureStore(dst, vec2<i32>(id.xy), vec4<f32>(2.0 * v.x, f32(pass_info.group_iteration), 0.0, 0.0));
+}
+"#;
+
+#[test]
+fn a_group_of_passes_runs_as_a_block_as_many_times_as_asked() {
+    let dir = folder(
+        "group",
+        &[("grouped.ron", GROUP_RON), ("grouped.wgsl", GROUP_WGSL)],
+    );
+    let library = library_with(&dir);
+    assert!(library.errors().is_empty(), "{:?}", library.errors());
+    let image = ImageData::from_fn(8, 8, 4, |_, _| [1.0, 0.0, 0.0, 0.0]);
+    for rounds in 1..=4 {
+        let out = run_single(
+            library.clone(),
+            "grouped",
+            &format!("\"rounds\": {rounds}"),
+            "output",
+            image.clone(),
+        );
+        // x -> 2 (x + 1), `rounds` times over, from 1: 4, 10, 22, 46.
+        let expected = (0..rounds).fold(1.0f32, |x, _| 2.0 * (x + 1.0));
+        assert_eq!(out.get(5, 2)[0], expected, "rounds = {rounds}");
+        assert_eq!(
+            out.get(5, 2)[1],
+            (rounds - 1) as f32,
+            "the last round's number"
+        );
+    }
+}
+
+const DOWN_RON: &str = r#"(
+    name: "down_the_pyramid",
+    category: "Test",
+    inputs: [(name: "input", type: Color)],
+    outputs: [(name: "output", type: Color, size: Like("input"))],
+    temporaries: [(name: "pyramid", type: Color, size: Like("input"), levels: Full)],
+    passes: [
+        (shader: "pyramid.wgsl", entry: "copy", bind: {"src": "input", "dst": "pyramid"}),
+        (shader: "pyramid.wgsl", entry: "reduce", mip_chain: "pyramid", bind: {"src": "pyramid", "dst": "pyramid"}),
+        (shader: "down.wgsl", entry: "down", mip_chain: "pyramid", coarse_to_fine: true, bind: {"coarser": "pyramid", "finer": "pyramid"}),
+        (shader: "down.wgsl", entry: "finest", bind: {"all": "pyramid"}),
+    ],
+)"#;
+
+const DOWN_WGSL: &str = r#"
+struct PassInfo {
+    level: u32,
+}
+
+@group(0) @binding(0) var coarser: texture_2d<f32>;
+@group(0) @binding(1) var finer: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(2) var<uniform> pass_info: PassInfo;
+@group(0) @binding(3) var all: texture_2d<f32>;
+@group(0) @binding(4) var output: texture_storage_2d<rgba32float, write>;
+
+// Level l: the value of its parent at level l + 1, plus one; green says which level.
+@compute @workgroup_size(8, 8)
+fn down(@builtin(global_invocation_id) id: vec3<u32>) {
+    let size = textureDimensions(finer);
+    if id.x < size.x && id.y < size.y {
+        let parent = textureLoad(coarser, vec2<i32>(id.xy) / 2, 0);
+        textureStore(finer, vec2<i32>(id.xy), vec4<f32>(parent.x + 1.0, f32(pass_info.level), 0.0, 0.0));
+    }
+}
+
+@compute @workgroup_size(8, 8)
+fn finest(@builtin(global_invocation_id) id: vec3<u32>) {
+    textureStore(output, vec2<i32>(id.xy), textureLoad(all, vec2<i32>(id.xy), 0));
+}
+"#;
+
+#[test]
+fn a_coarse_to_fine_chain_goes_down_the_pyramid_from_its_top() {
+    let dir = folder(
+        "down",
+        &[
+            ("pyramid.ron", PYRAMID_RON),
+            ("pyramid.wgsl", PYRAMID_WGSL),
+            ("down.ron", DOWN_RON),
+            ("down.wgsl", DOWN_WGSL),
+        ],
+    );
+    let library = library_with(&dir);
+    assert!(library.errors().is_empty(), "{:?}", library.errors());
+    // 16x16: levels 16, 8, 4, 2, 1. The top keeps the mean; each of the four levels below
+    // adds one to its parent, the finest last.
+    let image = ImageData::from_fn(16, 16, 4, |x, y| [(x + 16 * y) as f32, 0.0, 0.0, 0.0]);
+    let mean = image.pixels.iter().step_by(4).sum::<f32>() / 256.0;
+    let out = run_single(library, "down_the_pyramid", "", "output", image);
+    for (x, y) in [(0, 0), (7, 12), (15, 15)] {
+        let v = out.get(x, y);
+        assert!(
+            (v[0] - (mean + 4.0)).abs() < 1e-3,
+            "({x}, {y}): {v:?}, mean {mean}"
+        );
+        assert_eq!(v[1], 0.0, "the finest level is written last");
+    }
+}
+
 fn shader_errors(library: &NodeLibrary) -> Vec<(String, warpgraph_runtime::shader::ShaderError)> {
     library
         .errors()

@@ -687,7 +687,12 @@ impl Engine {
         }
 
         let mut dispatches = Vec::new();
-        for (index, pass) in program.passes.iter().enumerate() {
+        // Made once per pass (and level) however many times a group runs the pass: a
+        // ping-pong pass's spare texture, and the pyramid levels written by copy.
+        let mut spares: HashMap<usize, Arc<GpuTexture>> = HashMap::new();
+        let mut level_targets: HashMap<(usize, u32), Arc<GpuTexture>> = HashMap::new();
+        for (index, group_iteration) in pass_schedule(&program.passes, &number) {
+            let pass = &program.passes[index];
             let pipeline = self.pipeline(id, kind, index, pass)?;
             let iterations = pass
                 .repeat
@@ -696,20 +701,37 @@ impl Engine {
             let mut steps: Vec<PassStep> = Vec::new();
             if let Some(chain) = &pass.mip_chain {
                 let tex = textures[chain].clone();
-                for level in 1..tex.desc.levels {
+                // (level written, level read): up the pyramid from level 1, or down it from
+                // the level below the coarsest.
+                let levels: Vec<(u32, u32)> = if pass.coarse_to_fine {
+                    (0..tex.desc.levels.saturating_sub(1))
+                        .rev()
+                        .map(|l| (l, l + 1))
+                        .collect()
+                } else {
+                    (1..tex.desc.levels).map(|l| (l, l - 1)).collect()
+                };
+                for (level, read_level) in levels {
                     // Where the level is written: in place, or into a texture of its own that
                     // is then copied into place.
                     let (target, copy) = if self.gpu.mip_chains_by_copy {
-                        let (width, height) = tex.desc.level_size(level);
-                        let desc = TextureDesc {
-                            width,
-                            height,
-                            format: tex.desc.format,
-                            levels: 1,
+                        let scratch = match level_targets.get(&(index, level)) {
+                            Some(t) => t.clone(),
+                            None => {
+                                let (width, height) = tex.desc.level_size(level);
+                                let desc = TextureDesc {
+                                    width,
+                                    height,
+                                    format: tex.desc.format,
+                                    levels: 1,
+                                };
+                                let t =
+                                    self.acquire(desc, &format!("{id} pyramid level {level}"), id)?;
+                                temporaries.push(t.clone());
+                                level_targets.insert((index, level), t.clone());
+                                t
+                            }
                         };
-                        let scratch =
-                            self.acquire(desc, &format!("{id} pyramid level {level}"), id)?;
-                        temporaries.push(scratch.clone());
                         let copy = LevelCopy {
                             from: scratch.clone(),
                             to: tex.clone(),
@@ -723,7 +745,7 @@ impl Engine {
                     for (bi, b) in pass.bindings.iter().enumerate() {
                         match &b.role {
                             BindingRole::Read { texture } if texture == chain => {
-                                views.insert(bi, (tex.clone(), View::Level(level - 1)));
+                                views.insert(bi, (tex.clone(), View::Level(read_level)));
                             }
                             BindingRole::Write { texture } if texture == chain => {
                                 views.insert(bi, target.clone());
@@ -742,12 +764,15 @@ impl Engine {
                     BindingRole::Write { texture } => textures[texture].clone(),
                     _ => unreachable!("checked by the library"),
                 };
-                let spare = if iterations > 1 {
-                    let t = self.acquire(write_tex.desc, &format!("{id} ping-pong"), id)?;
-                    temporaries.push(t.clone());
-                    Some(t)
-                } else {
-                    None
+                let spare = match spares.get(&index) {
+                    _ if iterations <= 1 => None,
+                    Some(t) => Some(t.clone()),
+                    None => {
+                        let t = self.acquire(write_tex.desc, &format!("{id} ping-pong"), id)?;
+                        temporaries.push(t.clone());
+                        spares.insert(index, t.clone());
+                        Some(t)
+                    }
                 };
                 let mut previous = read_tex;
                 for i in 0..iterations {
@@ -806,6 +831,7 @@ impl Engine {
                             let info = PassInfoValues {
                                 iteration,
                                 iterations,
+                                group_iteration,
                                 level,
                                 levels,
                                 connected: connected_mask,
@@ -865,6 +891,30 @@ impl Engine {
                 entries: &entries,
             })
     }
+}
+
+/// The order a node's passes run in, each with the round of its group (0 outside one):
+/// every pass once, in order, except a group's passes, which run as a block `repeat` times.
+fn pass_schedule(passes: &[PassProgram], number: impl Fn(&Num) -> f64) -> Vec<(usize, u32)> {
+    let mut order = Vec::new();
+    let mut first = 0;
+    while first < passes.len() {
+        match &passes[first].group {
+            Some(group) => {
+                let rounds = number(&group.repeat).round().max(1.0) as u32;
+                let end = (first + group.passes as usize).clamp(first + 1, passes.len());
+                for round in 0..rounds {
+                    order.extend((first..end).map(|pass| (pass, round)));
+                }
+                first = end;
+            }
+            None => {
+                order.push((first, 0));
+                first += 1;
+            }
+        }
+    }
+    order
 }
 
 /// Copies a pyramid level from the texture it was written into to its place in the chain.

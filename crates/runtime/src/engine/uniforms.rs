@@ -74,6 +74,7 @@ pub(super) fn params_block(
 pub(super) struct PassInfoValues {
     pub(super) iteration: u32,
     pub(super) iterations: u32,
+    pub(super) group_iteration: u32,
     pub(super) level: u32,
     pub(super) levels: u32,
     pub(super) connected: u32,
@@ -85,6 +86,7 @@ pub(super) fn pass_info_block(layout: &UniformLayout, info: &PassInfoValues) -> 
         let v = match m.name.as_str() {
             "iteration" => info.iteration,
             "iterations" => info.iterations,
+            "group_iteration" => info.group_iteration,
             "level" => info.level,
             "levels" => info.levels,
             "connected" => info.connected,
