@@ -95,30 +95,42 @@ fn a_gaussian_bump_is_reconstructed_from_its_exact_normals() {
 
 /// A sphere of radius `r` centred `depth` px below the ground at (100, 80): the cap above the
 /// ground, flat ground around it when the cap is smaller than the image.
-fn cap(r: f64, depth: f64) -> (impl Fn(f64, f64) -> f64, impl Fn(f64, f64) -> (f64, f64)) {
-    let z = move |x: f64, y: f64| {
-        (r * r - (x - 100.0).powi(2) - (y - 80.0).powi(2))
+#[derive(Clone, Copy)]
+struct SphereCap {
+    r: f64,
+    depth: f64,
+}
+
+impl SphereCap {
+    fn z(self, x: f64, y: f64) -> f64 {
+        (self.r * self.r - (x - 100.0).powi(2) - (y - 80.0).powi(2))
             .max(0.0)
             .sqrt()
-    };
-    let heights = move |x: f64, y: f64| (z(x, y) - depth).max(0.0);
-    let gradient = move |x: f64, y: f64| {
-        let h = z(x, y);
-        if h <= depth {
+    }
+
+    fn height(self, x: f64, y: f64) -> f64 {
+        (self.z(x, y) - self.depth).max(0.0)
+    }
+
+    fn gradient(self, x: f64, y: f64) -> (f64, f64) {
+        let z = self.z(x, y);
+        if z <= self.depth {
             (0.0, 0.0)
         } else {
-            (-(x - 100.0) / h, -(y - 80.0) / h)
+            (-(x - 100.0) / z, -(y - 80.0) / z)
         }
-    };
-    (heights, gradient)
+    }
 }
 
 #[test]
 fn a_sphere_cap_is_reconstructed_from_its_exact_normals() {
     // A cap filling the image: radius 160 px, slopes up to 0.86 in the corners.
-    let (heights, gradient) = cap(160.0, 0.0);
-    let (got, _) = reconstruct(exact_normals(200, 160, gradient), 16);
-    let error = reconstruction_error(&got, heights);
+    let cap = SphereCap {
+        r: 160.0,
+        depth: 0.0,
+    };
+    let (got, _) = reconstruct(exact_normals(200, 160, |x, y| cap.gradient(x, y)), 16);
+    let error = reconstruction_error(&got, |x, y| cap.height(x, y));
     eprintln!("cap filling the image: error {error:.5} of the range");
     // Measured 0.00002.
     assert!(error < 0.0001, "error {:.5} of the height range", error);
@@ -131,9 +143,12 @@ fn a_sphere_cap_on_flat_ground_is_reconstructed_but_for_its_rim() {
     // tell where in a pixel that kink lies, so the faces across the rim carry up to half a
     // pixel's slope of error, all the same way round: an exact least-squares solve of the
     // same equations in f64 leaves 1.06 % there too. Elsewhere the error is tiny.
-    let (heights, gradient) = cap(70.0, 35.0);
-    let (got, _) = reconstruct(exact_normals(200, 160, gradient), 16);
-    let error = reconstruction_error(&got, &heights);
+    let cap = SphereCap {
+        r: 70.0,
+        depth: 35.0,
+    };
+    let (got, _) = reconstruct(exact_normals(200, 160, |x, y| cap.gradient(x, y)), 16);
+    let error = reconstruction_error(&got, |x, y| cap.height(x, y));
     eprintln!("cap on the ground: largest error {error:.5} of the range");
     assert!(
         error < 0.0115,
@@ -145,7 +160,7 @@ fn a_sphere_cap_on_flat_ground_is_reconstructed_but_for_its_rim() {
         let mut out = Vec::new();
         for y in 0..got.height {
             for x in 0..got.width {
-                truth.push(heights(x as f64 + 0.5, y as f64 + 0.5));
+                truth.push(cap.height(x as f64 + 0.5, y as f64 + 0.5));
                 out.push(got.get(x, y)[0] as f64);
             }
         }
@@ -199,11 +214,17 @@ fn heights_image(width: u32, height: u32, heights: impl Fn(f64, f64) -> f64) -> 
 
 #[test]
 fn mean_curvature_matches_its_closed_form_on_a_sphere_and_a_gaussian_bump() {
-    let (sphere, _) = cap(160.0, 0.0);
+    let sphere = SphereCap {
+        r: 160.0,
+        depth: 0.0,
+    };
     let curvature = run_node(
         "mean_curvature",
         "",
-        &[("heights", heights_image(200, 160, sphere))],
+        &[(
+            "heights",
+            heights_image(200, 160, |x, y| sphere.height(x, y)),
+        )],
         "curvature",
     );
     let mut worst = 0.0f64;

@@ -691,7 +691,7 @@ impl Engine {
         // ping-pong pass's spare texture, and the pyramid levels written by copy.
         let mut spares: HashMap<usize, Arc<GpuTexture>> = HashMap::new();
         let mut level_targets: HashMap<(usize, u32), Arc<GpuTexture>> = HashMap::new();
-        for (index, group_iteration) in pass_schedule(&program.passes, &number) {
+        for (index, group_iteration) in pass_schedule(&program.passes, number) {
             let pass = &program.passes[index];
             let pipeline = self.pipeline(id, kind, index, pass)?;
             let iterations = pass
@@ -777,7 +777,7 @@ impl Engine {
                 let mut previous = read_tex;
                 for i in 0..iterations {
                     // The last iteration lands on the real target.
-                    let target = if (iterations - 1 - i) % 2 == 0 {
+                    let target = if (iterations - 1 - i).is_multiple_of(2) {
                         write_tex.clone()
                     } else {
                         spare.clone().expect("more than one iteration")
