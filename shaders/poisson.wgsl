@@ -12,7 +12,7 @@
 // each coarse-grid correction, on a cell-centred pyramid (each coarse cell the sum of its
 // 2x2 finer cells, 3 at an odd edge; corrections interpolated bilinearly back). The coarse
 // operator is A on the coarse grid: summing the residual makes it consistent without any
-// scale factor. One cycle divides the residual by about 2 to 3. At every coarse level the
+// scale factor. One cycle divides the residual by 1.7 to 3.4 (measured on an odd-sized field). At every coarse level the
 // correction starts from zero, so its first Jacobi step needs only the right-hand side and
 // is folded into the passes on either side of it:
 //   smooth_solution    u1 = u + one Jacobi step                        (level 0)
