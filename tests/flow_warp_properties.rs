@@ -86,12 +86,16 @@ fn sharpening_narrows_a_soft_edge_and_rounding_widens_it() {
     };
     let sharpened = width_at("-1");
     let rounded = width_at("1");
+    eprintln!("10-90 % widths: {before:.3} before, {sharpened:.3} at alpha -1, {rounded:.3} at +1");
+    // 2 w atanh(0.8) = 10.986 px for the tanh step of w = 5, sampled at pixel centres.
+    assert!((before - 10.99).abs() < 0.02, "width before {before}");
+    // Measured 6.00 and 20.56 px (docs/ALGORITHM-NOTES.md).
     assert!(
-        sharpened < 0.9 * before,
+        (sharpened - 6.00).abs() < 0.1,
         "alpha -1: 10-90 % width {sharpened} vs {before} before"
     );
     assert!(
-        rounded > 1.1 * before,
+        (rounded - 20.56).abs() < 0.2,
         "alpha +1: 10-90 % width {rounded} vs {before} before"
     );
 }
@@ -141,10 +145,14 @@ fn larger_features_select_larger_scales() {
         .iter()
         .map(|&(cx, r)| mean_scale_near(&scale, cx, 24.0, r + 2.0))
         .collect();
-    assert!(
-        means[0] < means[1] && means[1] < means[2],
-        "mean sigma over discs of radius 3, 7, 14: {means:?}"
-    );
+    eprintln!("mean sigma over discs of radius 3, 7, 14 (s_max 12): {means:?}");
+    // Measured 4.56, 5.61, 6.71 (docs/ALGORITHM-NOTES.md).
+    for (mean, measured) in means.iter().zip([4.56, 5.61, 6.71]) {
+        assert!(
+            (mean - measured).abs() < 0.03,
+            "mean sigma over discs of radius 3, 7, 14: {means:?}"
+        );
+    }
 }
 
 #[test]
@@ -162,10 +170,15 @@ fn gamma_biases_the_selected_scale() {
             .unwrap();
         s.pixels.iter().sum::<f32>() / s.pixels.len() as f32
     };
-    let (low, mid, high) = (mean_with("0.1"), mean_with("0.5"), mean_with("1.5"));
+    // The paper takes gamma in R: below 0 it biases toward the smallest scales further.
+    let means: Vec<f32> = ["-1", "0.1", "0.5", "1.5"]
+        .iter()
+        .map(|g| mean_with(g))
+        .collect();
+    eprintln!("mean sigma at gamma -1, 0.1, 0.5, 1.5: {means:?}");
     assert!(
-        low < mid && mid < high,
-        "gamma 0.1, 0.5, 1.5: {low}, {mid}, {high}"
+        means.windows(2).all(|p| p[0] < p[1]),
+        "mean sigma at gamma -1, 0.1, 0.5, 1.5: {means:?}"
     );
 }
 
@@ -201,8 +214,10 @@ fn the_tensor_orientation_follows_the_analytic_gradient() {
         }
     }
     let mean_error = total / count as f64;
+    eprintln!("mean orientation error {mean_error:.4} degrees");
+    // Measured 0.05 degrees (docs/ALGORITHM-NOTES.md).
     assert!(
-        mean_error < 5.0,
+        mean_error < 0.08,
         "mean orientation error {mean_error} degrees"
     );
 }

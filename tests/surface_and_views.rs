@@ -137,12 +137,33 @@ fn the_tensor_view_gives_its_hue_by_orientation() {
         &[("tensor", tensor)],
         "output",
     );
-    let (left, right) = (out.get(4, 8), out.get(28, 8));
     assert!(out.pixels.iter().all(|v| v.is_finite()));
-    assert!(
-        (left[0] - right[0]).abs() + (left[1] - right[1]).abs() + (left[2] - right[2]).abs() > 0.2,
-        "{left:?} vs {right:?}"
-    );
+    // The hue of an RGB colour in turns, by the usual hexagonal formula.
+    let hue = |c: [f32; 4]| {
+        let (r, g, b) = (c[0] as f64, c[1] as f64, c[2] as f64);
+        let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+        let d = max - min;
+        assert!(d > 0.05, "{c:?} is nearly grey");
+        let sector = if max == r {
+            ((g - b) / d).rem_euclid(6.0)
+        } else if max == g {
+            (b - r) / d + 2.0
+        } else {
+            (r - g) / d + 4.0
+        };
+        sector / 6.0
+    };
+    // Horizontal: hue 0 (red); vertical: a quarter turn of the eigenvector, which the view
+    // maps to half a turn of hue (orientations repeat every half turn): 0.5 (cyan).
+    for y in [3, 8, 12] {
+        let (left, right) = (hue(out.get(4, y)), hue(out.get(28, y)));
+        let from_red = left.min(1.0 - left);
+        assert!(from_red < 0.005, "horizontal: hue {left:.4}, expected 0");
+        assert!(
+            (right - 0.5).abs() < 0.005,
+            "vertical: hue {right:.4}, expected 0.5"
+        );
+    }
 }
 
 #[test]

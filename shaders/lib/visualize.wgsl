@@ -30,8 +30,9 @@ fn diverging_map(t: f32) -> vec3<f32> {
 
 // HSV to linear RGB, all in [0, 1].
 fn hsv(h: f32, s: f32, v: f32) -> vec3<f32> {
-    let k = vec3<f32>(5.0, 3.0, 1.0);
-    let q = abs(fract(vec3<f32>(h) + k / 6.0) * 6.0 - vec3<f32>(3.0));
+    // Hue 0 red, 1/3 green, 2/3 blue.
+    let k = vec3<f32>(3.0, 2.0, 1.0) / 3.0;
+    let q = abs(fract(vec3<f32>(h) + k) * 6.0 - vec3<f32>(3.0));
     return v * mix(vec3<f32>(1.0), clamp(q - vec3<f32>(1.0), vec3<f32>(0.0), vec3<f32>(1.0)), s);
 }
 

@@ -60,7 +60,15 @@ fn validate_accepts_every_shipped_graph() {
         if path.extension().is_some_and(|e| e == "ron") {
             let o = warpgraph().arg("validate").arg(&path).output().unwrap();
             assert_exit(&o, 0);
-            assert!(stdout(&o).contains("valid"), "{}", stdout(&o));
+            // "PATH: valid (N nodes, ...", N counted here from the file's own node list.
+            let text = std::fs::read_to_string(&path).unwrap();
+            let nodes = text.matches("id: \"").count();
+            let expected = format!("{}: valid ({nodes} nodes, ", path.display());
+            assert!(
+                stdout(&o).starts_with(&expected),
+                "{} (expected {expected})",
+                stdout(&o)
+            );
         }
     }
 }

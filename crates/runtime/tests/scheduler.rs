@@ -185,12 +185,20 @@ fn gpu_times_are_reported_where_the_adapter_has_timestamps() {
     let gpu_nodes: Vec<_> = report.ran.iter().filter(|r| r.dispatches > 0).collect();
     assert_eq!(gpu_nodes.len(), 4);
     if engine.gpu().timestamps {
+        // Every GPU node has a time, each a real duration, and together no more than the
+        // evaluation's wall-clock time (the GPU ran inside it).
+        let times: Vec<f64> = gpu_nodes.iter().filter_map(|r| r.gpu_ms).collect();
+        assert_eq!(times.len(), gpu_nodes.len(), "{:?}", report.ran);
         assert!(
-            gpu_nodes
-                .iter()
-                .all(|r| r.gpu_ms.is_some_and(|ms| ms >= 0.0)),
+            times.iter().all(|ms| ms.is_finite() && *ms > 0.0),
             "{:?}",
             report.ran
+        );
+        let sum: f64 = times.iter().sum();
+        assert!(
+            sum <= report.total_ms,
+            "GPU {sum} ms within {} ms",
+            report.total_ms
         );
     } else {
         assert!(gpu_nodes.iter().all(|r| r.gpu_ms.is_none()));
