@@ -43,6 +43,23 @@ fn a_blur_preserves_a_constant_image() {
 
 #[test]
 fn luminance_matches_rec709_weights() {
+    // Pure red, green and blue, and white: ITU-R BT.709's weights 0.2126, 0.7152, 0.0722.
+    let primaries = ImageData::from_fn(4, 1, 4, |x, _| {
+        let mut p = [0.0, 0.0, 0.0, 1.0];
+        match x {
+            3 => p = [1.0; 4],
+            c => p[c as usize] = 1.0,
+        }
+        p
+    });
+    let gpu = run_node("luminance", "", &[("input", primaries)], "output");
+    for (x, weight) in [0.2126, 0.7152, 0.0722, 1.0].iter().enumerate() {
+        let got = gpu.get(x as u32, 0)[0];
+        assert!(
+            (got - weight).abs() < 1e-6,
+            "pixel {x}: {got}, expected {weight}"
+        );
+    }
     let img = test_pattern(31, 17);
     let gpu = run_node("luminance", "", &[("input", img.clone())], "output");
     assert_close(&gpu, &reference::luminance(&img), EXACT, "luminance");

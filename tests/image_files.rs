@@ -333,3 +333,72 @@ fn an_input_file_changed_on_disk_is_read_again_and_what_depends_on_it_reruns() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn srgb_conversion_meets_its_published_values() {
+    // IEC 61966-2-1: ((v + 0.055) / 1.055)^2.4 above 0.04045.
+    assert!((srgb_to_linear(0.5) - 0.214041).abs() < 1e-6);
+    assert!((srgb_to_linear(128.0 / 255.0) - 0.215861).abs() < 1e-6);
+    assert!((srgb_to_linear(0.04045) - 0.04045 / 12.92).abs() < 1e-7);
+    // An 8-bit PNG of code 128 made here decodes on the GPU to the same published value.
+    let dir = scratch("srgb-known");
+    let path = dir.join("grey.png");
+    let img: ImageBuffer<Rgb<u8>, _> = ImageBuffer::from_fn(2, 2, |_, _| Rgb([128, 128, 128]));
+    img.save(&path).unwrap();
+    let gpu = load_on_gpu(&path, "image_input", "image");
+    assert!(
+        (gpu.get(1, 1)[0] - 0.215861).abs() < 1e-6,
+        "{:?}",
+        gpu.get(1, 1)
+    );
+}
+
+/// Decodes a PNG with the `png` crate directly: a decoder path the project does not use.
+fn decode_png(path: &Path) -> (png::BitDepth, png::ColorType, Vec<u8>) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buffer = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buffer).unwrap();
+    buffer.truncate(info.buffer_size());
+    (info.bit_depth, info.color_type, buffer)
+}
+
+#[test]
+fn a_png_the_project_writes_reads_back_through_another_decoder_with_the_published_codes() {
+    let dir = scratch("png-independent");
+    // Linear 0.215861 and 0.214041 are sRGB 128 / 255 and 0.5; 0 and 1 are the ends.
+    let image = ImageData::from_fn(4, 1, 4, |x, _| {
+        let v = [0.0, 0.215861, 0.214041, 1.0][x as usize];
+        [v, v, v, 1.0]
+    });
+    let eight = dir.join("eight.png");
+    image_io::save_image(&eight, &image, PortType::Color, SaveOptions::default()).unwrap();
+    let (depth, colour, bytes) = decode_png(&eight);
+    assert_eq!(
+        (depth, colour),
+        (png::BitDepth::Eight, png::ColorType::Rgba)
+    );
+    let reds: Vec<u8> = bytes.chunks(4).map(|p| p[0]).collect();
+    // 0.5 * 255 = 127.5: either neighbour is a correct rounding of sRGB 0.5.
+    assert_eq!(&reds[..2], &[0, 128]);
+    assert!(reds[2] == 127 || reds[2] == 128, "{reds:?}");
+    assert_eq!(reds[3], 255);
+    assert!(bytes.chunks(4).all(|p| p[3] == 255), "opaque");
+
+    let sixteen = dir.join("sixteen.png");
+    let options = SaveOptions {
+        bits: 16,
+        ..SaveOptions::default()
+    };
+    image_io::save_image(&sixteen, &image, PortType::Color, options).unwrap();
+    let (depth, _, bytes) = decode_png(&sixteen);
+    assert_eq!(depth, png::BitDepth::Sixteen);
+    let reds: Vec<u16> = bytes
+        .chunks(8)
+        .map(|p| u16::from_be_bytes([p[0], p[1]]))
+        .collect();
+    // sRGB 128 / 255 is 32896 / 65535; sRGB 0.5 is 32767.5 / 65535.
+    assert!(reds[1].abs_diff(32896) <= 1, "{reds:?}");
+    assert!(reds[2].abs_diff(32768) <= 1, "{reds:?}");
+    assert_eq!((reds[0], reds[3]), (0, 65535));
+}
