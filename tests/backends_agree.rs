@@ -85,6 +85,7 @@ fn every_shipped_graph_gives_the_same_outputs_on_gl_and_vulkan() {
     graphs.sort();
     let mut failures = Vec::new();
     for graph in &graphs {
+        let file = Graph::load(&checkout().join("graphs").join(graph)).unwrap();
         for ((name, a), (_, b)) in outputs(&gl, graph).iter().zip(outputs(&vulkan, graph)) {
             assert_eq!(
                 (a.width, a.height, a.channels),
@@ -99,8 +100,15 @@ fn every_shipped_graph_gives_the_same_outputs_on_gl_and_vulkan() {
                 }
             }
             eprintln!("{graph} {name}: worst relative difference {:.2e}", worst.0);
-            // Same shaders, same float formats: only the drivers' rounding may differ.
-            if worst.0 > 1e-3 {
+            // Same shaders, same float formats: only the drivers' rounding may differ. A plot
+            // draws anti-aliased curves, whose edge pixels' coverage moves as much as the
+            // curve does in pixels: 1e-3 px from a difference of 1e-5 in the values plotted.
+            let plotted = file
+                .output(name)
+                .and_then(|o| file.nodes.iter().find(|n| n.id == o.port.node))
+                .is_some_and(|n| n.kind == "slice_plot");
+            let tolerance = if plotted { 1e-2 } else { 1e-3 };
+            if worst.0 > tolerance {
                 let texel = worst.1 / a.channels;
                 failures.push(format!(
                     "{graph} {name}: off by {:.3} of its range at ({}, {}): gl {} vulkan {}",
