@@ -175,9 +175,7 @@ fn restrict_residual(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let fine = vec2<i32>(textureDimensions(rhs_finer));
     let i = vec2<i32>(id.xy);
-    let last = coarse - vec2<i32>(1);
-    // The last coarse cell of an odd-sized level also takes the finer level's last cell.
-    let hi = select(2 * i + vec2<i32>(1), fine - vec2<i32>(1), i == last);
+    let hi = last_child(i, coarse, fine);
     let smoothed_here = pass_info.level > 1u;
     var sum = 0.0;
     for (var y = 2 * i.y; y <= hi.y; y++) {
@@ -252,7 +250,7 @@ fn offset_reduce(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let fine = vec2<i32>(textureDimensions(sums_finer));
     let i = vec2<i32>(id.xy);
-    let hi = select(2 * i + vec2<i32>(1), fine - vec2<i32>(1), i == coarse - vec2<i32>(1));
+    let hi = last_child(i, coarse, fine);
     var lowest = 3.4e38;
     var sum = 0.0;
     for (var y = 2 * i.y; y <= hi.y; y++) {

@@ -20,9 +20,9 @@ fn exact_normals(width: u32, height: u32, gradient: impl Fn(f64, f64) -> (f64, f
     })
 }
 
-/// The largest difference between reconstructed and exact heights, both taken with a zero
-/// mean, as a fraction of the exact heights' range.
-fn reconstruction_error(heights: &ImageData, exact: impl Fn(f64, f64) -> f64) -> f64 {
+/// The largest and the mean difference between reconstructed and exact heights, both taken
+/// with a zero mean, as fractions of the exact heights' range.
+fn reconstruction_error(heights: &ImageData, exact: impl Fn(f64, f64) -> f64) -> (f64, f64) {
     let (w, h) = (heights.width, heights.height);
     let mut truth = Vec::new();
     let mut got = Vec::new();
@@ -36,12 +36,12 @@ fn reconstruction_error(heights: &ImageData, exact: impl Fn(f64, f64) -> f64) ->
     let (mt, mg) = (mean(&truth), mean(&got));
     let range = truth.iter().cloned().fold(f64::MIN, f64::max)
         - truth.iter().cloned().fold(f64::MAX, f64::min);
-    truth
+    let errors: Vec<f64> = truth
         .iter()
         .zip(&got)
-        .map(|(t, g)| ((t - mt) - (g - mg)).abs())
-        .fold(0.0, f64::max)
-        / range
+        .map(|(t, g)| ((t - mt) - (g - mg)).abs() / range)
+        .collect();
+    (errors.iter().cloned().fold(0.0, f64::max), mean(&errors))
 }
 
 fn reconstruct(normals: ImageData, cycles: u32) -> (ImageData, ImageData) {
@@ -79,7 +79,7 @@ fn bump_gradient(x: f64, y: f64) -> (f64, f64) {
 #[test]
 fn a_gaussian_bump_is_reconstructed_from_its_exact_normals() {
     let (heights, residual) = reconstruct(exact_normals(256, 192, bump_gradient), 16);
-    let error = reconstruction_error(&heights, bump);
+    let (error, _) = reconstruction_error(&heights, bump);
     eprintln!(
         "bump: error {error:.5} of the range, residual {:.2e}",
         rms(&residual)
@@ -130,7 +130,7 @@ fn a_sphere_cap_is_reconstructed_from_its_exact_normals() {
         depth: 0.0,
     };
     let (got, _) = reconstruct(exact_normals(200, 160, |x, y| cap.gradient(x, y)), 16);
-    let error = reconstruction_error(&got, |x, y| cap.height(x, y));
+    let (error, _) = reconstruction_error(&got, |x, y| cap.height(x, y));
     eprintln!("cap filling the image: error {error:.5} of the range");
     // Measured 0.00002.
     assert!(error < 0.0001, "error {:.5} of the height range", error);
@@ -148,32 +148,13 @@ fn a_sphere_cap_on_flat_ground_is_reconstructed_but_for_its_rim() {
         depth: 35.0,
     };
     let (got, _) = reconstruct(exact_normals(200, 160, |x, y| cap.gradient(x, y)), 16);
-    let error = reconstruction_error(&got, |x, y| cap.height(x, y));
+    let (error, mean_error) = reconstruction_error(&got, |x, y| cap.height(x, y));
     eprintln!("cap on the ground: largest error {error:.5} of the range");
     assert!(
         error < 0.0115,
         "largest error {:.4} of the height range",
         error
     );
-    let mean_error = {
-        let mut truth = Vec::new();
-        let mut out = Vec::new();
-        for y in 0..got.height {
-            for x in 0..got.width {
-                truth.push(cap.height(x as f64 + 0.5, y as f64 + 0.5));
-                out.push(got.get(x, y)[0] as f64);
-            }
-        }
-        let n = truth.len() as f64;
-        let (mt, mo) = (truth.iter().sum::<f64>() / n, out.iter().sum::<f64>() / n);
-        truth
-            .iter()
-            .zip(&out)
-            .map(|(t, o)| ((t - mt) - (o - mo)).abs())
-            .sum::<f64>()
-            / n
-            / 35.0
-    };
     eprintln!("cap on the ground: mean error {mean_error:.5} of the range");
     // Measured 0.00070, as the f64 solve.
     assert!(

@@ -35,6 +35,13 @@ fn sample_bilinear(t: texture_2d<f32>, pos: vec2<f32>) -> vec4<f32> {
     return mix(mix(a, b, f.x), mix(c, d, f.x), f.y);
 }
 
+// The last finer texel (inclusive) that texel `i` of the next, coarser pyramid level covers,
+// its first being 2 i: 2x2 texels, and the finer level's last row or column too for the
+// coarse level's last when the finer size is odd.
+fn last_child(i: vec2<i32>, coarse: vec2<i32>, fine: vec2<i32>) -> vec2<i32> {
+    return select(2 * i + vec2<i32>(1), fine - vec2<i32>(1), i == coarse - vec2<i32>(1));
+}
+
 // An invocation id is inside a storage texture of `size` texels.
 fn inside(id: vec3<u32>, size: vec2<u32>) -> bool {
     return id.x < size.x && id.y < size.y;

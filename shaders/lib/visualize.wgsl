@@ -61,11 +61,9 @@ fn range_reduce(finer: texture_2d<f32>, i: vec2<i32>, coarse_size: vec2<u32>) ->
     let fine = vec2<i32>(textureDimensions(finer));
     var lo = 3.4e38;
     var hi = -3.4e38;
-    let last = vec2<i32>(coarse_size) - vec2<i32>(1);
-    let x1 = select(2 * i.x + 1, fine.x - 1, i.x == last.x);
-    let y1 = select(2 * i.y + 1, fine.y - 1, i.y == last.y);
-    for (var y = 2 * i.y; y <= y1; y++) {
-        for (var x = 2 * i.x; x <= x1; x++) {
+    let last = last_child(i, vec2<i32>(coarse_size), fine);
+    for (var y = 2 * i.y; y <= last.y; y++) {
+        for (var x = 2 * i.x; x <= last.x; x++) {
             let r = textureLoad(finer, min(vec2<i32>(x, y), fine - vec2<i32>(1)), 0).xy;
             lo = min(lo, r.x);
             hi = max(hi, r.y);
