@@ -37,6 +37,16 @@ pub fn assert_close(gpu: &ImageData, cpu: &ImageData, tolerance: f32, what: &str
 /// output port `output`. Each input is fed by an input node of its type, given the image
 /// directly.
 pub fn run_node(kind: &str, params: &str, inputs: &[(&str, ImageData)], output: &str) -> ImageData {
+    run_node_outputs(kind, params, inputs, &[output]).remove(0)
+}
+
+/// As [`run_node`], reading several outputs of one evaluation.
+pub fn run_node_outputs(
+    kind: &str,
+    params: &str,
+    inputs: &[(&str, ImageData)],
+    outputs: &[&str],
+) -> Vec<ImageData> {
     let library = warpgraph_runtime::testing::project_library();
     let node_kind = library
         .kind(kind)
@@ -70,7 +80,21 @@ pub fn run_node(kind: &str, params: &str, inputs: &[(&str, ImageData)], output: 
         .iter()
         .map(|(n, i)| (n.as_str(), i.clone()))
         .collect();
-    run_graph(&text, &images, &format!("n.{output}"))
+    let mut engine = engine_for(&text, Path::new("."), &images);
+    let ports: Vec<PortRef> = outputs
+        .iter()
+        .map(|o| format!("n.{o}").parse().expect("port name"))
+        .collect();
+    let mut report = engine
+        .evaluate(&Request {
+            read: ports.clone(),
+            ..Request::default()
+        })
+        .unwrap_or_else(|e| panic!("evaluating {kind}: {e}"));
+    ports
+        .iter()
+        .map(|p| report.images.remove(p).expect("read back"))
+        .collect()
 }
 
 /// Evaluates what `port` needs and reads it back.

@@ -319,14 +319,28 @@ fn write_targets(engine: &Engine, report: &Report, targets: &[Target]) -> Result
         image_io::save_image(&target.path, image, ty, target.options)
             .map_err(|e| CliError::failure(format!("{}: {e}", target.origin)))?;
         say!(
-            "wrote {} ({}x{}, {})",
+            "wrote {} ({}x{}, {}){}",
             target.path.display(),
             image.width,
             image.height,
-            target.port
+            target.port,
+            value_text(image)
         );
     }
     Ok(())
+}
+
+/// A 1x1 output is a value, such as a mean over a mask: ` = 0.8734` (the channels of its
+/// type, unrounded by the file's encoding), so that it can be read without opening the file.
+fn value_text(image: &warpgraph_runtime::ImageData) -> String {
+    if (image.width, image.height) != (1, 1) {
+        return String::new();
+    }
+    let values: Vec<String> = image.pixels[..image.channels]
+        .iter()
+        .map(|v| format!("{v}"))
+        .collect();
+    format!(" = {}", values.join(" "))
 }
 
 /// A graph output name or `node.port`.

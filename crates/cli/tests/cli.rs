@@ -503,3 +503,36 @@ fn a_sweep_writes_one_file_per_value_and_reruns_only_what_the_parameter_affects(
     assert_exit(&o, 2);
     assert!(stderr(&o).contains("parameter `sigma`"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_one_pixel_output_is_printed_as_its_value() {
+    let dir = scratch("value");
+    let graph = dir.join("value.ron");
+    std::fs::write(
+        &graph,
+        r#"(version: 1,
+            nodes: [(id: "c", kind: "constant", params: {"width": 1, "height": 1, "color": (0.25, 0.5, 0.125, 1.0)}),
+                    (id: "wide", kind: "constant", params: {"width": 2, "height": 1})],
+            outputs: [(name: "value", port: "c.output"), (name: "image", port: "wide.output")])"#,
+    )
+    .unwrap();
+    let o = warpgraph()
+        .arg("run")
+        .arg(&graph)
+        .arg("--out-dir")
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    assert_exit(&o, 0);
+    let out = stdout(&o);
+    let value_line = out
+        .lines()
+        .find(|l| l.contains("c.output"))
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(value_line.ends_with("= 0.25 0.5 0.125 1"), "{out}");
+    let image_line = out
+        .lines()
+        .find(|l| l.contains("wide.output"))
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(!image_line.contains('='), "{out}");
+}

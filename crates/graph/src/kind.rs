@@ -144,6 +144,39 @@ pub enum Num {
     Const(f64),
     /// The value of the node's number parameter of this name.
     Param(String),
+    /// `times * parameter + plus`: a size that follows a parameter, such as the
+    /// `2 r + 1` taps of a window of radius `r`.
+    Affine {
+        /// The node's number parameter.
+        param: String,
+        /// What the parameter is multiplied by.
+        times: f64,
+        /// What is added after.
+        plus: f64,
+    },
+}
+
+impl Num {
+    /// The parameter the number reads, if any.
+    pub fn param(&self) -> Option<&str> {
+        match self {
+            Num::Const(_) => None,
+            Num::Param(name) | Num::Affine { param: name, .. } => Some(name),
+        }
+    }
+
+    /// The number, given how to read a parameter.
+    pub fn value(&self, param: impl Fn(&str) -> f64) -> f64 {
+        match self {
+            Num::Const(v) => *v,
+            Num::Param(name) => param(name),
+            Num::Affine {
+                param: name,
+                times,
+                plus,
+            } => times * param(name) + plus,
+        }
+    }
 }
 
 /// Mip levels of a texture. Level 0 is full size; each next level halves, rounding down.
@@ -285,6 +318,9 @@ impl NodeKind {
             Num::Const(c) if !(0.0..=MAX_REPEAT as f64).contains(c) => {
                 problems.push(format!("{what} is {c}; it must be from 0 to {MAX_REPEAT}"))
             }
+            Num::Affine { .. } => problems.push(format!(
+                "{what} must be a constant or an integer parameter, not an affine expression"
+            )),
             Num::Param(name) => match self.param(name).map(|p| &p.value) {
                 Some(ParamKind::Int {
                     max: Some(max),
@@ -328,7 +364,7 @@ impl NodeKind {
             }
             covered_until = covered_until.max(end);
             let what = format!("the repeat count of {what}");
-            if let Num::Param(name) = &group.repeat
+            if let Some(name) = group.repeat.param()
                 && self.param(name).is_none()
             {
                 problems.push(format!("{what} reads the unknown parameter `{name}`"));
@@ -486,7 +522,7 @@ impl NodeKind {
             }
         }
         let check_num = |num: &Num, what: &str, problems: &mut Vec<String>| {
-            if let Num::Param(name) = num {
+            if let Some(name) = num.param() {
                 match self.param(name).map(|p| &p.value) {
                     Some(ParamKind::Float { .. } | ParamKind::Int { .. }) => {}
                     Some(other) => problems.push(format!(

@@ -474,6 +474,10 @@ fn pass_groups_must_fit_the_pass_list_and_not_nest_and_chains_down_need_a_chain(
         (grouped("1", "Param(\"big\")"), "no `max`"),
         (grouped("1", "Const(100000.0)"), "must be from 0 to 4096"),
         (
+            grouped("1", "Affine(param: \"n\", times: 2.0, plus: 1.0)"),
+            "not an affine expression",
+        ),
+        (
             r#"(shader: "g.wgsl", coarse_to_fine: true)"#.to_string(),
             "`coarse_to_fine` but no `mip_chain`",
         ),
@@ -482,4 +486,26 @@ fn pass_groups_must_fit_the_pass_list_and_not_nest_and_chains_down_need_a_chain(
         let message = refusal(&passes).unwrap_or_else(|| panic!("accepted: {passes}"));
         assert!(message.contains(expected), "{passes}: {message}");
     }
+}
+
+#[test]
+fn affine_sizes_read_a_numeric_parameter() {
+    let manifest = |param: &str| {
+        format!(
+            r#"(name: "g", category: "Test", inputs: [(name: "input", type: Color)],
+                outputs: [(name: "output", type: Color, size: Fixed(width: Affine(param: "{param}", times: 2.0, plus: 1.0), height: Const(1.0)))],
+                params: [(name: "r", value: Int(default: 2, min: 0, max: 8)), (name: "name", value: Bool(default: false))],
+                passes: [(shader: "g.wgsl")])"#
+        )
+    };
+    let refusal = |param: &str| {
+        warpgraph_graph::NodeKind::from_ron(&manifest(param), std::path::Path::new("g.ron"))
+            .err()
+            .map(|e| e.message)
+    };
+    assert_eq!(refusal("r"), None);
+    let message = refusal("name").expect("a boolean parameter is refused");
+    assert!(message.contains("rather than a number"), "{message}");
+    let message = refusal("nothing").expect("an unknown parameter is refused");
+    assert!(message.contains("unknown parameter `nothing`"), "{message}");
 }

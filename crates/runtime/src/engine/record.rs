@@ -597,10 +597,7 @@ impl Engine {
             textures.insert(input.name.clone(), texture);
         }
         let number = |num: &Num| -> f64 {
-            match num {
-                Num::Const(v) => *v,
-                Num::Param(name) => params.get(name).and_then(ParamValue::as_f64).unwrap_or(0.0),
-            }
+            num.value(|name| params.get(name).and_then(ParamValue::as_f64).unwrap_or(0.0))
         };
         // A node whose kind changed may hold textures for ports it no longer has.
         if let Some(outputs) = self.outputs.get_mut(id) {
