@@ -6,7 +6,8 @@
 // At gamma = 0.5 this is the beta-weighted mean scale; gamma near 0 biases toward the
 // smallest scales, gamma > 1 toward the largest (Lindeberg's gamma-normalisation). The
 // integrals run over `scales` geometric samples s_k from s_min to s_max, where
-// ds = s d(ln s), so each sum is over s_k^(2 gamma + 1) beta_k and s_k^(2 gamma) beta_k.
+// ds = s d(ln s), so each sum is over s_k^(2 gamma + 1) beta_k and s_k^(2 gamma) beta_k,
+// by the trapezoidal rule in ln s.
 #include "lib/scale_space.wgsl"
 
 struct Params {
@@ -45,7 +46,11 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let s = params.s_min * exp(ratio * f32(k));
         let t = scale_space_sample(unblurred, scale_space, p, s);
         let beta = max(t.x + t.z, 0.0) + BETA_FLOOR;
-        let w = pow(s, 2.0 * gamma) * beta;
+        // The trapezoidal rule: the two end samples weigh half. Full end weights bias sigma
+        // by 7 to 12 % toward the middle of the range (measured against Eq. 6 integrated over
+        // 200 scales, tests/paper_references.rs).
+        let end = select(1.0, 0.5, k == 0 || k == count - 1);
+        let w = end * pow(s, 2.0 * gamma) * beta;
         numerator += s * w;
         denominator += w;
     }

@@ -89,13 +89,13 @@ fn sharpening_narrows_a_soft_edge_and_rounding_widens_it() {
     eprintln!("10-90 % widths: {before:.3} before, {sharpened:.3} at alpha -1, {rounded:.3} at +1");
     // 2 w atanh(0.8) = 10.986 px for the tanh step of w = 5, sampled at pixel centres.
     assert!((before - 10.99).abs() < 0.02, "width before {before}");
-    // Measured 6.00 and 20.56 px (docs/ALGORITHM-NOTES.md).
+    // Measured 6.02 and 20.49 px (docs/ALGORITHM-NOTES.md).
     assert!(
-        (sharpened - 6.00).abs() < 0.1,
+        (sharpened - 6.02).abs() < 0.1,
         "alpha -1: 10-90 % width {sharpened} vs {before} before"
     );
     assert!(
-        (rounded - 20.56).abs() < 0.2,
+        (rounded - 20.49).abs() < 0.2,
         "alpha +1: 10-90 % width {rounded} vs {before} before"
     );
 }
@@ -146,8 +146,8 @@ fn larger_features_select_larger_scales() {
         .map(|&(cx, r)| mean_scale_near(&scale, cx, 24.0, r + 2.0))
         .collect();
     eprintln!("mean sigma over discs of radius 3, 7, 14 (s_max 12): {means:?}");
-    // Measured 4.56, 5.61, 6.71 (docs/ALGORITHM-NOTES.md).
-    for (mean, measured) in means.iter().zip([4.56, 5.61, 6.71]) {
+    // Measured 4.25, 5.15, 6.16 (docs/ALGORITHM-NOTES.md).
+    for (mean, measured) in means.iter().zip([4.25, 5.15, 6.16]) {
         assert!(
             (mean - measured).abs() < 0.03,
             "mean sigma over discs of radius 3, 7, 14: {means:?}"
@@ -180,6 +180,13 @@ fn gamma_biases_the_selected_scale() {
         means.windows(2).all(|p| p[0] < p[1]),
         "mean sigma at gamma -1, 0.1, 0.5, 1.5: {means:?}"
     );
+    // Measured 1.00, 3.10, 4.33, 6.21 (docs/ALGORITHM-NOTES.md).
+    for (mean, measured) in means.iter().zip([1.00, 3.10, 4.33, 6.21]) {
+        assert!(
+            (mean - measured).abs() < 0.03,
+            "mean sigma at gamma -1, 0.1, 0.5, 1.5: {means:?}"
+        );
+    }
 }
 
 #[test]

@@ -91,9 +91,8 @@ fn assert_near(what: &str, got: f64, measured: f64) {
 #[test]
 fn sharpening_raises_the_curvature_of_blob_ridges_and_rounding_lowers_it() {
     // (cell, seed, measured change sharpened, rounded): 99th percentile of H inside a
-    // 12 px border. Two more fields measured by hand: (48, 3) +21.8 / -21.5 %, (64, 7)
-    // +26.8 / -17.4 %.
-    for (cell, seed, sharpened, rounded) in [(48.0, 1, 20.4, -20.4), (32.0, 5, 15.9, -12.6)] {
+    // 12 px border.
+    for (cell, seed, sharpened, rounded) in [(48.0, 1, 22.3, -20.7), (32.0, 5, 17.9, -13.8)] {
         let blobs = run_node(
             "height_field",
             &format!("\"width\": 256, \"height\": 192, \"cell\": {cell}, \"seed\": {seed}"),
@@ -112,8 +111,8 @@ fn sharpening_raises_the_curvature_of_blob_ridges_and_rounding_lowers_it() {
 fn sharpening_raises_the_curvature_of_parallel_ridges_and_rounding_lowers_it() {
     let (s, r) = curvature_changes(&ridges(), crest_curvature);
     eprintln!("ridges: sharpened {s:+.1} %, rounded {r:+.1} %");
-    assert_near("sharpened", s, 75.2);
-    assert_near("rounded", r, -54.8);
+    assert_near("sharpened", s, 69.5);
+    assert_near("rounded", r, -45.1);
 }
 
 #[test]

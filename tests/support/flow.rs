@@ -148,7 +148,8 @@ pub fn scale_selection(
             let s = s_min * (ratio * k as f32).exp();
             let t = sample(own, pyr, x, y, s);
             let beta = (t[0] + t[2]).max(0.0) + 1e-12;
-            let w = s.powf(2.0 * gamma) * beta;
+            let end = if k == 0 || k == count - 1 { 0.5 } else { 1.0 };
+            let w = end * s.powf(2.0 * gamma) * beta;
             num += s * w;
             den += w;
         }

@@ -2,6 +2,7 @@
 //! comparison, and graphs built around a single node.
 
 pub mod flow;
+pub mod paper;
 pub mod reference;
 
 use std::path::Path;
