@@ -92,7 +92,12 @@ fn assert_near(what: &str, got: f64, measured: f64) {
 fn sharpening_raises_the_curvature_of_blob_ridges_and_rounding_lowers_it() {
     // (cell, seed, measured change sharpened, rounded): 99th percentile of H inside a
     // 12 px border.
-    for (cell, seed, sharpened, rounded) in [(48.0, 1, 22.3, -20.7), (32.0, 5, 17.9, -13.8)] {
+    for (cell, seed, sharpened, rounded) in [
+        (48.0, 1, 22.3, -20.7),
+        (48.0, 3, 22.9, -23.2),
+        (32.0, 5, 17.9, -13.8),
+        (64.0, 7, 28.0, -16.8),
+    ] {
         let blobs = run_node(
             "height_field",
             &format!("\"width\": 256, \"height\": 192, \"cell\": {cell}, \"seed\": {seed}"),
