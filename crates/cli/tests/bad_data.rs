@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 mod support;
 
-use support::{repo, text, warpgraph};
+use support::{repo, runs_on_gl, text, warpgraph};
 
 fn run_in(dir: &Path, args: &[&str]) -> Output {
     warpgraph()
@@ -278,7 +278,7 @@ fn a_shader_that_never_finishes_is_given_up_after_the_timeout() {
     // Mesa's llvmpipe through OpenGL ends this loop early and writes a result within
     // seconds, so the shader does not spin there; the time-out is the same code on every
     // backend and is tested on the others.
-    if std::env::var("WGPU_BACKEND").is_ok_and(|b| b.eq_ignore_ascii_case("gl")) {
+    if runs_on_gl() {
         eprintln!("skipped on OpenGL: llvmpipe does not run the endless loop");
         return;
     }

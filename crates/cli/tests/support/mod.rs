@@ -15,6 +15,15 @@ pub fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+/// Whether the binary runs on OpenGL here (asked of `warpgraph info`, which follows
+/// WGPU_BACKEND and falls back to GL where no Vulkan driver is installed).
+pub fn runs_on_gl() -> bool {
+    let o = warpgraph().arg("info").stdin(Stdio::null()).output().unwrap();
+    text(&o.stdout)
+        .lines()
+        .any(|l| l.starts_with("using:") && l.contains("(Gl,"))
+}
+
 pub fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }
