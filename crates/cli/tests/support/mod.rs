@@ -18,7 +18,11 @@ pub fn repo() -> PathBuf {
 /// Whether the binary runs on OpenGL here (asked of `warpgraph info`, which follows
 /// WGPU_BACKEND and falls back to GL where no Vulkan driver is installed).
 pub fn runs_on_gl() -> bool {
-    let o = warpgraph().arg("info").stdin(Stdio::null()).output().unwrap();
+    let o = warpgraph()
+        .arg("info")
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
     text(&o.stdout)
         .lines()
         .any(|l| l.starts_with("using:") && l.contains("(Gl,"))
