@@ -66,6 +66,13 @@ fn top(t: texture_2d<f32>) -> vec4<f32> {
     return textureLoad(t, vec2<i32>(0, 0), i32(textureNumLevels(t)) - 1);
 }
 
+// A tensor's largest eigenvalue, the quantity correlated; rounding noise (below NOISE) is 0,
+// so that a field that is flat but for rounding does not correlate with anything.
+fn strength(t: vec4<f32>) -> f32 {
+    let l = tensor_max_eigenvalue(t);
+    return select(0.0, l, l > NOISE);
+}
+
 // Whether b has a pixel at p.
 fn in_b(p: vec2<i32>) -> bool {
     let size = vec2<i32>(textureDimensions(b));
@@ -79,15 +86,17 @@ fn sums_pass(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let p = vec2<i32>(id.xy);
     let w = weight(p);
-    let la = tensor_max_eigenvalue(textureLoad(a, p, 0));
-    let lb = select(0.0, tensor_max_eigenvalue(textureLoad(b, p, 0)), in_b(p));
+    let la = strength(textureLoad(a, p, 0));
+    let lb = select(0.0, strength(textureLoad(b, p, 0)), in_b(p));
     textureStore(sums_base, p, vec4<f32>(w, w * la, w * lb, 0.0));
 }
 
 // A tensor has a major direction where its eigenvalues differ by more than DEFINED times
-// its field's mean l_max: below that, in flat regions, the direction is rounding noise and
-// differs from one GPU to the next.
+// its field's mean l_max, and by more than NOISE: below that, in flat regions (or a whole
+// field that is flat but for rounding), the direction is rounding noise and differs from one
+// GPU to the next.
 const DEFINED: f32 = 1e-3;
+const NOISE: f32 = 1e-14;
 
 @compute @workgroup_size(8, 8)
 fn orientation_pass(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -101,8 +110,11 @@ fn orientation_pass(@builtin(global_invocation_id) id: vec3<u32>) {
     var w_o = 0.0;
     if in_b(p) {
         let eb = tensor_eigen(textureLoad(b, p, 0));
-        if ea.l_max - ea.l_min > DEFINED * mu.x && eb.l_max - eb.l_min > DEFINED * mu.y {
-            similarity = abs(dot(ea.v_max, eb.v_max));
+        let da = ea.l_max - ea.l_min;
+        let db = eb.l_max - eb.l_min;
+        if da > max(DEFINED * mu.x, NOISE) && db > max(DEFINED * mu.y, NOISE) {
+            // |cos| of unit vectors, kept within [0, 1] despite rounding.
+            similarity = min(abs(dot(ea.v_max, eb.v_max)), 1.0);
             w_o = weight(p);
         }
     }
@@ -166,8 +178,8 @@ fn tile_sums(@builtin(global_invocation_id) id: vec3<u32>) {
                 continue;
             }
             let w = weight(p);
-            let da = tensor_max_eigenvalue(textureLoad(a, p, 0)) - mu.x;
-            let db = tensor_max_eigenvalue(textureLoad(b, q, 0)) - mu.y;
+            let da = strength(textureLoad(a, p, 0)) - mu.x;
+            let db = strength(textureLoad(b, q, 0)) - mu.y;
             t += w * vec4<f32>(1.0, da, da * da, db);
             c += w * vec2<f32>(db * db, da * db);
         }
@@ -263,8 +275,8 @@ fn correlation_map(@builtin(global_invocation_id) id: vec3<u32>) {
     let q = p + s;
     var value = 0.0;
     if in_b(q) && m.y > 0.0 && m.w > 0.0 {
-        let za = (tensor_max_eigenvalue(textureLoad(a, p, 0)) - m.x) / m.y;
-        let zb = (tensor_max_eigenvalue(textureLoad(b, q, 0)) - m.z) / m.w;
+        let za = (strength(textureLoad(a, p, 0)) - m.x) / m.y;
+        let zb = (strength(textureLoad(b, q, 0)) - m.z) / m.w;
         value = za * zb;
     }
     textureStore(correlation, p, vec4<f32>(value, 0.0, 0.0, 0.0));

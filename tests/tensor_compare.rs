@@ -279,6 +279,25 @@ fn an_empty_mask_gives_zeros_not_nan() {
     assert!(c.correlogram.pixels.iter().all(|v| *v == 0.0));
 }
 
+/// The tensor field of an image that is constant but for rounding (a few ULPs of f32 make
+/// gradients of ~1e-9, tensors of ~1e-17): no direction and no correlation, as a truly
+/// constant field, whatever the GPU's rounding.
+#[test]
+fn a_field_flat_but_for_rounding_compares_as_flat() {
+    let b = field(tensor_at);
+    let noise = ImageData::from_fn(W, H, 4, |x, y| {
+        let u = ((x * 7919 + y * 104_729) % 997) as f64 / 997.0;
+        let g = 1e-9 * (u - 0.5);
+        let h = 1e-9 * ((x + 3 * y) % 5) as f64;
+        [(g * g) as f32, (g * h) as f32, (h * h) as f32, 0.0]
+    });
+    let c = compare(&noise, &b, None, 2);
+    assert_eq!(c.orientation_mean, 0.0);
+    assert_eq!(c.correlation_mean, 0.0);
+    assert_eq!(c.best_shift, [0.0, 0.0]);
+    assert!(c.orientation.pixels.iter().all(|v| *v == 0.0));
+}
+
 /// `graphs/fig6_compare.ron` on the bundled synthetic object with each shipped lit sphere:
 /// the figures docs/ALGORITHM-NOTES.md states (orientation similarity, eigenvalue
 /// cross-correlation, sigma 3, shifts up to 4 px), within 0.005.
