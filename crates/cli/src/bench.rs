@@ -146,6 +146,7 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
         },
         read: Vec::new(),
         sinks: false,
+        progress: None,
     };
     let (full, full_nodes) = time_full(&mut engine, &request, args.repeat as usize)?;
     let update = match &vary {

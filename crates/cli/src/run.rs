@@ -106,6 +106,7 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
             read,
             // The image-output nodes are among the targets, written below like the others.
             sinks: false,
+            progress: None,
         };
         let report = engine.evaluate(&request)?;
         write_targets(&engine, &report, targets)?;

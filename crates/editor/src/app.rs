@@ -3,19 +3,20 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::time::SystemTime;
+use std::sync::{Arc, Mutex};
 
 use egui::{Pos2, Ui};
 use warpgraph_graph::{Edge, Graph, Literal, Node, ParamRef, PortRef, PortType, edit, validate};
 use warpgraph_runtime::image_io::ImageData;
-use warpgraph_runtime::{Engine, EngineError, GpuContext, LibraryPaths, NodeLibrary, Request};
+use warpgraph_runtime::{EngineError, GpuContext, LibraryPaths, NodeLibrary};
 
+mod node_search;
 mod panels;
 mod preview;
 
 use crate::display::Display;
 use crate::document::Document;
+use crate::evaluator::{Evaluator, Job, Outcome, Running, Show};
 use crate::graph_view::{GraphView, NodeStatus, ViewRequest};
 use preview::{Brush, PreviewView};
 
@@ -58,31 +59,30 @@ enum Pending {
     Quit,
 }
 
-/// Files the library was read from and when they last changed.
-struct Watch {
-    stamps: Vec<(PathBuf, Option<SystemTime>)>,
-    last_check: f64,
-}
-
-fn stamps(files: Vec<PathBuf>) -> Vec<(PathBuf, Option<SystemTime>)> {
-    files
-        .into_iter()
-        .map(|f| {
-            let t = std::fs::metadata(&f).and_then(|m| m.modified()).ok();
-            (f, t)
-        })
-        .collect()
-}
-
 pub struct EditorApp {
     gpu: Arc<GpuContext>,
-    render_state: Option<egui_wgpu::RenderState>,
     paths: LibraryPaths,
     library: Arc<NodeLibrary>,
-    engine: Engine,
+    /// The engine, on its own thread.
+    evaluator: Evaluator,
     pub doc: Document,
     view: GraphView,
-    display: Option<Display>,
+    /// The preview texture, written by the evaluation thread and drawn by the UI.
+    display: Option<Arc<Mutex<Display>>>,
+    /// The id of the engine texture the preview was last made from.
+    shown_texture: Option<u64>,
+    /// Sizes of the ports the last evaluation brought up to date.
+    port_sizes: BTreeMap<PortRef, (u32, u32)>,
+    /// Input files are read again at the next evaluation.
+    reload_inputs: bool,
+    /// The newest evaluation that ended, and how (an error is shown in the status line).
+    finished_job: u64,
+    /// A read of the previewed port's values is on its way (for the cursor probe).
+    probe_asked: Option<(u64, PortRef)>,
+    /// Brush dabs waiting for the map they paint on (read from the engine).
+    waiting_dabs: Vec<egui::Vec2>,
+    /// Where the stroke being painted put its last dab.
+    last_dab: Option<egui::Vec2>,
     selected: Option<String>,
     preview: Option<PortRef>,
     preview_view: PreviewView,
@@ -105,7 +105,12 @@ pub struct EditorApp {
     recent: Vec<PathBuf>,
     /// The file the recent list is kept in.
     recent_list: Option<PathBuf>,
-    watch: Watch,
+    /// File events in the library's folders.
+    watch: crate::watch::LibraryWatch,
+    /// When the library was last reloaded (egui time), to let a burst of events settle.
+    last_reload: f64,
+    /// A change seen too soon after a reload, reloaded at a later frame.
+    pending_reload: bool,
     brush: Brush,
     library_filter: String,
     clipboard: Option<Graph>,
@@ -127,6 +132,74 @@ pub struct EditorApp {
     preview_image_rect: Option<egui::Rect>,
     /// Show per-node GPU times in node headers (off for reproducible screenshots).
     pub show_timings: bool,
+    /// Pointer releases and what follows them, in frames of their own.
+    input_order: InputOrder,
+    /// Frame times while evaluations run, and the delay from an edit to its picture.
+    pub timing: FrameClock,
+    /// GPU memory the engine held after the last evaluation.
+    pub gpu_memory: Option<warpgraph_runtime::engine::MemoryStats>,
+    /// The node menu opened with Tab at the pointer.
+    node_search: Option<node_search::NodeSearch>,
+}
+
+/// How smooth the window stays while the engine works: the gaps between frames drawn while
+/// an evaluation is on its way, and how long an edit takes to show. Logged with `-v`.
+#[derive(Debug, Default)]
+pub struct FrameClock {
+    last_frame: Option<std::time::Instant>,
+    /// Gaps between frames (milliseconds) during the current evaluation.
+    gaps: Vec<f64>,
+    /// When each job was handed over.
+    submitted: BTreeMap<u64, std::time::Instant>,
+    /// The last finished evaluation: edit to picture (ms), frames drawn meanwhile, their
+    /// median and longest gap (ms).
+    pub last: Option<EvaluationTiming>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EvaluationTiming {
+    pub edit_to_picture_ms: f64,
+    pub frames: usize,
+    pub median_gap_ms: f64,
+    pub longest_gap_ms: f64,
+}
+
+impl FrameClock {
+    fn frame(&mut self, busy: bool) {
+        let now = std::time::Instant::now();
+        if busy && let Some(last) = self.last_frame {
+            self.gaps.push((now - last).as_secs_f64() * 1e3);
+        }
+        self.last_frame = Some(now);
+    }
+
+    fn submitted(&mut self, job: u64) {
+        self.submitted.insert(job, std::time::Instant::now());
+    }
+
+    /// The evaluation of `job` ended (earlier jobs it superseded end with it).
+    fn finished(&mut self, job: u64) {
+        let Some(&started) = self.submitted.get(&job) else {
+            return;
+        };
+        self.submitted.retain(|&j, _| j > job);
+        let mut gaps = std::mem::take(&mut self.gaps);
+        gaps.sort_by(f64::total_cmp);
+        let timing = EvaluationTiming {
+            edit_to_picture_ms: started.elapsed().as_secs_f64() * 1e3,
+            frames: gaps.len(),
+            median_gap_ms: gaps.get(gaps.len() / 2).copied().unwrap_or(0.0),
+            longest_gap_ms: gaps.last().copied().unwrap_or(0.0),
+        };
+        tracing::info!(
+            edit_to_picture_ms = %format!("{:.0}", timing.edit_to_picture_ms),
+            frames = timing.frames,
+            median_frame_gap_ms = %format!("{:.1}", timing.median_gap_ms),
+            longest_frame_gap_ms = %format!("{:.1}", timing.longest_gap_ms),
+            "picture updated"
+        );
+        self.last = Some(timing);
+    }
 }
 
 /// Where the recent-files list is kept: `recent.txt` in the platform's configuration
@@ -159,29 +232,49 @@ impl EditorApp {
         recent_list: Option<PathBuf>,
     ) -> EditorApp {
         let library = Arc::new(NodeLibrary::load(&paths));
-        let engine = Engine::new(gpu.clone(), library.clone());
         let display = cc
             .wgpu_render_state
             .as_ref()
             .map(|rs| Display::new(&rs.device));
         let (display, display_error) = match display {
-            Some(Ok(d)) => (Some(d), None),
+            Some(Ok(d)) => (Some(Arc::new(Mutex::new(d))), None),
             Some(Err(e)) => (None, Some(e)),
             None => (None, None),
         };
+        let folders: Vec<PathBuf> = paths
+            .node_dirs
+            .iter()
+            .chain(&paths.shader_roots)
+            .cloned()
+            .collect();
+        let ctx = cc.egui_ctx.clone();
+        let (watch, watch_problems) =
+            crate::watch::LibraryWatch::start(&folders, move || ctx.request_repaint());
+        let ctx = cc.egui_ctx.clone();
+        let evaluator = Evaluator::start(
+            gpu.clone(),
+            library.clone(),
+            display.clone().zip(cc.wgpu_render_state.clone()),
+            move || ctx.request_repaint(),
+        );
         let mut app = EditorApp {
             gpu,
-            render_state: cc.wgpu_render_state.clone(),
-            watch: Watch {
-                stamps: stamps(library.watched_files()),
-                last_check: 0.0,
-            },
+            watch,
+            last_reload: f64::NEG_INFINITY,
+            pending_reload: false,
             paths,
             library,
-            engine,
+            evaluator,
             doc: Document::new(Graph::new(), None),
             view: GraphView::new(),
             display,
+            shown_texture: None,
+            port_sizes: BTreeMap::new(),
+            reload_inputs: false,
+            finished_job: 0,
+            probe_asked: None,
+            waiting_dabs: Vec::new(),
+            last_dab: None,
             selected: None,
             preview: None,
             preview_view: PreviewView::default(),
@@ -215,9 +308,16 @@ impl EditorApp {
             painted_before: Vec::new(),
             preview_image_rect: None,
             show_timings: true,
+            input_order: InputOrder::default(),
+            timing: FrameClock::default(),
+            node_search: None,
+            gpu_memory: None,
         };
         if let Some(e) = display_error {
             app.log(LogLevel::Error, e);
+        }
+        for problem in watch_problems {
+            app.log(LogLevel::Warning, problem);
         }
         for e in app.library.errors().to_vec() {
             app.log(LogLevel::Warning, format!("node library: {e}"));
@@ -236,8 +336,19 @@ impl EditorApp {
         &self.recent
     }
 
-    pub fn engine(&self) -> &Engine {
-        &self.engine
+    /// The node library the editor shows and evaluates with.
+    pub fn library(&self) -> &Arc<NodeLibrary> {
+        &self.library
+    }
+
+    /// Whether an evaluation or a read is still on its way.
+    pub fn is_evaluating(&self) -> bool {
+        self.evaluator.is_busy()
+    }
+
+    /// How far the running evaluation is.
+    pub fn running(&self) -> Option<Running> {
+        self.evaluator.running()
     }
 
     pub fn preview_port(&self) -> Option<&PortRef> {
@@ -259,6 +370,31 @@ impl EditorApp {
         self.view.frame_label_position(&self.doc.graph, frame)
     }
 
+    /// Fits the whole graph in view, below the readable zoom if need be (Shift+Home).
+    pub fn fit_whole_graph(&mut self) {
+        self.view.request_fit_all();
+    }
+
+    /// Lays the graph out left to right at the next frame (Edit > Arrange).
+    pub fn arrange(&mut self) {
+        self.view.request_arrange();
+    }
+
+    /// Where a graph-space point is on screen, as last drawn.
+    pub fn graph_to_screen(&self, p: Pos2) -> Pos2 {
+        self.view.to_screen(p)
+    }
+
+    /// The graph view's zoom, as last drawn.
+    pub fn graph_zoom(&self) -> f32 {
+        self.view.zoom()
+    }
+
+    /// The nodes' rects as last drawn, in graph space.
+    pub fn node_rects(&self) -> &std::collections::HashMap<String, egui::Rect> {
+        self.view.node_rects()
+    }
+
     /// Where a port's pin is on screen (`input` picks the input side), as last drawn.
     pub fn pin_position(&self, port: &PortRef, input: bool) -> Option<Pos2> {
         self.view.pin_position(port, input)
@@ -270,8 +406,7 @@ impl EditorApp {
 
     /// The texture the preview shows (after any view node).
     pub fn shown_texture_id(&self) -> Option<u64> {
-        let port = self.shown_port()?;
-        self.engine.texture(&port).map(|t| t.id)
+        self.shown_texture
     }
 
     fn log(&mut self, level: LogLevel, text: impl Into<String>) {
@@ -357,11 +492,22 @@ impl EditorApp {
         }
     }
 
+    /// Saves to `path`; input paths written relative to the graph's folder are rewritten to
+    /// name the same files from the new one.
     pub fn save_as(&mut self, path: &Path) {
-        match self.doc.save_as(path) {
-            Ok(()) => {
+        match self.doc.save_as(path, self.library.catalog()) {
+            Ok(rebased) => {
                 self.remember(path);
                 self.log(LogLevel::Info, format!("saved {}", path.display()));
+                if !rebased.is_empty() {
+                    self.log(
+                        LogLevel::Info,
+                        format!(
+                            "input paths rewritten for the new folder: {}",
+                            rebased.join(", ")
+                        ),
+                    );
+                }
             }
             Err(e) => self.log(LogLevel::Error, e.to_string()),
         }
@@ -414,6 +560,35 @@ impl EditorApp {
     }
 
     fn open_dialog(&mut self, purpose: DialogPurpose) {
+        // Beside the graph, under its name, showing the files the purpose wants.
+        let config = self.dialog.config_mut();
+        config.opening_mode = egui_file_dialog::OpeningMode::AlwaysInitialDir;
+        config.initial_directory = warpgraph_files::paths::absolute(&self.doc.base_dir());
+        let (filter, name) = match &purpose {
+            DialogPurpose::Open => ("Graphs", String::new()),
+            DialogPurpose::SaveAs => (
+                "Graphs",
+                self.doc
+                    .path
+                    .as_deref()
+                    .and_then(Path::file_name)
+                    .map_or("untitled.ron".to_string(), |n| {
+                        n.to_string_lossy().into_owned()
+                    }),
+            ),
+            DialogPurpose::BindInput(_) => ("Images", String::new()),
+            DialogPurpose::ExportPreview => (
+                "Images",
+                self.preview
+                    .as_ref()
+                    .map_or("preview.png".to_string(), |p| {
+                        format!("{}_{}.png", p.node, p.port)
+                    }),
+            ),
+            DialogPurpose::ExportMap(node) => ("Images", format!("{node}.png")),
+        };
+        config.default_file_filter = Some(filter.to_string());
+        config.default_file_name = name;
         match purpose {
             DialogPurpose::SaveAs | DialogPurpose::ExportPreview | DialogPurpose::ExportMap(_) => {
                 self.dialog.save_file()
@@ -427,10 +602,16 @@ impl EditorApp {
     /// the view node that pictures it.
     fn shown_port(&self) -> Option<PortRef> {
         let port = self.preview.as_ref()?;
-        match self.engine.port_type(port)? {
+        match self.port_type(port)? {
             PortType::Color => Some(port.clone()),
             _ => Some(PortRef::new(PREVIEW_NODE, "output")),
         }
+    }
+
+    /// The type of a node's output port in the document.
+    fn port_type(&self, port: &PortRef) -> Option<PortType> {
+        let node = self.doc.graph.node(&port.node)?;
+        Some(self.library.kind(&node.kind)?.output(&port.port)?.ty)
     }
 
     /// The document's graph plus the preview's view node.
@@ -487,7 +668,8 @@ impl EditorApp {
         })
     }
 
-    /// Brings the engine's graph up to date and evaluates what the preview needs.
+    /// Hands the evaluation thread what the preview needs, when the document or the preview
+    /// changed; never waits for it.
     pub fn evaluate(&mut self) {
         let key = (self.doc.revision(), self.preview.clone());
         if self.synced.as_ref() == Some(&key) && !self.needs_eval {
@@ -495,23 +677,27 @@ impl EditorApp {
         }
         self.synced = Some(key);
         self.needs_eval = false;
-        self.engine
-            .set_graph(self.engine_graph(), &self.doc.base_dir());
         // Painted maps feed their nodes; undoing a whole map gives the node its file back.
         // Handing over an unchanged map re-runs nothing.
+        let mut maps = Vec::new();
         for node in &self.doc.graph.nodes {
             let map = self.doc.maps().get(&node.id).cloned();
             if map.is_some() || self.painted_before.contains(&node.id) {
-                self.engine.provide_image(&node.id, map);
+                maps.push((node.id.clone(), map));
             }
         }
         self.painted_before = self.doc.maps().keys().cloned().collect();
-        let mut ports: Vec<PortRef> = self.shown_port().into_iter().collect();
-        if self.preview_view.split.is_some()
-            && let Some(p) = self.input_image_port()
-        {
-            ports.push(p);
-        }
+        let before = self
+            .preview_view
+            .split
+            .and_then(|_| self.input_image_port());
+        let show = self.shown_port().map(|shown| Show {
+            shown,
+            before: before.clone(),
+            split: self.preview_view.split.unwrap_or(0.0),
+        });
+        let mut ports: Vec<PortRef> = show.iter().map(|s| s.shown.clone()).collect();
+        ports.extend(before);
         // With nothing to preview, bring the graph outputs up to date.
         if ports.is_empty() {
             ports = self
@@ -522,6 +708,12 @@ impl EditorApp {
                 .map(|o| o.port.clone())
                 .collect();
         }
+        // The image input's size is what a brush paints at.
+        if let Some(image) = self.input_image_port()
+            && !ports.contains(&image)
+        {
+            ports.push(image);
+        }
         self.status
             .retain(|id, _| self.doc.graph.node(id).is_some());
         for s in self.status.values_mut() {
@@ -531,31 +723,74 @@ impl EditorApp {
         if ports.is_empty() {
             return;
         }
-        let started = std::time::Instant::now();
-        match self.engine.evaluate(&Request {
+        let job = self.evaluator.submit(Job {
+            graph: self.engine_graph(),
+            base_dir: self.doc.base_dir(),
+            library: self.library.clone(),
+            maps,
+            reload_inputs: std::mem::take(&mut self.reload_inputs),
             ports,
-            ..Request::default()
-        }) {
-            Ok(report) => {
-                // Node headers show the last evaluation that ran something.
-                if !report.ran.is_empty() {
-                    self.evaluations += 1;
-                    self.last_ran = report.ran.iter().map(|r| r.id.clone()).collect();
-                    let gpu: Option<f64> = report.ran.iter().map(|r| r.gpu_ms).sum();
-                    self.last_timing = Some((started.elapsed().as_secs_f64() * 1e3, gpu));
-                    for s in self.status.values_mut() {
-                        s.ran = false;
-                        s.gpu_ms = None;
+            show,
+        });
+        self.timing.submitted(job);
+    }
+
+    /// Takes in what the evaluation thread finished: the preview, node states, read values.
+    fn receive(&mut self) {
+        for outcome in self.evaluator.outcomes() {
+            match outcome {
+                Outcome::Evaluated {
+                    job,
+                    ran,
+                    wall_ms,
+                    shown_texture,
+                    sizes,
+                    memory,
+                } => {
+                    self.gpu_memory = Some(memory);
+                    self.finished_job = self.finished_job.max(job);
+                    self.timing.finished(job);
+                    self.port_sizes = sizes;
+                    self.shown_texture = shown_texture;
+                    // Node headers show the last evaluation that ran something.
+                    if !ran.is_empty() {
+                        self.evaluations += 1;
+                        self.last_ran = ran.iter().map(|r| r.id.clone()).collect();
+                        let gpu: Option<f64> = ran.iter().map(|r| r.gpu_ms).sum();
+                        self.last_timing = Some((wall_ms, gpu));
+                        for s in self.status.values_mut() {
+                            s.ran = false;
+                            s.gpu_ms = None;
+                        }
+                    }
+                    for run in &ran {
+                        let s = self.status.entry(run.id.clone()).or_default();
+                        s.ran = true;
+                        s.gpu_ms = run.gpu_ms;
                     }
                 }
-                for run in &report.ran {
-                    let s = self.status.entry(run.id.clone()).or_default();
-                    s.ran = true;
-                    s.gpu_ms = run.gpu_ms;
+                Outcome::Failed { job, error } => {
+                    self.finished_job = self.finished_job.max(job);
+                    // A newer job superseded this one: nothing to say.
+                    if job < self.evaluator.last_job() {
+                        continue;
+                    }
+                    self.timing.finished(job);
+                    self.evaluation_failed(error);
                 }
-                self.refresh_display();
+                Outcome::Read {
+                    port,
+                    purpose,
+                    job,
+                    result,
+                } => self.values_read(port, purpose, job, result),
             }
-            Err(EngineError::Invalid(diagnostics)) => {
+        }
+    }
+
+    fn evaluation_failed(&mut self, error: EngineError) {
+        match error {
+            EngineError::Invalid(diagnostics) => {
                 for d in diagnostics {
                     if let Some(node) = d.problem.node() {
                         self.status
@@ -568,7 +803,10 @@ impl EditorApp {
                     }
                 }
             }
-            Err(e) => {
+            EngineError::Cancelled { .. } => {
+                self.log(LogLevel::Info, error.to_string());
+            }
+            e => {
                 let message = e.to_string();
                 let node = match &e {
                     EngineError::UnboundInput { node, .. }
@@ -590,6 +828,13 @@ impl EditorApp {
         }
     }
 
+    /// Stops the running evaluation (Esc); the preview keeps its last picture.
+    pub fn cancel_evaluation(&mut self) {
+        if self.evaluator.is_busy() {
+            self.evaluator.cancel();
+        }
+    }
+
     fn library_errors_to_status(&mut self) {
         for node in &self.doc.graph.nodes {
             let errors = self.library.errors_for(&node.kind);
@@ -600,47 +845,26 @@ impl EditorApp {
         }
     }
 
-    fn refresh_display(&mut self) {
-        let shown = self
-            .shown_port()
-            .and_then(|p| self.engine.texture(&p).cloned());
-        let before = self
-            .preview_view
-            .split
-            .and_then(|_| self.input_image_port())
-            .and_then(|p| self.engine.texture(&p).cloned());
-        let (Some(display), Some(rs), Some(shown)) =
-            (self.display.as_mut(), self.render_state.as_ref(), shown)
-        else {
-            return;
-        };
-        display.update(
-            &self.gpu,
-            rs,
-            &shown,
-            before.as_deref(),
-            self.preview_view.split.unwrap_or(0.0),
-        );
-    }
-
     /// Reloads the node library when one of its files changed; kinds that now fail keep
     /// their last good version and show the error on their nodes.
     pub fn check_library(&mut self, now: f64, force: bool) {
-        if !force && now - self.watch.last_check < 0.5 {
-            return;
+        if !force {
+            // An editor's save is several events: the first reloads, the rest within a
+            // tenth of a second wait for the next frame after it.
+            if now - self.last_reload < 0.1 {
+                self.pending_reload |= self.watch.take_changed();
+                return;
+            }
+            if !(std::mem::take(&mut self.pending_reload) || self.watch.take_changed()) {
+                return;
+            }
         }
-        self.watch.last_check = now;
-        let current = stamps(self.watch.stamps.iter().map(|(p, _)| p.clone()).collect());
-        if !force && current == self.watch.stamps {
-            return;
-        }
+        self.last_reload = now;
         let reloaded = NodeLibrary::load(&self.paths).keep_last_good(&self.library);
         for e in reloaded.errors() {
             self.log(LogLevel::Error, format!("reload: {e}"));
         }
         self.library = Arc::new(reloaded);
-        self.engine.set_library(self.library.clone());
-        self.watch.stamps = stamps(self.library.watched_files());
         self.needs_eval = true;
         self.log(LogLevel::Info, "node library reloaded");
     }
@@ -698,7 +922,7 @@ impl EditorApp {
             ),
             Err(e) => self.log(LogLevel::Error, e.to_string()),
         }
-        self.engine.reload_inputs();
+        self.reload_inputs = true;
         self.needs_eval = true;
     }
 
@@ -804,6 +1028,8 @@ impl EditorApp {
     pub fn frame(&mut self, ui: &mut Ui) {
         let ctx = ui.ctx().clone();
         let now = ctx.input(|i| i.time);
+        self.timing.frame(self.evaluator.is_busy());
+        self.receive();
         self.check_library(now, false);
         self.handle_dropped_files(&ctx);
         self.shortcuts(&ctx);
@@ -818,7 +1044,10 @@ impl EditorApp {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
         // A drag is one undo step, and so is typing into one field.
-        if ctx.input(|i| !i.pointer.any_down()) && ctx.memory(|m| m.focused().is_none()) {
+        if ctx.input(|i| !i.pointer.any_down())
+            && ctx.memory(|m| m.focused().is_none())
+            && !self.view.is_arranging()
+        {
             self.doc.end_coalescing();
         }
 
@@ -841,7 +1070,28 @@ impl EditorApp {
                         self.last_ran.join(", ")
                     ),
                 };
-                ui.label(format!("{} | {gpu}", self.gpu.chosen.name));
+                ui.horizontal(|ui| match self.evaluator.running() {
+                    Some(running) => {
+                        ui.add(egui::Spinner::new());
+                        let fraction = running.done as f32 / running.total.max(1) as f32;
+                        ui.add(
+                            egui::ProgressBar::new(fraction)
+                                .desired_width(160.0)
+                                .text(format!("{} / {} nodes", running.done, running.total)),
+                        );
+                        ui.label(format!("running `{}` (Esc cancels)", running.current));
+                    }
+                    None => {
+                        let memory = match self.gpu_memory {
+                            Some(m) if self.show_timings => format!(
+                                " | GPU memory {:.0} MB",
+                                m.pool.allocated_bytes as f64 / 1e6
+                            ),
+                            _ => String::new(),
+                        };
+                        ui.label(format!("{} | {gpu}{memory}", self.gpu.chosen.name));
+                    }
+                });
                 self.log_panel(ui);
             });
         egui::Panel::left("library")
@@ -888,8 +1138,17 @@ impl EditorApp {
         }
         self.after_structural_change();
         self.refusal_toast(&ctx);
+        self.node_search_menu(&ctx);
         self.dialogs(&ctx);
         self.evaluate();
+        // The progress bar moves while the thread works; its outcome wakes the UI at once.
+        if self.input_order.is_holding() {
+            ctx.request_repaint();
+        } else if self.pending_reload {
+            ctx.request_repaint_after(std::time::Duration::from_millis(100));
+        } else if self.evaluator.is_busy() {
+            ctx.request_repaint_after(std::time::Duration::from_millis(50));
+        }
 
         let title = self.doc.title();
         if title != self.title {
@@ -907,5 +1166,41 @@ impl EditorApp {
 impl eframe::App for EditorApp {
     fn ui(&mut self, ui: &mut Ui, _frame: &mut eframe::Frame) {
         self.frame(ui);
+    }
+
+    fn raw_input_hook(&mut self, _ctx: &egui::Context, raw_input: &mut egui::RawInput) {
+        self.input_order.split(raw_input);
+    }
+}
+
+/// Keeps a pointer release and what follows it in separate frames.
+///
+/// egui reads a frame's pointer state once: when a slow frame gathers a button release and
+/// later moves, a widget being dragged sees the later position as where the drag ended (a
+/// slider jumps to where the pointer went after the click). Events after a release are held
+/// back to the next frame, so every widget reads the pointer as it was when it was drawn.
+#[derive(Default)]
+pub struct InputOrder {
+    held: Vec<egui::Event>,
+}
+
+impl InputOrder {
+    pub fn split(&mut self, raw_input: &mut egui::RawInput) {
+        let mut events = std::mem::take(&mut self.held);
+        events.append(&mut raw_input.events);
+        let release = events
+            .iter()
+            .position(|e| matches!(e, egui::Event::PointerButton { pressed: false, .. }));
+        if let Some(at) = release
+            && at + 1 < events.len()
+        {
+            self.held = events.split_off(at + 1);
+        }
+        raw_input.events = events;
+    }
+
+    /// Whether events wait for the next frame (which must then come at once).
+    pub fn is_holding(&self) -> bool {
+        !self.held.is_empty()
     }
 }

@@ -11,7 +11,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use warpgraph_graph::{Graph, GraphFileError};
+use warpgraph_files::paths;
+use warpgraph_graph::{Catalog, Graph, GraphFileError, edit};
 use warpgraph_runtime::image_io::ImageData;
 
 /// Maps painted with the brush, keyed by the image-input node they feed. Shared, so that a
@@ -68,12 +69,37 @@ impl Document {
         Ok(Document::new(Graph::load(path)?, Some(path.to_path_buf())))
     }
 
-    /// Writes the graph atomically to `path`, which becomes the document's file.
-    pub fn save_as(&mut self, path: &Path) -> Result<(), GraphFileError> {
-        self.graph.save(path)?;
+    /// Writes the graph atomically to `path`, which becomes the document's file. Saved to
+    /// another folder, the paths image-input nodes read relative to the old one are
+    /// rewritten to name the same files from the new one, in the undo history too (the
+    /// document's folder changes for every state). Returns the nodes rewritten.
+    pub fn save_as(
+        &mut self,
+        path: &Path,
+        catalog: &Catalog,
+    ) -> Result<Vec<String>, GraphFileError> {
+        let from = paths::normalize(&paths::absolute(&self.base_dir()));
+        let to = paths::normalize(&paths::absolute(&paths::folder_of(path)));
+        let mut graph = self.graph.clone();
+        let moved = from != to;
+        let rebased = if moved {
+            edit::rebase_input_paths(&mut graph, catalog, &from, &to)
+        } else {
+            Vec::new()
+        };
+        graph.save(path)?;
+        if moved {
+            for snapshot in self.undo.iter_mut().chain(&mut self.redo) {
+                edit::rebase_input_paths(&mut snapshot.graph, catalog, &from, &to);
+            }
+        }
+        if !rebased.is_empty() {
+            self.graph = graph;
+            self.revision += 1;
+        }
         self.saved = self.graph.clone();
         self.path = Some(path.to_path_buf());
-        Ok(())
+        Ok(rebased)
     }
 
     /// Whether the graph differs from its file, or a map was painted and not written.
@@ -149,7 +175,7 @@ impl Document {
     pub fn base_dir(&self) -> PathBuf {
         self.path
             .as_deref()
-            .map_or_else(|| PathBuf::from("."), warpgraph_files::paths::folder_of)
+            .map_or_else(|| PathBuf::from("."), paths::folder_of)
     }
 
     /// "name.ron" with a mark when modified, for the window title.

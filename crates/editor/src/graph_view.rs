@@ -57,6 +57,12 @@ pub struct GraphView {
     /// Fit the whole graph into the view once the node sizes are known.
     fit_requested: bool,
     pending_fit: Option<TSTransform>,
+    /// Layout passes left (View > Arrange): a node's drawn width can depend on where it is
+    /// (text wraps near the view's edge), so the layout is redone from the new sizes until
+    /// it stops changing.
+    arrange_passes: u8,
+    /// The next fit shows everything, below the readable zoom if need be.
+    fit_all: bool,
     id: egui::Id,
 }
 
@@ -100,6 +106,8 @@ impl GraphView {
             dragged_frame: None,
             fit_requested: true,
             pending_fit: None,
+            arrange_passes: 0,
+            fit_all: false,
             id: egui::Id::new("warpgraph-graph"),
         }
     }
@@ -222,6 +230,44 @@ impl GraphView {
     /// Asks to show the whole graph on the next frame (done when a graph is opened).
     pub fn request_fit(&mut self) {
         self.fit_requested = true;
+        self.fit_all = false;
+    }
+
+    /// Fits the whole graph, however small its text gets (View > Fit whole graph).
+    pub fn request_fit_all(&mut self) {
+        self.fit_requested = true;
+        self.fit_all = true;
+    }
+
+    /// Lays the graph out left to right without overlaps at the next frame (one undo step),
+    /// then fits it.
+    pub fn request_arrange(&mut self) {
+        self.arrange_passes = 4;
+    }
+
+    /// Whether an arrangement is being settled (its passes are one undo step).
+    pub fn is_arranging(&self) -> bool {
+        self.arrange_passes > 0
+    }
+
+    /// Graph space to screen scale, as last drawn.
+    pub fn zoom(&self) -> f32 {
+        self.to_screen.scaling
+    }
+
+    /// Node rects as last drawn (graph space).
+    pub fn node_rects(&self) -> &HashMap<String, Rect> {
+        &self.rects
+    }
+
+    /// Where a graph-space point is on screen.
+    pub fn to_screen(&self, graph: Pos2) -> Pos2 {
+        self.to_screen * graph
+    }
+
+    /// The graph-space point under a screen point.
+    pub fn to_graph(&self, screen: Pos2) -> Pos2 {
+        self.to_screen.inverse() * screen
     }
 
     /// The graph nodes selected in the view.
@@ -266,24 +312,80 @@ impl GraphView {
         };
         let style = SnarlStyle {
             collapsible: Some(false),
+            // Larger pins than the default: easier to hit, at every zoom.
+            pin_size: Some(14.0),
             ..SnarlStyle::new()
         };
+        let revision_before = viewer.doc.revision();
+        // Node text never wraps: a node is as wide wherever it is drawn (near the view's
+        // edge too), so that layouts made from drawn sizes hold.
+        ui.style_mut().wrap_mode = Some(egui::TextWrapMode::Extend);
         SnarlWidget::new()
             .id(self.id)
             .style(style)
             .show(&mut self.snarl, &mut viewer, ui);
         let requests = std::mem::take(&mut viewer.requests);
+        let edited = viewer.doc.revision() != revision_before;
         self.rects = std::mem::take(&mut viewer.rects);
         self.pins = viewer.pins.take();
         self.to_screen = viewer.to_screen;
         // Node sizes settle over the first frames a node is drawn: fit once they stop changing.
         if self.fit_requested && !self.rects.is_empty() && self.rects == viewer.previous_rects {
             self.fit_requested = false;
-            self.pending_fit = fit_transform(&self.rects, view_rect);
+            let smallest = if self.fit_all { 0.2 } else { READABLE_ZOOM };
+            self.pending_fit = fit_transform(&self.rects, view_rect, smallest);
             ui.ctx().request_repaint();
         }
 
-        // Node moves land in the document when the drag ends, as one undoable step.
+        let sizes_settled = !self.rects.is_empty()
+            && self.rects.len() == viewer.previous_rects.len()
+            && self.rects.iter().all(|(id, r)| {
+                viewer
+                    .previous_rects
+                    .get(id)
+                    .is_some_and(|p| p.size() == r.size())
+            });
+        if self.arrange_passes > 0 && sizes_settled {
+            let sizes = self
+                .rects
+                .iter()
+                .map(|(id, r)| (id.clone(), r.size()))
+                .collect();
+            let positions = crate::layout::arrange(&doc.graph, &sizes);
+            let unchanged = doc.graph.nodes.iter().all(|n| {
+                positions
+                    .get(&n.id)
+                    .is_none_or(|p| (p.x, p.y) == n.position)
+            });
+            if unchanged {
+                self.arrange_passes = 0;
+                doc.end_coalescing();
+                self.fit_requested = true;
+            } else {
+                self.arrange_passes -= 1;
+                doc.edit_coalesced("arrange", |g| {
+                    for node in &mut g.nodes {
+                        if let Some(p) = positions.get(&node.id) {
+                            node.position = (p.x, p.y);
+                        }
+                    }
+                });
+                // The snarl takes the new positions now, or they would read as node moves.
+                self.sync(&doc.graph, catalog);
+                if self.arrange_passes == 0 {
+                    doc.end_coalescing();
+                    self.fit_requested = true;
+                }
+            }
+            ui.ctx().request_repaint();
+        } else if self.arrange_passes > 0 {
+            ui.ctx().request_repaint();
+        }
+        if !edited {
+            self.detach_dropped_wires(ui, doc, catalog);
+        }
+        // Node moves land in the document when the drag ends, as one undoable step; a node
+        // without wires dropped on a wire is inserted into it.
         let dragging = ui.input(|i| i.pointer.any_down());
         if !dragging {
             let moved: Vec<(String, (f32, f32))> = self
@@ -297,18 +399,150 @@ impl GraphView {
                 .map(|(_, pos, id)| (id.clone(), (pos.x, pos.y)))
                 .collect();
             if !moved.is_empty() {
-                doc.edit(|g| {
-                    for (id, position) in moved {
-                        if let Some(node) = g.node_mut(&id) {
-                            node.position = position;
-                        }
+                let mut graph = doc.graph.clone();
+                for (id, position) in &moved {
+                    if let Some(node) = graph.node_mut(id) {
+                        node.position = *position;
                     }
-                });
-                self.structure = structure_of(&doc.graph);
+                }
+                let mut inserted = false;
+                if let [(id, _)] = moved.as_slice()
+                    && let Some(with_node) = self.wire_under(&graph, catalog, id)
+                {
+                    graph = with_node;
+                    inserted = true;
+                }
+                doc.edit(|g| *g = graph);
+                // The snarl has the moves already; new wires need it rebuilt.
+                if !inserted {
+                    self.structure = structure_of(&doc.graph);
+                }
             }
         }
         requests
     }
+
+    /// Wires snarl dropped itself (an input dragged off with Ctrl) leave the document too;
+    /// Alt- or Ctrl-clicking an input pin detaches its wire.
+    fn detach_dropped_wires(&mut self, ui: &Ui, doc: &mut Document, catalog: &Catalog) {
+        let port = |node: NodeId, index: usize, input: bool| -> Option<PortRef> {
+            let id = self.snarl.get_node(node)?;
+            let kind = catalog.get(&doc.graph.node(id)?.kind)?;
+            let name = if input {
+                &kind.inputs.get(index)?.name
+            } else {
+                &kind.outputs.get(index)?.name
+            };
+            Some(PortRef::new(id, name))
+        };
+        let shown: std::collections::HashSet<(PortRef, PortRef)> = self
+            .snarl
+            .wires()
+            .filter_map(|(o, i)| {
+                Some((port(o.node, o.output, false)?, port(i.node, i.input, true)?))
+            })
+            .collect();
+        let mut gone: Vec<(PortRef, PortRef)> = doc
+            .graph
+            .edges
+            .iter()
+            .filter(|e| {
+                // Only wires snarl can draw: both ends are ports of known kinds.
+                self.pins.contains_key(&(e.from.clone(), false))
+                    && self.pins.contains_key(&(e.to.clone(), true))
+                    && !shown.contains(&(e.from.clone(), e.to.clone()))
+            })
+            .map(|e| (e.from.clone(), e.to.clone()))
+            .collect();
+        let (clicked, modifiers, pointer) = ui.input(|i| {
+            (
+                i.pointer.primary_clicked(),
+                i.modifiers,
+                i.pointer.interact_pos(),
+            )
+        });
+        if clicked
+            && (modifiers.alt || modifiers.command)
+            && let Some(pointer) = pointer
+        {
+            let reach = 10.0;
+            for ((port, input), at) in &self.pins {
+                if *input && (self.to_screen * *at).distance(pointer) <= reach {
+                    gone.extend(
+                        doc.graph
+                            .edges
+                            .iter()
+                            .filter(|e| &e.to == port)
+                            .map(|e| (e.from.clone(), e.to.clone())),
+                    );
+                }
+            }
+        }
+        if !gone.is_empty() {
+            doc.edit(|g| {
+                g.edges
+                    .retain(|e| !gone.contains(&(e.from.clone(), e.to.clone())))
+            });
+        }
+    }
+
+    /// The graph with `node` inserted into the wire under it (graph space):
+    /// only for a node without wires, with an input that takes the wire's type and an output
+    /// its target takes.
+    fn wire_under(&self, graph: &Graph, catalog: &Catalog, node: &str) -> Option<Graph> {
+        if graph
+            .edges
+            .iter()
+            .any(|e| e.from.node == node || e.to.node == node)
+        {
+            return None;
+        }
+        let (x, y) = graph.node(node)?.position;
+        let size = self.rects.get(node)?.size();
+        let rect = Rect::from_min_size(Pos2::new(x, y), size);
+        let kind = catalog.get(&graph.node(node)?.kind)?;
+        for e in &graph.edges {
+            let (Some(a), Some(b)) = (
+                self.pins.get(&(e.from.clone(), false)),
+                self.pins.get(&(e.to.clone(), true)),
+            ) else {
+                continue;
+            };
+            if !wire_points(*a, *b).any(|p| rect.contains(p)) {
+                continue;
+            }
+            for input in &kind.inputs {
+                for output in &kind.outputs {
+                    let mut g = graph.clone();
+                    edit::disconnect(&mut g, &e.from, &e.to);
+                    let into = PortRef::new(node, &input.name);
+                    let out = PortRef::new(node, &output.name);
+                    if edit::connect(&mut g, catalog, &e.from, &into).is_ok()
+                        && edit::connect(&mut g, catalog, &out, &e.to).is_ok()
+                    {
+                        return Some(g);
+                    }
+                }
+            }
+        }
+        None
+    }
+}
+
+/// Points along a wire from an output pin at `a` to an input pin at `b`, drawn as a curve
+/// leaving and entering horizontally.
+fn wire_points(a: Pos2, b: Pos2) -> impl Iterator<Item = Pos2> {
+    let d = ((b.x - a.x).abs() * 0.5).max(40.0);
+    let (p1, p2) = (a + egui::vec2(d, 0.0), b - egui::vec2(d, 0.0));
+    (0..=32).map(move |k| {
+        let t = k as f32 / 32.0;
+        let u = 1.0 - t;
+        let v = a.to_vec2() * (u * u * u)
+            + p1.to_vec2() * (3.0 * u * u * t)
+            + p2.to_vec2() * (3.0 * u * t * t)
+            + b.to_vec2() * (t * t * t);
+        v.to_pos2()
+    })
 }
 
 impl Default for GraphView {
@@ -319,7 +553,7 @@ impl Default for GraphView {
 
 /// The transform that shows all of `rects` (graph space) in `view` (screen), with a margin,
 /// within snarl's zoom range.
-fn fit_transform(rects: &HashMap<String, Rect>, view: Rect) -> Option<TSTransform> {
+fn fit_transform(rects: &HashMap<String, Rect>, view: Rect, smallest: f32) -> Option<TSTransform> {
     let bounds = rects.values().copied().reduce(|a, b| a.union(b))?;
     let bounds = bounds.expand(40.0);
     if bounds.width() <= 0.0 || bounds.height() <= 0.0 || view.width() <= 0.0 {
@@ -327,12 +561,25 @@ fn fit_transform(rects: &HashMap<String, Rect>, view: Rect) -> Option<TSTransfor
     }
     let scaling = (view.width() / bounds.width())
         .min(view.height() / bounds.height())
-        .clamp(0.2, 2.0);
-    Some(TSTransform::new(
-        view.center().to_vec2() - bounds.center().to_vec2() * scaling,
-        scaling,
-    ))
+        .clamp(smallest, 2.0);
+    // A graph too large to fit legibly starts at its inputs (the left), centred vertically
+    // where it fits; the rest is a scroll away.
+    let shown = bounds.size() * scaling;
+    let x = if shown.x > view.width() {
+        view.left() - bounds.left() * scaling
+    } else {
+        view.center().x - bounds.center().x * scaling
+    };
+    let y = if shown.y > view.height() {
+        view.top() - bounds.top() * scaling
+    } else {
+        view.center().y - bounds.center().y * scaling
+    };
+    Some(TSTransform::new(egui::vec2(x, y), scaling))
 }
+
+/// The smallest zoom a fit uses: node text stays about 10 px high or more.
+pub const READABLE_ZOOM: f32 = 0.8;
 
 /// Space around a frame's nodes, and above them for its label (graph space).
 const FRAME_MARGIN: f32 = 16.0;
@@ -523,7 +770,13 @@ impl SnarlViewer<String> for Viewer<'_> {
         } else {
             text
         };
-        let response = ui.add(egui::Label::new(text).sense(egui::Sense::click()));
+        let description = self
+            .kind_of(&id)
+            .map(|k| format!("{}: {}", k.name, k.description))
+            .unwrap_or_default();
+        let response = ui
+            .add(egui::Label::new(text).sense(egui::Sense::click()))
+            .on_hover_text(description);
         if let Some(kind) = self.doc.graph.node(&id).map(|n| n.kind.clone())
             && kind != id
         {
@@ -625,7 +878,10 @@ impl SnarlViewer<String> for Viewer<'_> {
             return;
         };
         let catalog = self.catalog;
-        let result = self.doc.edit(|g| edit::connect(g, catalog, &from, &to));
+        // Dropped on an occupied input, the new wire replaces the old one (one undo step).
+        let result = self
+            .doc
+            .edit(|g| edit::connect_replacing(g, catalog, &from, &to));
         if let Err(e) = result {
             let at = self
                 .pins
@@ -681,9 +937,16 @@ impl SnarlViewer<String> for Viewer<'_> {
                         {
                             let catalog = self.catalog;
                             let name = kind.name.clone();
+                            // Under the pointer, or the nearest place covering no node.
+                            let drawn: Vec<Rect> = self.previous_rects.values().copied().collect();
+                            let at = crate::layout::free_place(
+                                pos,
+                                crate::layout::DEFAULT_NODE_SIZE,
+                                &drawn,
+                            );
                             if let Ok(id) = self
                                 .doc
-                                .edit(|g| edit::add_node(g, catalog, &name, (pos.x, pos.y)))
+                                .edit(|g| edit::add_node(g, catalog, &name, (at.x, at.y)))
                             {
                                 self.requests.push(ViewRequest::Select(id));
                             }

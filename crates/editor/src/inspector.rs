@@ -45,6 +45,11 @@ pub fn param_widget(
     value: &ParamValue,
 ) -> Option<ParamValue> {
     let mut changed = None;
+    let help = if spec.description.is_empty() {
+        spec.value.summary()
+    } else {
+        format!("{}\n{}", spec.description, spec.value.summary())
+    };
     ui.push_id(id, |ui| match (&spec.value, value) {
         (ParamKind::Float { min, max, .. }, ParamValue::Float(v)) => {
             let mut x = *v;
@@ -143,7 +148,9 @@ pub fn param_widget(
                 format!("{}: value of the wrong type", spec.name),
             );
         }
-    });
+    })
+    .response
+    .on_hover_text(help);
     if changed.is_some() && !spec.description.is_empty() {
         ui.ctx().request_repaint();
     }

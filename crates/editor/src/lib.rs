@@ -4,8 +4,11 @@
 pub mod app;
 pub mod display;
 pub mod document;
+pub mod evaluator;
 pub mod graph_view;
 pub mod inspector;
+pub mod layout;
+pub mod watch;
 
 pub use app::EditorApp;
 

@@ -23,14 +23,39 @@ fn harness_keeping_recent_in(
 ) -> Harness<'static, EditorApp> {
     let gpu = shared_gpu();
     let renderer = WgpuTestRenderer::from_setup(warpgraph_editor::wgpu_setup(&gpu));
-    Harness::builder()
+    let mut harness = Harness::builder()
         .with_size(egui::vec2(1400.0, 900.0))
         // Opening a graph takes a few frames: node sizes settle, then the view fits them.
         .with_max_steps(16)
         .renderer(renderer)
         .build_eframe(move |cc| {
             EditorApp::new(cc, gpu.clone(), paths, graph.as_deref(), recent_list)
-        })
+        });
+    // The first evaluation runs on the editor's thread: wait for the window to show it.
+    settle(&mut harness);
+    harness
+}
+
+/// Runs frames until the editor is idle: nothing evaluating or being read on its thread, and
+/// no frame asked for at once.
+fn settle(harness: &mut Harness<'_, EditorApp>) {
+    let started = std::time::Instant::now();
+    loop {
+        // While it evaluates, the progress spinner asks for frames: run what it can.
+        let _ = harness.try_run();
+        if !harness.state().is_evaluating() {
+            // Its outcome may have asked for more (a read for the cursor, say).
+            harness.run();
+            if !harness.state().is_evaluating() {
+                return;
+            }
+        }
+        assert!(
+            started.elapsed() < std::time::Duration::from_secs(300),
+            "still evaluating after 300 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
 }
 
 fn project_paths() -> LibraryPaths {
@@ -46,11 +71,12 @@ fn flow_warp() -> Harness<'static, EditorApp> {
     let small = checkout().join("samples/synthetic/rendered.png");
     harness.state_mut().bind_input("image", &small);
     harness.state_mut().doc.end_coalescing();
-    harness.run();
+    settle(&mut harness);
     harness
 }
 
-fn set_slider(harness: &mut Harness<'_, EditorApp>, label: &str, value: f64) {
+/// Asks for a slider's value as an accessibility client does, without waiting.
+fn request_slider_value(harness: &mut Harness<'_, EditorApp>, label: &str, value: f64) {
     let (target_node, target_tree) = harness
         .get_by_role_and_label(accesskit::Role::Slider, label)
         .accesskit_node()
@@ -63,7 +89,11 @@ fn set_slider(harness: &mut Harness<'_, EditorApp>, label: &str, value: f64) {
             data: Some(accesskit::ActionData::NumericValue(value)),
         },
     ));
-    harness.run();
+}
+
+fn set_slider(harness: &mut Harness<'_, EditorApp>, label: &str, value: f64) {
+    request_slider_value(harness, label, value);
+    settle(harness);
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -119,8 +149,11 @@ fn dragging_alpha_reruns_only_the_warp_stages_and_the_preview_follows() {
     );
 }
 
-/// Drags a wire with the pointer from an output pin to an input pin, as a user does.
+/// Drags a wire with the pointer from an output pin to an input pin, as a user does (with
+/// the whole graph in view: Shift+Home).
 fn drag_wire(harness: &mut Harness<'_, EditorApp>, from: &str, to: &str) -> egui::Pos2 {
+    harness.state_mut().fit_whole_graph();
+    settle(harness);
     let (from, to): (PortRef, PortRef) = (from.parse().unwrap(), to.parse().unwrap());
     let start = harness
         .state()
@@ -140,7 +173,7 @@ fn drag_wire(harness: &mut Harness<'_, EditorApp>, from: &str, to: &str) -> egui
         harness.step();
     }
     harness.drop_at(end);
-    harness.run();
+    settle(harness);
     end
 }
 
@@ -186,7 +219,7 @@ fn a_wire_dragged_between_matching_free_ports_connects_them_in_one_undo_step() {
         .state_mut()
         .doc
         .edit(|g| warpgraph_graph::edit::disconnect(g, &mask_edge.0, &mask_edge.1));
-    harness.run();
+    settle(&mut harness);
     let disconnected = harness.state().doc.graph.clone();
     drag_wire(&mut harness, "mask.mask", "compose.mask");
     let graph = &harness.state().doc.graph;
@@ -196,8 +229,31 @@ fn a_wire_dragged_between_matching_free_ports_connects_them_in_one_undo_step() {
         "the drag made the edge"
     );
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
-    harness.run();
+    settle(&mut harness);
     assert_eq!(harness.state().doc.graph, disconnected);
+}
+
+#[test]
+fn a_wire_dropped_on_an_occupied_input_replaces_the_old_one_in_one_undo_step() {
+    let mut harness = flow_warp();
+    let before = harness.state().doc.graph.clone();
+    let into: PortRef = "grid_view.background".parse().unwrap();
+    assert_eq!(
+        before.edge_into(&into).map(|e| e.from.to_string()),
+        Some("analysis.output".to_string())
+    );
+    drag_wire(&mut harness, "image.image", "grid_view.background");
+    let graph = harness.state().doc.graph.clone();
+    assert_eq!(
+        graph.edge_into(&into).map(|e| e.from.to_string()),
+        Some("image.image".to_string()),
+        "the new wire replaced the old: {:?}",
+        harness.state().log.last()
+    );
+    assert_eq!(graph.edges.len(), before.edges.len());
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    settle(&mut harness);
+    assert_eq!(harness.state().doc.graph, before);
 }
 
 #[test]
@@ -207,12 +263,12 @@ fn undo_and_redo_restore_the_exact_graph() {
     set_slider(&mut harness, "alpha", 0.5);
     harness.state_mut().doc.end_coalescing();
     harness.state_mut().select(Some("warp_smoothing"));
-    harness.run();
+    settle(&mut harness);
     set_slider(&mut harness, "strength", 2.0);
     harness.get_by_label("Filter").click();
-    harness.run();
+    settle(&mut harness);
     harness.get_by_label("gaussian_blur").click();
-    harness.run();
+    settle(&mut harness);
     let edited = harness.state().doc.graph.clone();
     assert_ne!(edited, original);
     assert!(
@@ -221,7 +277,7 @@ fn undo_and_redo_restore_the_exact_graph() {
     );
     for _ in 0..3 {
         harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
-        harness.run();
+        settle(&mut harness);
     }
     assert_eq!(harness.state().doc.graph, original);
     for _ in 0..3 {
@@ -229,7 +285,7 @@ fn undo_and_redo_restore_the_exact_graph() {
             egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
             egui::Key::Z,
         );
-        harness.run();
+        settle(&mut harness);
     }
     assert_eq!(harness.state().doc.graph, edited);
 }
@@ -244,7 +300,7 @@ fn saving_then_reopening_gives_an_equal_graph() {
     let saved = harness.state().doc.graph.clone();
     assert_eq!(Graph::load(&path).unwrap(), saved);
     harness.state_mut().open(&path);
-    harness.run();
+    settle(&mut harness);
     assert_eq!(harness.state().doc.graph, saved);
 }
 
@@ -277,8 +333,24 @@ fn edit_on_disk(path: &Path, text: &str) {
 
 /// Runs frames for a second of the editor's time: its watch looks at the files every 0.5 s.
 fn wait_for_the_watch(harness: &mut Harness<'_, EditorApp>) {
-    harness.run_steps(4);
-    harness.run();
+    let reloads = |h: &Harness<'_, EditorApp>| {
+        h.state()
+            .log
+            .iter()
+            .filter(|l| l.text == "node library reloaded")
+            .count()
+    };
+    let before = reloads(harness);
+    let started = std::time::Instant::now();
+    while reloads(harness) == before {
+        assert!(
+            started.elapsed() < std::time::Duration::from_secs(10),
+            "no reload within 10 s of the change"
+        );
+        harness.step();
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    settle(harness);
 }
 
 #[test]
@@ -302,7 +374,7 @@ fn a_broken_shader_shows_its_error_on_its_node_and_the_last_good_version_keeps_r
     let mut paths = project_paths();
     paths.add_node_dir(dir.clone());
     let mut harness = harness_with(paths, Some(graph));
-    harness.run();
+    settle(&mut harness);
     assert!(
         harness
             .state()
@@ -326,19 +398,14 @@ fn a_broken_shader_shows_its_error_on_its_node_and_the_last_good_version_keeps_r
         "the error names file and line: {error}"
     );
     assert!(
-        harness
-            .state()
-            .engine()
-            .library()
-            .kind("my_invert")
-            .is_some(),
+        harness.state().library().kind("my_invert").is_some(),
         "the last good version stays"
     );
     // The app goes on: it still renders and evaluates.
     harness
         .state_mut()
         .set_preview(Some("inv.output".parse().unwrap()));
-    harness.run();
+    settle(&mut harness);
     assert!(harness.state().shown_texture_id().is_some());
     // Fixed again, the error goes.
     edit_on_disk(&dir.join("my_invert.wgsl"), INVERT_WGSL);
@@ -357,7 +424,7 @@ fn a_missing_file_is_reported_in_the_log_not_a_crash() {
         project_paths(),
         Some(Path::new("/nowhere/graph.ron").to_path_buf()),
     );
-    harness.run();
+    settle(&mut harness);
     assert!(
         harness
             .state()
@@ -378,7 +445,7 @@ fn stroke(harness: &mut Harness<'_, EditorApp>, points: &[egui::Pos2]) {
         harness.step();
     }
     harness.drop_at(*points.last().unwrap());
-    harness.run();
+    settle(harness);
 }
 
 /// How many pixels differ between two renderings inside `rect` (one point is one pixel here).
@@ -396,11 +463,11 @@ fn painting_the_mask_with_the_brush_changes_only_the_composite_and_undoes_as_one
     let mut harness = flow_warp();
     harness.state_mut().show_timings = false;
     harness.state_mut().select(Some("mask"));
-    harness.run();
+    settle(&mut harness);
     harness.get_by_label("Paint on the preview").click();
-    harness.run();
+    settle(&mut harness);
     harness.get_by_label("erase").click();
-    harness.run();
+    settle(&mut harness);
     let before_paint = harness.state().doc.graph.clone();
     let before = harness.render().expect("renders");
     let rect = harness
@@ -440,7 +507,7 @@ fn painting_the_mask_with_the_brush_changes_only_the_composite_and_undoes_as_one
     );
 
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
-    harness.run();
+    settle(&mut harness);
     assert!(
         harness.state().painted_map("mask").is_none(),
         "one undo takes back the whole stroke"
@@ -458,7 +525,7 @@ fn a_comment_frame_around_nodes_is_one_undo_step_and_is_saved_with_the_graph() {
     harness
         .state_mut()
         .group_into_frame(vec!["warp".into(), "compose".into()], true);
-    harness.run();
+    settle(&mut harness);
     assert_eq!(harness.state().doc.graph.frames.len(), frames + 1);
     let dir = scratch("frames");
     let path = dir.join("framed.ron");
@@ -468,7 +535,7 @@ fn a_comment_frame_around_nodes_is_one_undo_step_and_is_saved_with_the_graph() {
     assert_eq!(frame.nodes, ["warp", "compose"]);
     assert!(!frame.comment.is_empty());
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
-    harness.run();
+    settle(&mut harness);
     assert_eq!(harness.state().doc.graph.frames.len(), frames);
 }
 
@@ -478,10 +545,12 @@ fn exporting_a_tensor_preview_writes_the_picture_or_the_raw_values() {
     harness
         .state_mut()
         .set_preview(Some("structure_tensor.output".parse().unwrap()));
-    harness.run();
+    settle(&mut harness);
     let dir = scratch("export");
     harness.state_mut().export_preview(&dir.join("tensor.png"));
     harness.state_mut().export_preview(&dir.join("tensor.exr"));
+    // The values are read on the evaluation thread and written when they arrive.
+    settle(&mut harness);
     let picture = image::open(dir.join("tensor.png")).expect("a PNG was written");
     let raw = image::open(dir.join("tensor.exr")).expect("an EXR was written");
     assert_eq!((picture.width(), picture.height()), (256, 192));
@@ -516,11 +585,11 @@ fn snapshot_of_the_flow_warp_graph_open_in_the_editor() {
         project_paths(),
         Some(checkout().join("graphs/flow_warp.ron")),
     );
-    harness.run();
+    settle(&mut harness);
     assert!(!harness.state().doc.is_modified());
     reproducible(&mut harness);
     harness.state_mut().select(Some("warp"));
-    harness.run();
+    settle(&mut harness);
     snapshot(&mut harness, "flow_warp_editor");
 }
 
@@ -532,7 +601,7 @@ fn snapshot_of_a_tensor_previewed_as_orientation_hue_and_lic() {
         .state_mut()
         .set_preview(Some("structure_tensor.output".parse().unwrap()));
     harness.state_mut().select(Some("structure_tensor"));
-    harness.run();
+    settle(&mut harness);
     snapshot(&mut harness, "tensor_preview");
 }
 
@@ -543,9 +612,9 @@ fn snapshot_of_the_library_searched_with_a_kind_described() {
     let search = harness.get_by_role_and_label(accesskit::Role::TextInput, "Nodes");
     search.focus();
     search.type_text("blur");
-    harness.run();
+    settle(&mut harness);
     harness.get_by_label("gaussian_blur").hover();
-    harness.run();
+    settle(&mut harness);
     assert!(
         harness.query_all_by_label_contains("sigma").count() > 0,
         "the kind's parameters are described"
@@ -572,7 +641,7 @@ fn drop_file(harness: &mut Harness<'_, EditorApp>, path: &Path) {
         .input_mut()
         .dropped_files
         .push(std::sync::Arc::new(Dropped(path.to_path_buf())));
-    harness.run();
+    settle(harness);
 }
 
 #[test]
@@ -596,7 +665,7 @@ fn a_dropped_graph_asks_before_losing_unsaved_changes_and_a_dropped_mask_binds_t
     drop_file(&mut harness, &checkout().join("graphs/blur.ron"));
     harness.get_by_label("The graph has unsaved changes.");
     harness.get_by_label("Cancel").click();
-    harness.run();
+    settle(&mut harness);
     assert!(
         harness
             .query_by_label("The graph has unsaved changes.")
@@ -614,7 +683,7 @@ fn a_dropped_graph_asks_before_losing_unsaved_changes_and_a_dropped_mask_binds_t
 
     drop_file(&mut harness, &checkout().join("graphs/blur.ron"));
     harness.get_by_label("Discard").click();
-    harness.run();
+    settle(&mut harness);
     assert!(
         harness
             .state()
@@ -634,7 +703,7 @@ fn opened_and_saved_files_are_remembered_newest_first_across_sessions() {
     let blur = checkout().join("graphs/blur.ron");
     let mut harness =
         harness_keeping_recent_in(project_paths(), Some(blur.clone()), Some(list.clone()));
-    harness.run();
+    settle(&mut harness);
     let copy = dir.join("copy.ron");
     harness.state_mut().save_as(&copy);
     harness.state_mut().open(&blur);
@@ -657,10 +726,10 @@ fn closing_the_window_with_unsaved_changes_asks_first() {
         .or_default()
         .events
         .push(egui::ViewportEvent::Close);
-    harness.run();
+    settle(&mut harness);
     harness.get_by_label("The graph has unsaved changes.");
     harness.get_by_label("Cancel").click();
-    harness.run();
+    settle(&mut harness);
     assert!(
         harness
             .query_by_label("The graph has unsaved changes.")
@@ -672,6 +741,8 @@ fn closing_the_window_with_unsaved_changes_asks_first() {
 #[test]
 fn dragging_a_frame_by_its_label_moves_its_nodes_together_in_one_undo_step() {
     let mut harness = flow_warp();
+    harness.state_mut().fit_whole_graph();
+    settle(&mut harness);
     harness.state_mut().doc.end_coalescing();
     let before = harness.state().doc.graph.clone();
     let frame = before
@@ -710,7 +781,7 @@ fn dragging_a_frame_by_its_label_moves_its_nodes_together_in_one_undo_step() {
         assert_eq!(shift(&node.id), (0.0, 0.0), "{} stayed", node.id);
     }
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
-    harness.run();
+    settle(&mut harness);
     assert_eq!(harness.state().doc.graph, before);
 }
 
@@ -727,7 +798,7 @@ fn every_shipped_graph_opens_and_previews_without_an_error() {
     for graph in graphs {
         harness.state_mut().log.clear();
         harness.state_mut().open(&graph);
-        harness.run();
+        settle(&mut harness);
         let app = harness.state();
         let errors: Vec<&str> = app
             .log
@@ -782,4 +853,384 @@ fn a_standard_graph_named_on_the_command_line_opens_as_an_untitled_copy_on_its_s
         "{:?}",
         app.log
     );
+}
+
+/// A node kind that keeps the GPU busy for a while on a software renderer: `rounds` of
+/// arithmetic per texel.
+fn slow_kind(dir: &Path) {
+    std::fs::write(
+        dir.join("slow.ron"),
+        r#"(name: "slow", category: "Test", inputs: [(name: "input", type: Color)],
+            outputs: [(name: "output", type: Color, size: Like("input"))],
+            params: [(name: "rounds", value: Int(default: 3000, min: 1, max: 100000))],
+            passes: [(shader: "slow.wgsl")])"#,
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("slow.wgsl"),
+        "struct Params { rounds: u32 }\n\
+         @group(0) @binding(0) var<uniform> params: Params;\n\
+         @group(0) @binding(1) var input: texture_2d<f32>;\n\
+         @group(0) @binding(2) var output: texture_storage_2d<rgba32float, write>;\n\
+         @compute @workgroup_size(8, 8)\n\
+         fn main(@builtin(global_invocation_id) id: vec3<u32>) {\n\
+             let s = textureDimensions(output);\n\
+             if id.x >= s.x || id.y >= s.y { return; }\n\
+             var v = textureLoad(input, vec2<i32>(id.xy), 0);\n\
+             for (var i = 0u; i < params.rounds; i = i + 1u) { v = fract(v * 1.0001 + vec4<f32>(1e-7)); }\n\
+             textureStore(output, vec2<i32>(id.xy), v);\n\
+         }\n",
+    )
+    .unwrap();
+}
+
+/// A graph of `n` slow nodes in a chain on the small synthetic rendering.
+fn slow_chain(dir: &Path, n: usize) -> PathBuf {
+    let mut nodes = format!(
+        r#"(id: "photo", kind: "image_input", params: {{"path": "{}"}})"#,
+        checkout().join("samples/synthetic/rendered.png").display()
+    );
+    let mut edges = String::new();
+    let mut previous = "photo.image".to_string();
+    for i in 0..n {
+        nodes += &format!(
+            r#", (id: "s{i}", kind: "slow", position: ({}.0, 0.0))"#,
+            200 * (i + 1)
+        );
+        edges += &format!(r#"(from: "{previous}", to: "s{i}.input"), "#);
+        previous = format!("s{i}.output");
+    }
+    let path = dir.join("slow.ron");
+    std::fs::write(
+        &path,
+        format!(
+            "(version: 1, nodes: [{nodes}], edges: [{edges}], outputs: [(name: \"out\", port: \"{previous}\")])"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn the_window_keeps_drawing_while_an_evaluation_runs_and_esc_cancels_it_keeping_finished_nodes() {
+    let dir = scratch("slow");
+    let nodes = dir.join("nodes");
+    std::fs::create_dir_all(&nodes).unwrap();
+    slow_kind(&nodes);
+    let graph = slow_chain(&dir, 24);
+    let mut paths = project_paths();
+    paths.node_dirs.push(nodes);
+    let mut harness = harness_with(paths, Some(graph));
+    // Frames while the thread works: each one is drawn at once, and the progress moves.
+    let mut frames_while_running = 0;
+    let mut seen_done = Vec::new();
+    for _ in 0..400 {
+        harness.step();
+        match harness.state().running() {
+            Some(running) => {
+                frames_while_running += 1;
+                seen_done.push(running.done);
+                if running.done >= 2 {
+                    break;
+                }
+            }
+            None if harness.state().is_evaluating() => {}
+            None => break,
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    if harness.state().running().is_none() {
+        eprintln!("the evaluation ended before it could be cancelled (a fast GPU): skipped");
+        return;
+    }
+    assert!(frames_while_running >= 2, "{frames_while_running} frames");
+    assert!(seen_done.windows(2).all(|w| w[0] <= w[1]), "{seen_done:?}");
+    // Esc cancels at the next node boundary; the log says how far it went.
+    harness.key_press(egui::Key::Escape);
+    settle(&mut harness);
+    let log: Vec<String> = harness.state().log.iter().map(|l| l.text.clone()).collect();
+    let cancelled = log
+        .iter()
+        .find(|l| l.starts_with("evaluation cancelled after"))
+        .unwrap_or_else(|| panic!("{log:?}"));
+    let completed: usize = cancelled
+        .trim_start_matches("evaluation cancelled after ")
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((2..25).contains(&completed), "{cancelled}");
+    // Asked again, it resumes: the nodes that finished do not run again.
+    harness
+        .state_mut()
+        .set_preview(Some("s23.output".parse().unwrap()));
+    settle(&mut harness);
+    let ran = harness.state().last_ran.clone();
+    assert!(!ran.contains(&"s0".to_string()), "{ran:?}");
+    assert!(ran.contains(&"s23".to_string()), "{ran:?}");
+    assert_eq!(ran.len(), 25 - completed, "{ran:?} after {cancelled}");
+}
+
+#[test]
+fn values_set_faster_than_they_evaluate_end_on_the_last_one() {
+    let mut harness = flow_warp();
+    let reference = {
+        let mut other = flow_warp();
+        set_slider(&mut other, "alpha", 0.9);
+        other.render().expect("renders")
+    };
+    // Five values in five frames, without waiting: only the newest counts.
+    for value in [-1.5, -0.5, 0.3, 0.6, 0.9] {
+        request_slider_value(&mut harness, "alpha", value);
+        harness.step();
+    }
+    settle(&mut harness);
+    assert_eq!(
+        harness
+            .state()
+            .param_literal(&ParamRef::new("warp", "alpha")),
+        Some(&warpgraph_graph::Literal::Float(0.9))
+    );
+    let shown = harness.render().expect("renders");
+    let preview = harness.state().preview_image_rect().expect("previewed");
+    assert_eq!(
+        differing_pixels(&shown, &reference, preview),
+        0,
+        "the preview is the last value's"
+    );
+}
+
+#[test]
+fn save_as_to_another_folder_rewrites_relative_inputs_and_reopens_to_the_same_picture() {
+    let dir = scratch("save_as");
+    let (a, b) = (dir.join("a"), dir.join("b/deeper"));
+    std::fs::create_dir_all(&a).unwrap();
+    std::fs::create_dir_all(&b).unwrap();
+    std::fs::copy(
+        checkout().join("samples/synthetic/rendered.png"),
+        a.join("photo.png"),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(checkout().join("graphs/flow_warp.ron"))
+        .unwrap()
+        .replace("../samples/coffee.png", "photo.png")
+        .replace("../samples/coffee_mask.png", "");
+    std::fs::write(a.join("graph.ron"), text).unwrap();
+    let mut harness = harness_with(project_paths(), Some(a.join("graph.ron")));
+    settle(&mut harness);
+    let before = harness.render().expect("renders");
+    let copy = b.join("copy.ron");
+    harness.state_mut().save_as(&copy);
+    settle(&mut harness);
+    let saved = Graph::load(&copy).unwrap();
+    let image = saved.input("image").unwrap().node.clone();
+    let written = saved.node(&image).unwrap().params["path"].to_string();
+    assert!(
+        written.contains("../../a/photo.png"),
+        "the saved path names the same file from the new folder: {written}"
+    );
+    // A fresh session on the copy shows the same picture.
+    let mut reopened = harness_with(project_paths(), Some(copy));
+    settle(&mut reopened);
+    assert!(
+        reopened
+            .state()
+            .log
+            .iter()
+            .all(|l| l.level != warpgraph_editor::app::LogLevel::Error),
+        "{:?}",
+        reopened.state().log
+    );
+    let after = reopened.render().expect("renders");
+    let preview = reopened.state().preview_image_rect().expect("previewed");
+    assert_eq!(differing_pixels(&before, &after, preview), 0);
+}
+
+#[test]
+fn arranging_lays_the_graph_out_without_overlaps_in_one_undo_step() {
+    let mut harness = flow_warp();
+    let before = harness.state().doc.graph.clone();
+    harness.state_mut().arrange();
+    settle(&mut harness);
+    let rects = harness.state().node_rects();
+    let overlaps = warpgraph_editor::layout::overlaps(rects);
+    let positions: Vec<_> = overlaps
+        .iter()
+        .flat_map(|(a, b)| [a, b])
+        .map(|id| {
+            (
+                id,
+                rects[id],
+                harness.state().doc.graph.node(id).unwrap().position,
+            )
+        })
+        .collect();
+    assert!(overlaps.is_empty(), "{overlaps:?} {positions:?}");
+    assert_ne!(harness.state().doc.graph, before);
+    // Left to right: every edge goes from a node left of the one it feeds.
+    let g = &harness.state().doc.graph;
+    for e in &g.edges {
+        let (from, to) = (g.node(&e.from.node).unwrap(), g.node(&e.to.node).unwrap());
+        assert!(from.position.0 < to.position.0, "{} -> {}", e.from, e.to);
+    }
+    harness.state_mut().undo();
+    settle(&mut harness);
+    assert_eq!(harness.state().doc.graph, before);
+}
+
+#[test]
+fn the_shipped_flow_warp_graph_is_drawn_without_overlapping_nodes_at_a_readable_zoom() {
+    let mut harness = harness_with(
+        project_paths(),
+        Some(checkout().join("graphs/flow_warp.ron")),
+    );
+    settle(&mut harness);
+    let overlaps = warpgraph_editor::layout::overlaps(harness.state().node_rects());
+    assert!(overlaps.is_empty(), "{overlaps:?}");
+    let zoom = harness.state().graph_zoom();
+    assert!(
+        zoom >= warpgraph_editor::graph_view::READABLE_ZOOM,
+        "fit zoom {zoom}"
+    );
+}
+
+#[test]
+fn a_node_kind_written_into_the_library_folder_appears_without_touching_the_window() {
+    let dir = scratch("new_kind");
+    let mut paths = project_paths();
+    paths.node_dirs.push(dir.clone());
+    let mut harness = harness_with(paths, None);
+    settle(&mut harness);
+    assert!(harness.state().library().kind("my_invert").is_none());
+    std::fs::write(dir.join("my_invert.wgsl"), INVERT_WGSL).unwrap();
+    std::fs::write(dir.join("my_invert.ron"), INVERT_RON).unwrap();
+    wait_for_the_watch(&mut harness);
+    assert!(harness.state().library().kind("my_invert").is_some());
+}
+
+#[test]
+fn gpu_memory_returns_to_its_level_after_a_large_image_is_replaced() {
+    let mut harness = flow_warp();
+    let held = |h: &Harness<'_, EditorApp>| {
+        h.state()
+            .gpu_memory
+            .expect("an evaluation reported its memory")
+            .pool
+            .allocated_bytes
+    };
+    let small = held(&harness);
+    let dir = scratch("large");
+    let large = dir.join("large.png");
+    image::open(checkout().join("samples/synthetic/rendered.png"))
+        .unwrap()
+        .resize_exact(768, 576, image::imageops::FilterType::Triangle)
+        .save(&large)
+        .unwrap();
+    harness.state_mut().bind_input("image", &large);
+    settle(&mut harness);
+    let with_large = held(&harness);
+    assert!(
+        with_large > 4 * small,
+        "{with_large} bytes for 9x the pixels, {small} before"
+    );
+    harness
+        .state_mut()
+        .bind_input("image", &checkout().join("samples/synthetic/rendered.png"));
+    settle(&mut harness);
+    let back = held(&harness);
+    assert!(
+        back as f64 <= small as f64 * 1.05,
+        "{back} bytes after going back, {small} before, {with_large} with the large image"
+    );
+}
+
+#[test]
+fn a_node_dropped_on_a_wire_is_inserted_into_it_in_one_undo_step() {
+    let mut harness = flow_warp();
+    let id = harness
+        .state_mut()
+        .add_kind_at("gaussian_blur", egui::pos2(0.0, -600.0))
+        .expect("added");
+    harness.state_mut().doc.end_coalescing();
+    harness.state_mut().fit_whole_graph();
+    settle(&mut harness);
+    let before = harness.state().doc.graph.clone();
+    let (from, to): (PortRef, PortRef) = (
+        "image.image".parse().unwrap(),
+        "compose.image".parse().unwrap(),
+    );
+    let a = harness.state().pin_position(&from, false).expect("drawn");
+    let b = harness.state().pin_position(&to, true).expect("drawn");
+    let middle = a + (b - a) / 2.0;
+    let rect = harness.state().node_rects()[&id];
+    let header = harness.state().graph_to_screen(rect.left_top()) + egui::vec2(12.0, 8.0);
+    let centre = harness.state().graph_to_screen(rect.center());
+    let target = header + (middle - centre);
+    let points: Vec<egui::Pos2> = (0..=8)
+        .map(|i| header + (target - header) * (i as f32 / 8.0))
+        .collect();
+    stroke(&mut harness, &points);
+    let after = harness.state().doc.graph.clone();
+    let into = after
+        .edge_into(&PortRef::new(&id, "input"))
+        .map(|e| e.from.clone())
+        .unwrap_or_else(|| {
+            panic!(
+                "the dropped node takes the wire's source: moved from {:?} to {:?} (rect now {:?}), wire middle at {:?} on screen",
+                before.node(&id).unwrap().position,
+                after.node(&id).unwrap().position,
+                harness.state().node_rects().get(&id),
+                middle
+            )
+        });
+    let out = PortRef::new(&id, "output");
+    let fed: Vec<&PortRef> = after
+        .edges
+        .iter()
+        .filter(|e| e.from == out)
+        .map(|e| &e.to)
+        .collect();
+    assert_eq!(fed.len(), 1, "{fed:?}");
+    assert!(
+        before
+            .edges
+            .iter()
+            .any(|e| e.from == into && &e.to == fed[0]),
+        "it replaced a wire that was there: {into} -> {}",
+        fed[0]
+    );
+    assert_eq!(after.edges.len(), before.edges.len() + 1);
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    settle(&mut harness);
+    assert_eq!(harness.state().doc.graph, before, "one undo step");
+}
+
+#[test]
+fn alt_clicking_an_input_pin_detaches_its_wire() {
+    let mut harness = flow_warp();
+    harness.state_mut().fit_whole_graph();
+    settle(&mut harness);
+    let before = harness.state().doc.graph.clone();
+    let mask: PortRef = "compose.mask".parse().unwrap();
+    let pin = harness.state().pin_position(&mask, true).expect("drawn");
+    harness.hover_at(pin);
+    harness.step();
+    for pressed in [true, false] {
+        harness.event_modifiers(
+            egui::Event::PointerButton {
+                pos: pin,
+                button: egui::PointerButton::Primary,
+                pressed,
+                modifiers: egui::Modifiers::ALT,
+            },
+            egui::Modifiers::ALT,
+        );
+        harness.step();
+    }
+    settle(&mut harness);
+    assert!(harness.state().doc.graph.edge_into(&mask).is_none());
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    settle(&mut harness);
+    assert_eq!(harness.state().doc.graph, before);
 }

@@ -34,6 +34,18 @@ pub fn resolve(base: &Path, path: &Path) -> PathBuf {
     builtin::normalize(&joined).unwrap_or(joined)
 }
 
+/// A path written in a file of the folder `from`, rewritten to name the same file from a
+/// file of the folder `to`: relative where it was (and where a relative path exists),
+/// absolute and built-in paths as they are. Lexical: links are not followed.
+pub fn rebase(path: &Path, from: &Path, to: &Path) -> PathBuf {
+    if builtin::normalize(path).is_some() || path.is_absolute() {
+        return path.to_path_buf();
+    }
+    let target = normalize(&absolute(&from.join(path)));
+    let to = normalize(&absolute(to));
+    pathdiff::diff_paths(&target, &to).unwrap_or(target)
+}
+
 /// Removes `.` and resolves `..` against the component before it, without looking at the
 /// file system. Leading `..` of a relative path stay. A built-in path stays built-in.
 pub fn normalize(path: &Path) -> PathBuf {

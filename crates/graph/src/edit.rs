@@ -6,7 +6,7 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use crate::catalog::Catalog;
 use crate::graph::{Edge, Graph, Node, ParamRef, PortRef, is_valid_id};
 use crate::kind::NodeKind;
-use crate::param::{ParamKind, ParamValue};
+use crate::param::{Literal, ParamKind, ParamValue};
 use crate::types::PortType;
 
 /// Why an edit was refused.
@@ -210,6 +210,45 @@ pub fn bind_input(
     )
 }
 
+/// Rewrites the paths that image-input nodes read, written relative to the folder `from`, so
+/// that they name the same files from the folder `to` (a graph saved elsewhere). Paths that
+/// image-output nodes write stay as they are: they belong to the new folder. Returns the
+/// nodes whose path changed.
+pub fn rebase_input_paths(
+    graph: &mut Graph,
+    catalog: &Catalog,
+    from: &std::path::Path,
+    to: &std::path::Path,
+) -> Vec<String> {
+    let mut changed = Vec::new();
+    for node in &mut graph.nodes {
+        let Some(kind) = catalog.get(&node.kind) else {
+            continue;
+        };
+        if kind.host != Some(crate::kind::HostKind::ImageInput) {
+            continue;
+        }
+        for spec in &kind.params {
+            if !matches!(spec.value, ParamKind::Path { .. }) {
+                continue;
+            }
+            let Some(Literal::Str(text)) = node.params.get(&spec.name) else {
+                continue;
+            };
+            if text.is_empty() {
+                continue;
+            }
+            let rebased = warpgraph_files::paths::rebase(std::path::Path::new(text), from, to);
+            let rebased = rebased.to_string_lossy().into_owned();
+            if &rebased != text {
+                node.params.insert(spec.name.clone(), Literal::Str(rebased));
+                changed.push(node.id.clone());
+            }
+        }
+    }
+    changed
+}
+
 fn port_type(
     graph: &Graph,
     catalog: &Catalog,
@@ -298,6 +337,34 @@ pub fn connect(
         to: to.clone(),
     });
     Ok(())
+}
+
+/// Connects `from` to `to`, replacing the wire into `to` if there is one, as node editors do
+/// when a wire is dropped on an occupied input. Returns the port that fed `to` before; on an
+/// error the graph is left as it was.
+pub fn connect_replacing(
+    graph: &mut Graph,
+    catalog: &Catalog,
+    from: &PortRef,
+    to: &PortRef,
+) -> Result<Option<PortRef>, EditError> {
+    let old = graph.edges.iter().position(|e| &e.to == to);
+    let removed = old.map(|i| (i, graph.edges.remove(i)));
+    match check_connect(graph, catalog, from, to) {
+        Ok(()) => {
+            graph.edges.push(Edge {
+                from: from.clone(),
+                to: to.clone(),
+            });
+            Ok(removed.map(|(_, e)| e.from))
+        }
+        Err(error) => {
+            if let Some((i, edge)) = removed {
+                graph.edges.insert(i, edge);
+            }
+            Err(error)
+        }
+    }
 }
 
 /// Removes the edge `from -> to`; returns whether there was one.

@@ -115,6 +115,7 @@ pub fn run(
         ports: Vec::new(),
         read: Vec::new(),
         sinks: false,
+        progress: None,
     };
     for port in &ports {
         if !request.read.contains(port) {

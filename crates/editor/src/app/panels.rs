@@ -18,7 +18,13 @@ const SHORTCUTS: &[(&str, &str)] = &[
     ("Ctrl+C / Ctrl+V", "copy / paste the selected nodes"),
     ("Ctrl+D", "duplicate the selected nodes"),
     ("Delete, Backspace", "delete the selected nodes"),
-    ("Home", "fit the graph in view"),
+    ("Home", "fit the graph in view, at a readable zoom"),
+    ("Shift+Home", "fit the whole graph, however small"),
+    ("L", "arrange the graph left to right"),
+    (
+        "Tab or Shift+A",
+        "search node kinds and add one at the pointer",
+    ),
     ("drag a pin", "connect (refusals say why at the pin)"),
     ("drag a frame's label", "move the frame's nodes"),
     ("right-click the graph", "add a node"),
@@ -124,9 +130,24 @@ impl EditorApp {
             });
             self.selected = new.first().cloned();
         }
+        if self.is_evaluating()
+            && self.node_search.is_none()
+            && pressed(ctx, Modifiers::NONE, Key::Escape)
+        {
+            self.cancel_evaluation();
+        }
         if ctx.memory(|m| m.focused().is_none()) {
+            if pressed(ctx, Modifiers::SHIFT, Key::Home) {
+                self.view.request_fit_all();
+            }
             if pressed(ctx, Modifiers::NONE, Key::Home) {
                 self.view.request_fit();
+            }
+            if pressed(ctx, Modifiers::NONE, Key::L) {
+                self.view.request_arrange();
+            }
+            if pressed(ctx, Modifiers::NONE, Key::Tab) || pressed(ctx, Modifiers::SHIFT, Key::A) {
+                self.open_node_search(ctx);
             }
             if pressed(ctx, Modifiers::NONE, Key::Delete)
                 || pressed(ctx, Modifiers::NONE, Key::Backspace)
@@ -259,8 +280,16 @@ impl EditorApp {
                 }
             });
             ui.menu_button("View", |ui| {
+                if ui.button("Arrange graph (L)").clicked() {
+                    self.view.request_arrange();
+                    ui.close();
+                }
                 if ui.button("Fit graph (Home)").clicked() {
                     self.view.request_fit();
+                    ui.close();
+                }
+                if ui.button("Fit whole graph (Shift+Home)").clicked() {
+                    self.view.request_fit_all();
                     ui.close();
                 }
                 if ui.button("Fit preview").clicked() {
@@ -437,16 +466,9 @@ impl EditorApp {
                                 self.library_focus = Some(kind.name.clone());
                             }
                             if response.clicked() {
-                                let catalog = self.library.catalog().clone();
                                 // New nodes land in the middle of what the graph view shows.
                                 let centre = self.view.centre();
-                                let pos = (centre.x, centre.y);
-                                if let Ok(id) = self
-                                    .doc
-                                    .edit(|g| edit::add_node(g, &catalog, &kind.name, pos))
-                                {
-                                    self.selected = Some(id);
-                                }
+                                self.add_kind_at(&kind.name, centre);
                             }
                         }
                     });

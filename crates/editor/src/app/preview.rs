@@ -5,10 +5,10 @@ use std::path::Path;
 
 use egui::{Color32, Pos2, Ui};
 use warpgraph_graph::{ParamRef, PortRef, PortType, edit};
-use warpgraph_runtime::Request;
 use warpgraph_runtime::image_io::{self, Encoding, ImageData, SaveOptions};
 
 use super::{EditorApp, LogLevel};
+use crate::evaluator::ReadPurpose;
 
 /// The preview's view of its image.
 #[derive(Clone, Debug)]
@@ -119,10 +119,17 @@ impl EditorApp {
             ui.label("Click an output port to preview it.");
             return;
         };
-        let Some(texture) = display.texture_id() else {
+        let (texture, (w, h)) = {
+            let display = display.lock().unwrap_or_else(|p| p.into_inner());
+            (display.texture_id(), display.size())
+        };
+        let Some(texture) = texture else {
+            if self.evaluator.is_busy() {
+                ui.add(egui::Spinner::new());
+                ui.label("Evaluating the graph for its first picture...");
+            }
             return;
         };
-        let (w, h) = display.size();
         let image_size = egui::vec2(w as f32, h as f32);
         let available = ui.available_size();
         let (rect, response) = ui.allocate_exact_size(available, egui::Sense::click_and_drag());
@@ -142,6 +149,9 @@ impl EditorApp {
             }
         }
         let painting = self.brush.target.is_some();
+        if !response.dragged() {
+            self.last_dab = None;
+        }
         if response.dragged() && !painting {
             self.preview_view.fit = false;
             self.preview_view.offset += response.drag_delta();
@@ -168,7 +178,19 @@ impl EditorApp {
                     hovered_value = self.port_value_at(uv).map(|v| (px, py, v));
                 }
                 if painting && response.dragged() {
-                    self.paint(uv);
+                    // Dabs every third of the brush radius from the last one: a fast stroke
+                    // is a line, not a row of dots.
+                    let from = self.last_dab.unwrap_or(uv);
+                    let map_width = self
+                        .input_image_port()
+                        .and_then(|p| self.port_sizes.get(&p))
+                        .map_or(w as f32, |s| s.0 as f32);
+                    let spacing = (self.brush.radius_px / 3.0).max(1.0) / map_width;
+                    let steps = ((uv - from).length() / spacing).ceil().max(1.0) as usize;
+                    for k in 1..=steps {
+                        self.paint(from + (uv - from) * (k as f32 / steps as f32));
+                    }
+                    self.last_dab = Some(uv);
                 }
                 if painting {
                     // The brush's reach, in the painted map's pixels, drawn at the cursor.
@@ -191,18 +213,31 @@ impl EditorApp {
             ui.painter().text(
                 rect.left_bottom() + egui::vec2(6.0, -6.0),
                 egui::Align2::LEFT_BOTTOM,
-                format!(
-                    "({x}, {y}): {:.4} {:.4} {:.4} {:.4}",
-                    v[0], v[1], v[2], v[3]
-                ),
+                format!("({x}, {y}): {}", self.probe_text(v)),
                 egui::FontId::monospace(12.0),
                 Color32::WHITE,
             );
         }
     }
 
+    /// A probed value as its port type reads: the channels that mean something, named.
+    fn probe_text(&self, v: [f32; 4]) -> String {
+        let ty = self.preview.as_ref().and_then(|p| self.port_type(p));
+        let name = self.preview.as_ref().map_or("value", |p| p.port.as_str());
+        match ty {
+            Some(PortType::Scalar) | Some(PortType::Mask) => format!("{name} = {:.4}", v[0]),
+            Some(PortType::Tensor) => {
+                format!("xx {:.4}  xy {:.4}  yy {:.4}", v[0], v[1], v[2])
+            }
+            Some(PortType::Vector) => format!("x {:.4}  y {:.4}", v[0], v[1]),
+            Some(PortType::Warp) => format!("dx {:.3} px  dy {:.3} px", v[0], v[1]),
+            _ => format!("r {:.4}  g {:.4}  b {:.4}  a {:.4}", v[0], v[1], v[2], v[3]),
+        }
+    }
+
     /// The previewed port's raw value at relative position `uv` of its own texture (which may
-    /// differ in size from the picture shown).
+    /// differ in size from the picture shown). The values are read once per evaluation, in
+    /// the background: `None` until they are there.
     fn port_value_at(&mut self, uv: egui::Vec2) -> Option<[f32; 4]> {
         let port = self.preview.clone()?;
         let fresh = self
@@ -210,16 +245,12 @@ impl EditorApp {
             .as_ref()
             .is_some_and(|(at, p, _)| *at == self.evaluations && *p == port);
         if !fresh {
-            self.engine.texture(&port)?;
-            let mut report = self
-                .engine
-                .evaluate(&Request {
-                    read: vec![port.clone()],
-                    ..Request::default()
-                })
-                .ok()?;
-            let values = report.images.remove(&port)?;
-            self.port_values = Some((self.evaluations, port, values));
+            let asked = Some((self.evaluations, port.clone()));
+            if self.probe_asked != asked && !self.evaluator.is_busy() {
+                self.probe_asked = asked;
+                self.evaluator.read(port, ReadPurpose::Probe);
+            }
+            return None;
         }
         let (_, _, values) = self.port_values.as_ref()?;
         let x = ((uv.x * values.width as f32) as u32).min(values.width - 1);
@@ -227,23 +258,37 @@ impl EditorApp {
         Some(values.get(x, y))
     }
 
-    /// One brush dab at relative position `uv` of the map being painted.
+    /// One brush dab at relative position `uv` of the map being painted. The first stroke on
+    /// a node starts from the image it outputs now, read in the background: dabs made
+    /// meanwhile wait for it.
     pub(super) fn paint(&mut self, uv: egui::Vec2) {
         let Some(target) = self.brush.target.clone() else {
             return;
         };
+        if !self.doc.maps().contains_key(&target) {
+            if self.waiting_dabs.is_empty() {
+                match self.output_of(&target) {
+                    Some(port) => self.evaluator.read(port, ReadPurpose::PaintBase(target)),
+                    None => {
+                        self.start_map(&target, None, &[uv]);
+                        return;
+                    }
+                }
+            }
+            self.waiting_dabs.push(uv);
+            return;
+        }
+        self.start_map(&target, None, &[uv]);
+    }
+
+    /// Paints `dabs` on the map of `target`, starting it from `start` (or blank) if it has
+    /// none yet.
+    fn start_map(&mut self, target: &str, start: Option<ImageData>, dabs: &[egui::Vec2]) {
         let size = self
             .input_image_port()
-            .and_then(|p| {
-                self.engine
-                    .texture(&p)
-                    .map(|t| (t.desc.width, t.desc.height))
-            })
+            .and_then(|p| self.port_sizes.get(&p).copied())
             .unwrap_or((256, 256));
         let blank = move || ImageData::from_fn(size.0, size.1, 1, |_, _| [1.0, 0.0, 0.0, 0.0]);
-        let start = (!self.doc.maps().contains_key(&target))
-            .then(|| self.map_to_paint_on(&target))
-            .flatten();
         let radius = self.brush.radius_px.max(1.0);
         let amount = if self.brush.erase {
             -self.brush.strength
@@ -252,36 +297,70 @@ impl EditorApp {
         };
         self.doc.paint(
             &format!("paint.{target}"),
-            &target,
+            target,
             || start.unwrap_or_else(blank),
-            |map| dab(map, uv, radius, amount),
+            |map| {
+                for uv in dabs {
+                    dab(map, *uv, radius, amount);
+                }
+            },
         );
         self.needs_eval = true;
     }
 
-    /// What a first stroke on `node` starts from: the image it now outputs (from its file);
-    /// `None` when it outputs nothing yet.
-    pub(super) fn map_to_paint_on(&mut self, node: &str) -> Option<ImageData> {
-        let port = self
-            .doc
+    /// The first output of a node of the document.
+    fn output_of(&self, node: &str) -> Option<PortRef> {
+        self.doc
             .graph
             .node(node)
             .and_then(|n| self.library.kind(&n.kind))
             .and_then(|k| k.outputs.first())
-            .map(|o| PortRef::new(node, &o.name))?;
-        self.engine.texture(&port)?;
-        let mut report = self
-            .engine
-            .evaluate(&Request {
-                read: vec![port.clone()],
-                ..Request::default()
-            })
-            .ok()?;
-        report.images.remove(&port)
+            .map(|o| PortRef::new(node, &o.name))
+    }
+
+    /// Values read by the evaluation thread arrived.
+    pub(super) fn values_read(
+        &mut self,
+        port: PortRef,
+        purpose: ReadPurpose,
+        _job: u64,
+        result: Result<ImageData, String>,
+    ) {
+        match purpose {
+            ReadPurpose::Probe => {
+                // Only for the evaluation they were asked after; a newer one asks again.
+                if let (Some((at, asked)), Ok(values)) = (&self.probe_asked, result)
+                    && *at == self.evaluations
+                    && *asked == port
+                {
+                    self.port_values = Some((*at, port, values));
+                }
+            }
+            ReadPurpose::PaintBase(node) => {
+                let dabs = std::mem::take(&mut self.waiting_dabs);
+                if !self.doc.maps().contains_key(&node) {
+                    self.start_map(&node, result.ok(), &dabs);
+                }
+            }
+            ReadPurpose::Export(path) => match result {
+                Ok(image) => {
+                    let ty = self.port_type(&port).unwrap_or(PortType::Color);
+                    match image_io::save_image(&path, &image, ty, SaveOptions::default()) {
+                        Ok(()) => self.log(
+                            LogLevel::Info,
+                            format!("exported {port} to {}", path.display()),
+                        ),
+                        Err(e) => self.log(LogLevel::Error, e.to_string()),
+                    }
+                }
+                Err(e) => self.log(LogLevel::Error, format!("exporting {port}: {e}")),
+            },
+        }
     }
 
     /// Writes the preview to a file: an OpenEXR file gets the port's raw values, any other
-    /// format the picture shown (the colour map, LIC or grid of a non-colour port).
+    /// format the picture shown (the colour map, LIC or grid of a non-colour port). The
+    /// values are read in the background and written when they arrive.
     pub fn export_preview(&mut self, path: &Path) {
         let raw = path
             .extension()
@@ -295,26 +374,8 @@ impl EditorApp {
             self.log(LogLevel::Warning, "nothing is previewed to export");
             return;
         };
-        let ty = self.engine.port_type(&port).unwrap_or(PortType::Color);
-        match self.engine.evaluate(&Request {
-            read: vec![port.clone()],
-            ..Request::default()
-        }) {
-            Ok(report) => {
-                let Some(image) = report.images.get(&port) else {
-                    self.log(LogLevel::Error, format!("{port} gave no image to export"));
-                    return;
-                };
-                match image_io::save_image(path, image, ty, SaveOptions::default()) {
-                    Ok(()) => self.log(
-                        LogLevel::Info,
-                        format!("exported {port} to {}", path.display()),
-                    ),
-                    Err(e) => self.log(LogLevel::Error, e.to_string()),
-                }
-            }
-            Err(e) => self.log(LogLevel::Error, e.to_string()),
-        }
+        self.evaluator
+            .read(port, ReadPurpose::Export(path.to_path_buf()));
     }
 
     pub(super) fn export_map(&mut self, node: &str, path: &Path) {

@@ -1,6 +1,7 @@
 //! The executor: evaluates the dirty part of a graph that the requested outputs need, in
-//! topological order, in one command encoder and one submit. Node outputs stay on the GPU
-//! between evaluations; temporaries come from and return to the texture pool.
+//! topological order, in one command encoder and one submit (one submit per node when a
+//! [`Progress`] watches it from another thread). Node outputs stay on the GPU between
+//! evaluations; temporaries come from and return to the texture pool.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -21,11 +22,13 @@ use crate::library::{LibraryError, NodeLibrary};
 use crate::pool::{GpuTexture, TexturePool};
 
 mod history;
+mod progress;
 mod record;
 mod timing;
 mod transfer;
 mod uniforms;
 
+pub use progress::Progress;
 pub use transfer::{InputDecoder, Sink, resolve_sinks};
 
 use record::Pipeline;
@@ -40,6 +43,9 @@ pub struct Request {
     pub read: Vec<PortRef>,
     /// Also run the graph's image-output nodes that have a path, writing their files.
     pub sinks: bool,
+    /// Reports how far the evaluation went and lets another thread cancel it between
+    /// nodes; each node is then submitted and waited for on its own (see [`Progress`]).
+    pub progress: Option<Arc<Progress>>,
 }
 
 /// One node that ran.
@@ -191,6 +197,15 @@ pub enum EngineError {
         /// The nodes with GPU work in the submission that did not finish.
         nodes: Vec<String>,
     },
+    /// [`Progress::cancel`] stopped the evaluation; the nodes that had finished keep their
+    /// outputs for the next one.
+    #[error("evaluation cancelled after {completed} of {planned} node(s)")]
+    Cancelled {
+        /// Planned nodes that finished.
+        completed: usize,
+        /// Nodes the evaluation planned to run.
+        planned: usize,
+    },
     /// The GPU ran out of memory while the evaluation was recorded or ran; holds wgpu's error.
     #[error("the GPU ran out of memory during the evaluation ({0})")]
     OutOfMemory(String),
@@ -230,6 +245,7 @@ impl EngineError {
             EngineError::Pipeline { .. }
             | EngineError::Gpu(_)
             | EngineError::GpuTimeout { .. }
+            | EngineError::Cancelled { .. }
             | EngineError::OutOfMemory(_)
             | EngineError::TooMuchMemory { .. } => false,
         }
@@ -500,6 +516,12 @@ impl Engine {
     /// The texture pool's counters.
     pub fn pool_stats(&self) -> crate::pool::PoolStats {
         self.pool.stats()
+    }
+
+    /// Drops the pool's free textures now, rather than after they stay unused for a while:
+    /// for a caller that knows the sizes changed (an input replaced by a smaller one).
+    pub fn trim_pool(&mut self) {
+        self.pool.trim();
     }
 
     /// What the node outputs and the pool hold.
@@ -813,9 +835,21 @@ impl Engine {
         let (mut report, readbacks, timestamp_count, sinks) = match recorded {
             Ok(r) => r,
             Err(error) => {
-                for planned in &plan.run {
+                // A cancelled evaluation keeps the nodes that finished (a prefix of the plan,
+                // whose inputs all finished or were reused), so the next one resumes there.
+                let kept = match &error {
+                    EngineError::Cancelled { completed, .. } => *completed,
+                    _ => 0,
+                };
+                let finished = warpgraph_graph::Plan {
+                    run: plan.run[..kept].to_vec(),
+                    needed: Vec::new(),
+                };
+                self.state.commit(&effective, &finished, &fingerprints);
+                for planned in &plan.run[kept..] {
                     self.state.forget(&planned.id);
                 }
+                self.pool.end_evaluation();
                 return Err(error);
             }
         };

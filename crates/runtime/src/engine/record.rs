@@ -77,6 +77,26 @@ pub(super) enum Step {
     },
 }
 
+/// A time-out names the nodes whose work did not finish: `node` alone when it was submitted
+/// on its own, else every node of the evaluation with GPU work.
+fn naming_nodes_in_flight(error: EngineError, report: &Report, node: Option<&str>) -> EngineError {
+    match error {
+        EngineError::GpuTimeout { seconds, .. } => EngineError::GpuTimeout {
+            seconds,
+            nodes: match node {
+                Some(id) => vec![id.to_string()],
+                None => report
+                    .ran
+                    .iter()
+                    .filter(|r| r.dispatches > 0)
+                    .map(|r| r.id.clone())
+                    .collect(),
+            },
+        },
+        other => other,
+    }
+}
+
 /// Records a copy of level 0 of `from` into `to` (of the same size and format).
 pub(super) fn record_copy(encoder: &mut wgpu::CommandEncoder, from: &GpuTexture, to: &GpuTexture) {
     encoder.copy_texture_to_texture(
@@ -114,11 +134,38 @@ impl Engine {
             .limits()
             .min_uniform_buffer_offset_alignment
             .max(16);
-        let mut steps: Vec<Step> = Vec::new();
+        // Each step with the index of its planned node.
+        let mut steps: Vec<(usize, Step)> = Vec::new();
         let mut sinks = Vec::new();
         let mut sink_ports: Vec<PortRef> = Vec::new();
+        let progress = request.progress.clone();
+        let planned_count = plan.run.len();
+        if let Some(p) = &progress {
+            p.start(planned_count);
+        }
+        // Image-output nodes write their files only once the whole evaluation finished: a
+        // cancelled one keeps no node from the first of them on.
+        let first_sink = plan
+            .run
+            .iter()
+            .position(|planned| {
+                self.kind_of(&planned.id)
+                    .is_some_and(|k| k.host == Some(HostKind::ImageOutput))
+            })
+            .unwrap_or(planned_count);
+        let cancelled = |completed: usize| EngineError::Cancelled {
+            completed: completed.min(first_sink),
+            planned: planned_count,
+        };
 
-        for planned in &plan.run {
+        for (index, planned) in plan.run.iter().enumerate() {
+            if let Some(p) = &progress {
+                // Decoding inputs and building pipelines take time too: stop before them.
+                if p.is_cancelled() {
+                    return Err(cancelled(0));
+                }
+                p.working_on(&planned.id);
+            }
             let kind = self
                 .kind_of(&planned.id)
                 .expect("validated graph: every kind exists");
@@ -136,14 +183,13 @@ impl Engine {
             match kind.host {
                 Some(HostKind::ImageInput) => {
                     tracing::debug!(reason = ?planned.reason, "image uploaded");
-                    steps.push(Step::Upload(self.upload_image(
-                        &planned.id,
-                        &kind,
-                        &params,
-                    )?))
+                    steps.push((
+                        index,
+                        Step::Upload(self.upload_image(&planned.id, &kind, &params)?),
+                    ))
                 }
                 Some(HostKind::Previous) => {
-                    steps.push(self.previous_frame_step(graph, &planned.id, &kind)?);
+                    steps.push((index, self.previous_frame_step(graph, &planned.id, &kind)?));
                     tracing::debug!(
                         reason = ?planned.reason,
                         carried = self.history.held(&planned.id).is_some(),
@@ -178,10 +224,13 @@ impl Engine {
                         dispatches = dispatches.len(),
                         "recorded"
                     );
-                    steps.push(Step::Dispatches(NodeCommands {
-                        index_in_report: report.ran.len() - 1,
-                        dispatches,
-                    }));
+                    steps.push((
+                        index,
+                        Step::Dispatches(NodeCommands {
+                            index_in_report: report.ran.len() - 1,
+                            dispatches,
+                        }),
+                    ));
                 }
             }
         }
@@ -214,14 +263,14 @@ impl Engine {
 
         let gpu_nodes = steps
             .iter()
-            .filter(|s| matches!(s, Step::Dispatches(_)))
+            .filter(|(_, s)| matches!(s, Step::Dispatches(_)))
             .count() as u32;
         let timed_nodes = if self.gpu.timestamps { gpu_nodes } else { 0 };
         if timed_nodes > 0 {
             self.ensure_timestamps(timed_nodes * 2);
         }
         let mut i: u32 = 0;
-        for step in &steps {
+        for (position, (planned_index, step)) in steps.iter().enumerate() {
             let node = match step {
                 Step::Upload(upload) => {
                     record_upload(&mut encoder, upload);
@@ -293,6 +342,27 @@ impl Engine {
                 start = end;
             }
             i += 1;
+            // Watched: this node's work (and the uploads before it) on its own, waited for,
+            // so that the counts are true and a cancel stops at this boundary.
+            if let Some(p) = &progress {
+                let id = label.clone();
+                if let Some(next) = steps.get(position + 1).map(|(k, _)| &plan.run[*k].id) {
+                    p.working_on(next);
+                }
+                let finished = std::mem::replace(
+                    &mut encoder,
+                    device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                        label: Some("warpgraph evaluation"),
+                    }),
+                );
+                let submission = self.gpu.submit(finished.finish());
+                self.wait_for_gpu(Some(submission))
+                    .map_err(|e| naming_nodes_in_flight(e, &report, Some(&id)))?;
+                p.finished(planned_index + 1);
+                if p.is_cancelled() {
+                    return Err(cancelled(planned_index + 1));
+                }
+            }
         }
 
         let mut readbacks = Vec::new();
@@ -323,18 +393,11 @@ impl Engine {
             return Ok((report, readbacks, 0, sinks));
         }
         let submission = self.gpu.submit(encoder.finish());
-        self.wait_for_gpu(Some(submission)).map_err(|e| match e {
-            EngineError::GpuTimeout { seconds, .. } => EngineError::GpuTimeout {
-                seconds,
-                nodes: report
-                    .ran
-                    .iter()
-                    .filter(|r| r.dispatches > 0)
-                    .map(|r| r.id.clone())
-                    .collect(),
-            },
-            other => other,
-        })?;
+        self.wait_for_gpu(Some(submission))
+            .map_err(|e| naming_nodes_in_flight(e, &report, None))?;
+        if let Some(p) = &progress {
+            p.finished(planned_count);
+        }
         Ok((report, readbacks, timed_nodes * 2, sinks))
     }
 

@@ -1,0 +1,411 @@
+//! The engine on a thread of its own, so that the window keeps drawing while it evaluates.
+//!
+//! The UI hands over [`Job`]s (the whole state to evaluate: graph, painted maps, what to show)
+//! and read requests; only the newest job counts: one waiting is replaced by a newer one,
+//! and one running is cancelled at its next node boundary ([`Progress`]). After each
+//! evaluation the thread converts the shown port into the preview texture itself, before it
+//! can start the next one (which may overwrite the engine's textures in place), then sends an
+//! [`Outcome`] and wakes the UI.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
+
+use warpgraph_graph::{Graph, PortRef};
+use warpgraph_runtime::engine::{MemoryStats, Progress};
+use warpgraph_runtime::image_io::ImageData;
+use warpgraph_runtime::{Engine, EngineError, GpuContext, NodeLibrary, NodeRun, Request};
+
+use crate::display::Display;
+
+/// What to show in the preview once a job is evaluated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Show {
+    /// A colour port: the previewed port itself or the view node picturing it.
+    pub shown: PortRef,
+    /// The graph's input image, left of `split`, for before/after.
+    pub before: Option<PortRef>,
+    pub split: f32,
+}
+
+/// Everything one evaluation needs; the thread keeps its engine equal to the last job's.
+pub struct Job {
+    pub graph: Graph,
+    pub base_dir: PathBuf,
+    pub library: Arc<NodeLibrary>,
+    /// Painted maps handed to image-input nodes; `None` gives a node its file back.
+    pub maps: Vec<(String, Option<Arc<ImageData>>)>,
+    /// Read input files again (one was rebound or changed on disk).
+    pub reload_inputs: bool,
+    /// Ports to bring up to date.
+    pub ports: Vec<PortRef>,
+    pub show: Option<Show>,
+}
+
+/// Why a port's values are read back.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ReadPurpose {
+    /// The values under the cursor.
+    Probe,
+    /// Written to a file (the path) as the port type says.
+    Export(PathBuf),
+    /// The map a first brush stroke on this image-input node starts from.
+    PaintBase(String),
+}
+
+/// What the thread reports.
+pub enum Outcome {
+    Evaluated {
+        job: u64,
+        ran: Vec<NodeRun>,
+        wall_ms: f64,
+        /// The texture the preview was made from (its id in the engine's pool).
+        shown_texture: Option<u64>,
+        /// Width and height of each requested port.
+        sizes: BTreeMap<PortRef, (u32, u32)>,
+        /// GPU memory the engine holds after it.
+        memory: MemoryStats,
+    },
+    Failed {
+        job: u64,
+        error: EngineError,
+    },
+    Read {
+        port: PortRef,
+        purpose: ReadPurpose,
+        /// Which evaluation the values belong to (the last job applied).
+        job: u64,
+        result: Result<ImageData, String>,
+    },
+}
+
+/// How far the running evaluation is.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Running {
+    pub job: u64,
+    pub done: usize,
+    pub total: usize,
+    pub current: String,
+}
+
+#[derive(Default)]
+struct Queue {
+    job: Option<(u64, Job)>,
+    reads: VecDeque<(PortRef, ReadPurpose)>,
+    /// The job or read running, its progress, and whether it is a read (which a newer job
+    /// does not cancel: an export or a probe must not be lost to a slider move).
+    running: Option<(u64, Arc<Progress>, bool)>,
+    shutdown: bool,
+}
+
+struct Shared {
+    queue: Mutex<Queue>,
+    wake: Condvar,
+}
+
+/// The UI's handle on the evaluation thread.
+pub struct Evaluator {
+    shared: Arc<Shared>,
+    outcomes: mpsc::Receiver<Outcome>,
+    thread: Option<JoinHandle<()>>,
+    last_job: u64,
+    /// The newest job an outcome arrived for.
+    last_answered: u64,
+    reads_pending: usize,
+}
+
+impl Evaluator {
+    /// Starts the thread with an engine on `gpu`. `display` (shared with the UI, which draws
+    /// its texture) is updated by the thread after each evaluation; `wake` is called when an
+    /// outcome is ready.
+    pub fn start(
+        gpu: Arc<GpuContext>,
+        library: Arc<NodeLibrary>,
+        display: Option<(Arc<Mutex<Display>>, egui_wgpu::RenderState)>,
+        wake: impl Fn() + Send + 'static,
+    ) -> Evaluator {
+        let shared = Arc::new(Shared {
+            queue: Mutex::new(Queue::default()),
+            wake: Condvar::new(),
+        });
+        let (send, outcomes) = mpsc::channel();
+        let thread_shared = shared.clone();
+        let thread = std::thread::Builder::new()
+            .name("warpgraph evaluation".into())
+            .spawn(move || {
+                let worker = Worker {
+                    engine: Engine::new(gpu.clone(), library),
+                    gpu,
+                    display,
+                    shared: thread_shared,
+                    send,
+                    wake: Box::new(wake),
+                    applied: 0,
+                    last_sizes: BTreeMap::new(),
+                };
+                worker.run();
+            })
+            .expect("the evaluation thread starts");
+        Evaluator {
+            shared,
+            outcomes,
+            thread: Some(thread),
+            last_job: 0,
+            last_answered: 0,
+            reads_pending: 0,
+        }
+    }
+
+    /// Hands over a job; a waiting one is dropped and a running one cancelled. Returns its
+    /// number.
+    pub fn submit(&mut self, job: Job) -> u64 {
+        self.last_job += 1;
+        let mut queue = self.lock();
+        queue.job = Some((self.last_job, job));
+        if let Some((_, progress, false)) = &queue.running {
+            progress.cancel();
+        }
+        drop(queue);
+        self.shared.wake.notify_all();
+        self.last_job
+    }
+
+    /// Asks for a port's values, read after any job waiting.
+    pub fn read(&mut self, port: PortRef, purpose: ReadPurpose) {
+        self.reads_pending += 1;
+        self.lock().reads.push_back((port, purpose));
+        self.shared.wake.notify_all();
+    }
+
+    /// Stops what runs and drops what waits (Esc).
+    pub fn cancel(&mut self) {
+        let dropped = {
+            let mut queue = self.lock();
+            if let Some((_, progress, _)) = &queue.running {
+                progress.cancel();
+            }
+            queue.job.take().is_some()
+        };
+        if dropped {
+            // Nothing will answer it: the UI is no longer waiting for it.
+            self.last_answered = self.last_job;
+        }
+    }
+
+    /// The outcomes that arrived since the last call, in order.
+    pub fn outcomes(&mut self) -> Vec<Outcome> {
+        let outcomes: Vec<Outcome> = self.outcomes.try_iter().collect();
+        for outcome in &outcomes {
+            match outcome {
+                Outcome::Evaluated { job, .. } | Outcome::Failed { job, .. } => {
+                    self.last_answered = self.last_answered.max(*job);
+                }
+                Outcome::Read { .. } => self.reads_pending = self.reads_pending.saturating_sub(1),
+            }
+        }
+        outcomes
+    }
+
+    /// The running evaluation, if any.
+    pub fn running(&self) -> Option<Running> {
+        let queue = self.lock();
+        let (job, progress, _) = queue.running.as_ref()?;
+        let (done, total) = progress.counts();
+        Some(Running {
+            job: *job,
+            done,
+            total,
+            current: progress.current(),
+        })
+    }
+
+    /// Whether the newest job or a read is still unanswered.
+    pub fn is_busy(&self) -> bool {
+        self.last_answered < self.last_job || self.reads_pending > 0
+    }
+
+    /// The number of the newest job handed over.
+    pub fn last_job(&self) -> u64 {
+        self.last_job
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Queue> {
+        self.shared
+            .queue
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+}
+
+impl Drop for Evaluator {
+    fn drop(&mut self) {
+        {
+            let mut queue = self.lock();
+            queue.shutdown = true;
+            queue.job = None;
+            if let Some((_, progress, _)) = &queue.running {
+                progress.cancel();
+            }
+        }
+        self.shared.wake.notify_all();
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+enum Work {
+    Evaluate(u64, Box<Job>, Arc<Progress>),
+    Read(PortRef, ReadPurpose, Arc<Progress>),
+}
+
+struct Worker {
+    engine: Engine,
+    gpu: Arc<GpuContext>,
+    display: Option<(Arc<Mutex<Display>>, egui_wgpu::RenderState)>,
+    shared: Arc<Shared>,
+    send: mpsc::Sender<Outcome>,
+    wake: Box<dyn Fn() + Send>,
+    /// The last job applied to the engine.
+    applied: u64,
+    /// The sizes the last evaluation gave its ports.
+    last_sizes: BTreeMap<PortRef, (u32, u32)>,
+}
+
+impl Worker {
+    fn run(mut self) {
+        while let Some(work) = self.next() {
+            let outcome = match work {
+                Work::Evaluate(job, content, progress) => self.evaluate(job, *content, progress),
+                Work::Read(port, purpose, progress) => self.read(port, purpose, progress),
+            };
+            self.shared
+                .queue
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .running = None;
+            if self.send.send(outcome).is_err() {
+                return;
+            }
+            (self.wake)();
+        }
+    }
+
+    /// Waits for work: the newest job first, then reads.
+    fn next(&mut self) -> Option<Work> {
+        let mut queue = self.shared.queue.lock().unwrap_or_else(|p| p.into_inner());
+        loop {
+            if queue.shutdown {
+                return None;
+            }
+            let progress = Arc::new(Progress::new());
+            if let Some((job, content)) = queue.job.take() {
+                queue.running = Some((job, progress.clone(), false));
+                return Some(Work::Evaluate(job, Box::new(content), progress));
+            }
+            if let Some((port, purpose)) = queue.reads.pop_front() {
+                queue.running = Some((self.applied, progress.clone(), true));
+                return Some(Work::Read(port, purpose, progress));
+            }
+            queue = self
+                .shared
+                .wake
+                .wait(queue)
+                .unwrap_or_else(|p| p.into_inner());
+        }
+    }
+
+    fn evaluate(&mut self, job: u64, content: Job, progress: Arc<Progress>) -> Outcome {
+        let started = std::time::Instant::now();
+        self.applied = job;
+        if !Arc::ptr_eq(self.engine.library(), &content.library) {
+            self.engine.set_library(content.library);
+        }
+        self.engine.set_graph(content.graph, &content.base_dir);
+        for (node, map) in content.maps {
+            self.engine.provide_image(&node, map);
+        }
+        if content.reload_inputs {
+            self.engine.reload_inputs();
+        }
+        let report = match self.engine.evaluate(&Request {
+            ports: content.ports.clone(),
+            progress: Some(progress),
+            ..Request::default()
+        }) {
+            Ok(report) => report,
+            Err(error) => return Outcome::Failed { job, error },
+        };
+        let sizes: BTreeMap<PortRef, (u32, u32)> = content
+            .ports
+            .iter()
+            .filter_map(|p| {
+                let t = self.engine.texture(p)?;
+                Some((p.clone(), (t.desc.width, t.desc.height)))
+            })
+            .collect();
+        // Textures of the old sizes will not be asked for again (a large image replaced by a
+        // smaller one): free them now rather than after they idle a while.
+        if sizes
+            .iter()
+            .any(|(p, s)| self.last_sizes.get(p).is_some_and(|old| old != s))
+        {
+            self.engine.trim_pool();
+        }
+        self.last_sizes = sizes.clone();
+        let shown_texture = content.show.as_ref().and_then(|show| self.show(show));
+        Outcome::Evaluated {
+            job,
+            ran: report.ran,
+            wall_ms: started.elapsed().as_secs_f64() * 1e3,
+            shown_texture,
+            sizes,
+            memory: self.engine.memory_stats(),
+        }
+    }
+
+    /// Converts the shown port into the preview texture; returns the shown texture's id.
+    fn show(&self, show: &Show) -> Option<u64> {
+        let shown = self.engine.texture(&show.shown)?.clone();
+        let before = show
+            .before
+            .as_ref()
+            .and_then(|p| self.engine.texture(p).cloned());
+        if let Some((display, render_state)) = &self.display {
+            let mut display = display.lock().unwrap_or_else(|p| p.into_inner());
+            display.update(
+                &self.gpu,
+                render_state,
+                &shown,
+                before.as_deref(),
+                show.split,
+            );
+        }
+        Some(shown.id)
+    }
+
+    fn read(&mut self, port: PortRef, purpose: ReadPurpose, progress: Arc<Progress>) -> Outcome {
+        let result = self
+            .engine
+            .evaluate(&Request {
+                read: vec![port.clone()],
+                progress: Some(progress),
+                ..Request::default()
+            })
+            .map_err(|e| e.to_string())
+            .and_then(|mut report| {
+                report
+                    .images
+                    .remove(&port)
+                    .ok_or_else(|| format!("{port} gave no values"))
+            });
+        Outcome::Read {
+            port,
+            purpose,
+            job: self.applied,
+            result,
+        }
+    }
+}

@@ -1,0 +1,64 @@
+//! Watching an evaluation from another thread, and stopping it between nodes.
+//!
+//! An evaluation given a [`Progress`] submits each node's GPU work on its own and waits for
+//! it before the next, so that a user interface sharing the device gets the queue between
+//! nodes, the counts say how far it went, and [`Progress::cancel`] takes effect at the next
+//! node boundary. Without one, an evaluation is one submission (the fastest).
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// Shared between the evaluating thread and its watchers.
+#[derive(Debug, Default)]
+pub struct Progress {
+    cancelled: AtomicBool,
+    done: AtomicUsize,
+    total: AtomicUsize,
+    current: Mutex<String>,
+}
+
+impl Progress {
+    /// Nothing done, nothing cancelled.
+    pub fn new() -> Progress {
+        Progress::default()
+    }
+
+    /// Asks the evaluation to stop at the next node boundary; it then fails with
+    /// [`super::EngineError::Cancelled`], keeping the nodes that finished.
+    pub fn cancel(&self) {
+        self.cancelled.store(true, Ordering::Release);
+    }
+
+    /// Whether [`Progress::cancel`] was called.
+    pub fn is_cancelled(&self) -> bool {
+        self.cancelled.load(Ordering::Acquire)
+    }
+
+    /// Nodes finished and nodes planned to run.
+    pub fn counts(&self) -> (usize, usize) {
+        (
+            self.done.load(Ordering::Acquire),
+            self.total.load(Ordering::Acquire),
+        )
+    }
+
+    /// The node being prepared or run, if any.
+    pub fn current(&self) -> String {
+        self.current.lock().map(|c| c.clone()).unwrap_or_default()
+    }
+
+    pub(super) fn start(&self, total: usize) {
+        self.total.store(total, Ordering::Release);
+        self.done.store(0, Ordering::Release);
+    }
+
+    pub(super) fn working_on(&self, node: &str) {
+        if let Ok(mut current) = self.current.lock() {
+            node.clone_into(&mut current);
+        }
+    }
+
+    pub(super) fn finished(&self, nodes: usize) {
+        self.done.store(nodes, Ordering::Release);
+    }
+}
