@@ -3,7 +3,7 @@
 //! both sides; tolerances are stated per stage, relative to the size of the values.
 
 use warpgraph_runtime::ImageData;
-use warpgraph_tests::{flow, max_abs_diff, run_graph, run_node};
+use warpgraph_tests::{flow, max_abs_diff, run_node, structure_tensor_on_gpu};
 
 /// Soft colour blobs and a ridge: orientation structure at several scales.
 fn photo(width: u32, height: u32) -> ImageData {
@@ -64,19 +64,6 @@ fn assert_mostly_matches(
         "{what}: {:.2}% of values off by more than {tolerance}",
         bad * 100.0
     );
-}
-
-/// `scale_space -> structure_tensor` on the GPU.
-fn structure_tensor_on_gpu(tensor: &ImageData, scale: &ImageData) -> ImageData {
-    run_graph(
-        r#"(version: 1,
-            nodes: [(id: "t", kind: "tensor_input"), (id: "s", kind: "scalar_input"),
-                    (id: "space", kind: "scale_space"), (id: "st", kind: "structure_tensor")],
-            edges: [(from: "t.tensor", to: "space.tensor"), (from: "t.tensor", to: "st.tensor"),
-                    (from: "space.scale_space", to: "st.scale_space"), (from: "s.scalar", to: "st.scale")])"#,
-        &[("t", tensor.clone()), ("s", scale.clone())],
-        "st.output",
-    )
 }
 
 fn tensor_of(img: &ImageData) -> ImageData {

@@ -7,7 +7,7 @@
 //! figures, which docs/ALGORITHM-NOTES.md quotes.
 
 use warpgraph_runtime::ImageData;
-use warpgraph_tests::{paper, run_graph, run_node};
+use warpgraph_tests::{paper, run_node, structure_tensor_on_gpu};
 
 const W: u32 = 96;
 const H: u32 = 80;
@@ -78,18 +78,6 @@ fn the_gradient_tensor_matches_exact_derivatives() {
     // of them, is off by 6.0 % of its largest value.
     eprintln!("gradient tensor: {:.5} of the largest value", worst / scale);
     assert!(worst / scale < 0.066, "{}", worst / scale);
-}
-
-fn structure_tensor_on_gpu(tensor: &ImageData, scale: &ImageData) -> ImageData {
-    run_graph(
-        r#"(version: 1,
-            nodes: [(id: "t", kind: "tensor_input"), (id: "s", kind: "scalar_input"),
-                    (id: "space", kind: "scale_space"), (id: "st", kind: "structure_tensor")],
-            edges: [(from: "t.tensor", to: "space.tensor"), (from: "t.tensor", to: "st.tensor"),
-                    (from: "space.scale_space", to: "st.scale_space"), (from: "s.scalar", to: "st.scale")])"#,
-        &[("t", tensor.clone()), ("s", scale.clone())],
-        "st.output",
-    )
 }
 
 /// A scale varying across the image from 0.5 to 7 px.

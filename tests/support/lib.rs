@@ -127,6 +127,20 @@ pub fn run_graph(text: &str, images: &[(&str, ImageData)], port: &str) -> ImageD
     read_port(&mut engine_for(text, Path::new("."), images), port)
 }
 
+/// `scale_space -> structure_tensor` on the GPU: the structure tensor of `tensor` at each
+/// pixel's `scale`.
+pub fn structure_tensor_on_gpu(tensor: &ImageData, scale: &ImageData) -> ImageData {
+    run_graph(
+        r#"(version: 1,
+            nodes: [(id: "t", kind: "tensor_input"), (id: "s", kind: "scalar_input"),
+                    (id: "space", kind: "scale_space"), (id: "st", kind: "structure_tensor")],
+            edges: [(from: "t.tensor", to: "space.tensor"), (from: "t.tensor", to: "st.tensor"),
+                    (from: "space.scale_space", to: "st.scale_space"), (from: "s.scalar", to: "st.scale")])"#,
+        &[("t", tensor.clone()), ("s", scale.clone())],
+        "st.output",
+    )
+}
+
 /// Runs a shipped graph of `graphs/` on `image` (its `image` node), with parameters set by
 /// name, and reads `port`.
 pub fn run_shipped(graph: &str, image: ImageData, sets: &[(&str, &str)], port: &str) -> ImageData {

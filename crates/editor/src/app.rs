@@ -75,8 +75,6 @@ pub struct EditorApp {
     port_sizes: BTreeMap<PortRef, (u32, u32)>,
     /// Input files are read again at the next evaluation.
     reload_inputs: bool,
-    /// The newest evaluation that ended, and how (an error is shown in the status line).
-    finished_job: u64,
     /// A read of the previewed port's values is on its way (for the cursor probe).
     probe_asked: Option<(u64, PortRef)>,
     /// Brush dabs waiting for the map they paint on (read from the engine).
@@ -271,7 +269,6 @@ impl EditorApp {
             shown_texture: None,
             port_sizes: BTreeMap::new(),
             reload_inputs: false,
-            finished_job: 0,
             probe_asked: None,
             waiting_dabs: Vec::new(),
             last_dab: None,
@@ -748,7 +745,6 @@ impl EditorApp {
                     memory,
                 } => {
                     self.gpu_memory = Some(memory);
-                    self.finished_job = self.finished_job.max(job);
                     self.timing.finished(job);
                     self.port_sizes = sizes;
                     self.shown_texture = shown_texture;
@@ -770,7 +766,6 @@ impl EditorApp {
                     }
                 }
                 Outcome::Failed { job, error } => {
-                    self.finished_job = self.finished_job.max(job);
                     // A newer job superseded this one: nothing to say.
                     if job < self.evaluator.last_job() {
                         continue;
@@ -781,9 +776,8 @@ impl EditorApp {
                 Outcome::Read {
                     port,
                     purpose,
-                    job,
                     result,
-                } => self.values_read(port, purpose, job, result),
+                } => self.values_read(port, purpose, result),
             }
         }
     }

@@ -75,8 +75,6 @@ pub enum Outcome {
     Read {
         port: PortRef,
         purpose: ReadPurpose,
-        /// Which evaluation the values belong to (the last job applied).
-        job: u64,
         result: Result<ImageData, String>,
     },
 }
@@ -136,8 +134,7 @@ impl Evaluator {
             .name("warpgraph evaluation".into())
             .spawn(move || {
                 let worker = Worker {
-                    engine: Engine::new(gpu.clone(), library),
-                    gpu,
+                    engine: Engine::new(gpu, library),
                     display,
                     shared: thread_shared,
                     send,
@@ -263,7 +260,6 @@ enum Work {
 
 struct Worker {
     engine: Engine,
-    gpu: Arc<GpuContext>,
     display: Option<(Arc<Mutex<Display>>, egui_wgpu::RenderState)>,
     shared: Arc<Shared>,
     send: mpsc::Sender<Outcome>,
@@ -376,7 +372,7 @@ impl Worker {
         if let Some((display, render_state)) = &self.display {
             let mut display = display.lock().unwrap_or_else(|p| p.into_inner());
             display.update(
-                &self.gpu,
+                self.engine.gpu(),
                 render_state,
                 &shown,
                 before.as_deref(),
@@ -404,7 +400,6 @@ impl Worker {
         Outcome::Read {
             port,
             purpose,
-            job: self.applied,
             result,
         }
     }

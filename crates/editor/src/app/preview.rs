@@ -323,7 +323,6 @@ impl EditorApp {
         &mut self,
         port: PortRef,
         purpose: ReadPurpose,
-        _job: u64,
         result: Result<ImageData, String>,
     ) {
         match purpose {
