@@ -104,13 +104,38 @@ fn strip_path_prefix(message: &str, path: &Path) -> String {
     message.strip_prefix(&prefix).unwrap_or(message).to_string()
 }
 
+/// The file name ending of a group file: a graph used as a node kind (`crate::group`).
+pub const GROUP_FILE_SUFFIX: &str = ".graph.ron";
+
+/// The kind name of a group file (`blur_twice.graph.ron` gives `blur_twice`); `None` for
+/// other files.
+pub fn group_name(path: &Path) -> Option<String> {
+    let name = path.file_name()?.to_str()?;
+    name.strip_suffix(GROUP_FILE_SUFFIX)
+        .filter(|stem| !stem.is_empty())
+        .map(str::to_string)
+}
+
+/// The group files of a folder, sorted by name; a folder that cannot be read has none here
+/// (its error comes from [`manifest_files`]).
+pub fn group_files(dir: &Path) -> Vec<PathBuf> {
+    warpgraph_files::files_in(dir)
+        .map(|files| {
+            files
+                .into_iter()
+                .filter(|p| group_name(p).is_some())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// The manifest files of a folder (built-in or not), sorted by name so that loading is
 /// deterministic.
 pub fn manifest_files(dir: &Path, errors: &mut Vec<ManifestError>) -> Vec<PathBuf> {
     match warpgraph_files::files_in(dir) {
         Ok(files) => files
             .into_iter()
-            .filter(|p| p.extension().is_some_and(|x| x == "ron"))
+            .filter(|p| p.extension().is_some_and(|x| x == "ron") && group_name(p).is_none())
             .collect(),
         Err(e) => {
             let why = match &e {

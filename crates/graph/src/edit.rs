@@ -75,6 +75,9 @@ pub enum EditError {
         /// The output port that feeds it now.
         by: PortRef,
     },
+    /// A selection cannot become a group, or a node cannot be ungrouped.
+    #[error("{0}")]
+    Group(String),
     /// The edge would close a cycle within one frame (one not through a delayed input).
     #[error("connecting `{from}` to `{to}` would close a cycle")]
     WouldCycle {

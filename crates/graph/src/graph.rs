@@ -42,6 +42,11 @@ pub struct Graph {
     /// Labelled groups of nodes, drawn as frames by the editor.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub frames: Vec<Frame>,
+    /// Graphs used as node kinds by this graph, by kind name (`crate::group`): a node of
+    /// kind `name` runs that graph, its named inputs, outputs and exposed parameters being
+    /// the node's ports and parameters.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub groups: BTreeMap<String, Graph>,
 }
 
 /// A labelled group of nodes (a frame or comment in the editor); it changes no result.
@@ -289,6 +294,7 @@ impl Graph {
             outputs: Vec::new(),
             parameters: Vec::new(),
             frames: Vec::new(),
+            groups: BTreeMap::new(),
         }
     }
 

@@ -50,6 +50,10 @@ pub struct NodeKind {
     /// The manifest file this kind was read from.
     #[serde(skip)]
     pub origin: PathBuf,
+    /// Set for a group: a graph used as a node kind, which evaluation expands in place
+    /// (`crate::group`); such a kind has no passes of its own.
+    #[serde(skip)]
+    pub group: Option<std::sync::Arc<crate::group::GroupDef>>,
     /// Changes whenever the manifest or any shader it uses changes, so that nodes of this
     /// kind re-run after a reload.
     #[serde(skip)]

@@ -7,6 +7,7 @@ pub mod catalog;
 pub mod delay;
 pub mod edit;
 pub mod graph;
+pub mod group;
 pub mod kind;
 pub mod param;
 pub mod plan;

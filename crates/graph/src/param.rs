@@ -199,6 +199,24 @@ impl ParamKind {
         }
     }
 
+    /// The same type and range with another default (a group's parameter defaults to what
+    /// the node inside holds). A value of another type leaves the default as it was.
+    pub fn with_default(&self, value: &ParamValue) -> ParamKind {
+        let mut kind = self.clone();
+        match (&mut kind, value) {
+            (ParamKind::Float { default, .. }, ParamValue::Float(v)) => *default = *v,
+            (ParamKind::Int { default, .. }, ParamValue::Int(v)) => *default = *v,
+            (ParamKind::Bool { default }, ParamValue::Bool(v)) => *default = *v,
+            (ParamKind::Enum { default, .. }, ParamValue::Enum(v)) => default.clone_from(v),
+            (ParamKind::Vec2 { default, .. }, ParamValue::Vec2(v)) => *default = *v,
+            (ParamKind::Vec4 { default, .. }, ParamValue::Vec4(v)) => *default = *v,
+            (ParamKind::Color { default }, ParamValue::Color(v)) => *default = *v,
+            (ParamKind::Path { default }, ParamValue::Path(v)) => default.clone_from(v),
+            _ => {}
+        }
+        kind
+    }
+
     /// The declared default, as a typed value.
     pub fn default_value(&self) -> ParamValue {
         match self {

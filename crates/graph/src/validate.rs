@@ -55,6 +55,13 @@ pub enum Problem {
         /// The kind name it gives.
         kind: String,
     },
+    /// A group the graph defines cannot be used as a node kind.
+    BadGroup {
+        /// The group's name.
+        group: String,
+        /// Why.
+        message: String,
+    },
     /// An edge, output or exposed parameter names a node that does not exist.
     UnknownNode {
         /// The id named.
@@ -224,6 +231,7 @@ impl fmt::Display for Problem {
             Problem::UnknownKind { node, kind } => {
                 write!(f, "node `{node}`: unknown node kind `{kind}`")
             }
+            Problem::BadGroup { group, message } => write!(f, "group `{group}`: {message}"),
             Problem::UnknownNode { node, context } => {
                 write!(f, "{context}: there is no node `{node}`")
             }
@@ -344,6 +352,15 @@ pub fn has_errors(diagnostics: &[Diagnostic]) -> bool {
 /// Checks a graph against the node kinds of `catalog` and returns every problem found.
 pub fn validate(graph: &Graph, catalog: &Catalog) -> Vec<Diagnostic> {
     let mut problems = Vec::new();
+    // The graph's own groups are kinds for its nodes.
+    let scoped = crate::group::scope(catalog, graph);
+    for (group, message) in &scoped.errors {
+        problems.push(Problem::BadGroup {
+            group: group.clone(),
+            message: message.clone(),
+        });
+    }
+    let catalog: &Catalog = &scoped.catalog;
     // Every lookup by id goes through this index, so validation stays linear in the size
     // of the graph (a search per edge made 50,000 nodes take most of a minute).
     let mut by_id: HashMap<&str, &crate::Node> = HashMap::with_capacity(graph.nodes.len());

@@ -14,6 +14,12 @@ const KINDS: &[&str] = &[
         params: [(name: "path", value: Path(default: ""))],
     )"#,
     r#"(
+        name: "load_mask",
+        host: ImageInput,
+        outputs: [(name: "image", type: Mask)],
+        params: [(name: "path", value: Path(default: ""))],
+    )"#,
+    r#"(
         name: "save",
         host: ImageOutput,
         inputs: [(name: "image", type: Any)],

@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use warpgraph_graph::catalog::manifest_files;
-use warpgraph_graph::{Catalog, ManifestError, NodeKind, Num, ParamKind, PassGroup, StorageFormat};
+use warpgraph_graph::{
+    Catalog, Graph, ManifestError, NodeKind, Num, ParamKind, PassGroup, StorageFormat,
+};
 
 use crate::gpu::LibraryNeeds;
 use crate::shader::{
@@ -213,14 +215,30 @@ pub enum LibraryError {
         /// What is wrong, located in the WGSL file (or the manifest).
         error: ShaderError,
     },
+    /// A group file (`*.graph.ron`) cannot be read, or its graph cannot be a node kind.
+    #[error("{error}")]
+    Group {
+        /// The kind the file would define.
+        kind: String,
+        /// The file and why.
+        error: ManifestError,
+    },
 }
 
 impl LibraryError {
-    /// The node kind a shader error belongs to; `None` for a manifest error.
+    /// The node kind a shader or group error belongs to; `None` for a manifest error.
     pub fn kind(&self) -> Option<&str> {
         match self {
             LibraryError::Manifest(_) => None,
-            LibraryError::Shader { kind, .. } => Some(kind),
+            LibraryError::Shader { kind, .. } | LibraryError::Group { kind, .. } => Some(kind),
+        }
+    }
+
+    /// The file at fault.
+    pub fn file(&self) -> &Path {
+        match self {
+            LibraryError::Manifest(error) | LibraryError::Group { error, .. } => &error.file,
+            LibraryError::Shader { error, .. } => &error.file,
         }
     }
 }
@@ -284,7 +302,75 @@ impl NodeLibrary {
                 .errors
                 .extend(manifest_errors.into_iter().map(LibraryError::Manifest));
         }
+        library.load_groups();
         library
+    }
+
+    /// Adds the group files of every node folder as kinds, after the manifests (groups are
+    /// made of them). A group may use another group; those that use each other in a circle
+    /// never build and are refused, like groups whose graphs are not valid.
+    fn load_groups(&mut self) {
+        let mut pending: Vec<(String, PathBuf, Graph)> = Vec::new();
+        for dir in &self.paths.node_dirs {
+            for file in warpgraph_graph::catalog::group_files(dir) {
+                let Some(name) = warpgraph_graph::catalog::group_name(&file) else {
+                    continue;
+                };
+                match Graph::load(&file) {
+                    Ok(graph) => {
+                        // A later folder's group replaces an earlier one of the same name.
+                        if let Some(earlier) = pending.iter().position(|(n, ..)| *n == name) {
+                            let (_, old, _) = pending.remove(earlier);
+                            self.overrides.push((name.clone(), old, file.clone()));
+                        }
+                        pending.push((name, file, graph));
+                    }
+                    Err(e) => self.errors.push(LibraryError::Group {
+                        kind: name,
+                        error: ManifestError {
+                            file: file.clone(),
+                            message: strip_prefix(&e.to_string(), &file),
+                        },
+                    }),
+                }
+            }
+        }
+        let mut last_error: HashMap<String, String> = HashMap::new();
+        loop {
+            let before = pending.len();
+            pending.retain(|(name, file, graph)| {
+                let def = warpgraph_graph::group::GroupDef {
+                    graph: graph.clone(),
+                    folder: Some(warpgraph_files::paths::folder_of(file)),
+                };
+                match warpgraph_graph::group::group_kind(name, def, &self.catalog, file) {
+                    Ok(kind) => {
+                        if let Some(old) = self.catalog.insert(kind) {
+                            self.overrides
+                                .push((name.clone(), old.origin.clone(), file.clone()));
+                        }
+                        false
+                    }
+                    Err(why) => {
+                        last_error.insert(name.clone(), why);
+                        true
+                    }
+                }
+            });
+            if pending.is_empty() || pending.len() == before {
+                break;
+            }
+        }
+        for (name, file, _) in pending {
+            let why = last_error.remove(&name).unwrap_or_default();
+            self.errors.push(LibraryError::Group {
+                error: ManifestError {
+                    file,
+                    message: format!("group `{name}`: {why}"),
+                },
+                kind: name,
+            });
+        }
     }
 
     /// The most bindings of each kind, and the largest workgroup, of any pass: what a
@@ -317,7 +403,7 @@ impl NodeLibrary {
     pub fn folder_errors(&self) -> impl Iterator<Item = &LibraryError> {
         self.errors.iter().filter(|e| match e {
             LibraryError::Manifest(m) => self.paths.node_dirs.contains(&m.file),
-            LibraryError::Shader { .. } => false,
+            _ => false,
         })
     }
 
@@ -346,7 +432,9 @@ impl NodeLibrary {
         self.errors
             .iter()
             .filter(|e| match e {
-                LibraryError::Shader { kind, .. } => kind == name,
+                LibraryError::Shader { kind, .. } | LibraryError::Group { kind, .. } => {
+                    kind == name
+                }
                 LibraryError::Manifest(m) => m.message.contains(&format!("`{name}`")),
             })
             .collect()
@@ -375,9 +463,12 @@ impl NodeLibrary {
             if self.catalog.get(&name).is_some() {
                 continue;
             }
-            if let (Some(kind), Some(program)) =
-                (previous.catalog.get(&name), previous.programs.get(&name))
-            {
+            let Some(kind) = previous.catalog.get(&name) else {
+                continue;
+            };
+            if kind.group.is_some() {
+                self.catalog.insert((**kind).clone());
+            } else if let Some(program) = previous.programs.get(&name) {
                 self.catalog.insert((**kind).clone());
                 self.programs.insert(name, program.clone());
             }
@@ -391,6 +482,7 @@ impl NodeLibrary {
         let mut files: Vec<PathBuf> = Vec::new();
         for dir in &self.paths.node_dirs {
             files.extend(manifest_files(dir, &mut Vec::new()));
+            files.extend(warpgraph_graph::catalog::group_files(dir));
         }
         for program in self.programs.values() {
             for pass in &program.passes {
@@ -398,10 +490,7 @@ impl NodeLibrary {
             }
         }
         for error in &self.errors {
-            match error {
-                LibraryError::Shader { error, .. } => files.push(error.file.clone()),
-                LibraryError::Manifest(m) => files.push(m.file.clone()),
-            }
+            files.push(error.file().to_path_buf());
         }
         files.sort();
         files.dedup();
@@ -782,4 +871,10 @@ pub fn resolve_params(
             (spec.name.clone(), value)
         })
         .collect()
+}
+
+/// File errors start with the path; library errors print it already.
+fn strip_prefix(message: &str, path: &Path) -> String {
+    let prefix = format!("{}: ", path.display());
+    message.strip_prefix(&prefix).unwrap_or(message).to_string()
 }

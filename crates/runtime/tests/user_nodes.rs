@@ -342,7 +342,7 @@ fn shader_errors(library: &NodeLibrary) -> Vec<(String, warpgraph_runtime::shade
         .iter()
         .filter_map(|e| match e {
             LibraryError::Shader { kind, error } => Some((kind.clone(), error.clone())),
-            LibraryError::Manifest(_) => None,
+            _ => None,
         })
         .collect()
 }

@@ -68,7 +68,8 @@ impl Engine {
     /// Copies each previous-frame node's `value`, as the last evaluation left it, into the
     /// texture the node outputs from during the next frame.
     fn carry_history(&mut self) -> Result<(), EngineError> {
-        let sources = delay::delayed_sources(&self.graph, self.library.catalog());
+        // Previous-frame nodes inside groups carry their values too.
+        let sources = delay::delayed_sources(&self.flat(), self.library.catalog());
         let mut encoder = self
             .gpu
             .device

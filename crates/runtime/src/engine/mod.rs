@@ -3,6 +3,7 @@
 //! [`Progress`] watches it from another thread). Node outputs stay on the GPU between
 //! evaluations; temporaries come from and return to the texture pool.
 
+use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -310,6 +311,9 @@ pub struct Engine {
     gpu_timeout: Option<Duration>,
     load_options: LoadOptions,
     history: history::History,
+    /// Each output port of a group node of the graph, with the port of the flattened graph
+    /// (`warpgraph_graph::group`) that holds its data, as of the last evaluation.
+    group_ports: HashMap<PortRef, PortRef>,
 }
 
 /// GPU memory held by an engine, by what holds it.
@@ -347,6 +351,7 @@ impl Engine {
             gpu_timeout: Some(DEFAULT_GPU_TIMEOUT),
             load_options: LoadOptions::default(),
             history: history::History::default(),
+            group_ports: HashMap::new(),
         }
     }
 
@@ -356,7 +361,33 @@ impl Engine {
     pub fn set_graph(&mut self, graph: Graph, base_dir: &Path) {
         self.graph = graph;
         self.base_dir = base_dir.to_path_buf();
-        self.drop_removed_nodes();
+        if let Cow::Owned(flat) = self.flat() {
+            // The nodes groups expand to are kept under their flattened ids.
+            let user = std::mem::replace(&mut self.graph, flat);
+            self.drop_removed_nodes();
+            self.graph = user;
+        } else {
+            self.drop_removed_nodes();
+        }
+    }
+
+    /// The graph with its group nodes expanded (`warpgraph_graph::group::flatten`), what an
+    /// evaluation runs; the graph itself when it uses no group or cannot be expanded (the
+    /// evaluation then reports why).
+    pub fn flat(&self) -> Cow<'_, Graph> {
+        let catalog = self.library.catalog();
+        if !warpgraph_graph::group::uses_groups(&self.graph, catalog) {
+            return Cow::Borrowed(&self.graph);
+        }
+        match warpgraph_graph::group::flatten(&self.graph, catalog) {
+            Ok(flat) => Cow::Owned(flat.graph),
+            Err(_) => Cow::Borrowed(&self.graph),
+        }
+    }
+
+    /// The kinds the graph's nodes resolve against: the library's and the graph's groups.
+    pub fn catalog(&self) -> Cow<'_, warpgraph_graph::Catalog> {
+        warpgraph_graph::group::scope(self.library.catalog(), &self.graph).catalog
     }
 
     /// The folder image-output nodes write in: their paths are relative to it and may not
@@ -502,14 +533,16 @@ impl Engine {
     /// The type of an output port.
     pub fn port_type(&self, port: &PortRef) -> Option<PortType> {
         let node = self.graph.node(&port.node)?;
-        self.library
-            .kind(&node.kind)?
+        self.catalog()
+            .get(&node.kind)?
             .output(&port.port)
             .map(|o| o.ty)
     }
 
-    /// The GPU texture currently holding a port, if it was evaluated.
+    /// The GPU texture currently holding a port, if it was evaluated. A group node's output
+    /// is the texture of the node inside that gives it.
     pub fn texture(&self, port: &PortRef) -> Option<&Arc<GpuTexture>> {
+        let port = self.group_ports.get(port).unwrap_or(port);
         self.outputs.get(&port.node)?.get(&port.port)
     }
 
@@ -676,7 +709,7 @@ impl Engine {
 
     /// Files read by the graph's image-input nodes.
     pub fn input_files(&self) -> Vec<PathBuf> {
-        graph_input_files(&self.graph, &self.library, &self.base_dir)
+        graph_input_files(&self.flat(), &self.library, &self.base_dir)
             .into_iter()
             .map(|(_, path)| path)
             .collect()
@@ -713,6 +746,47 @@ impl Engine {
                     .collect(),
             ));
         }
+        let catalog = self.library.catalog();
+        if !warpgraph_graph::group::uses_groups(&self.graph, catalog) {
+            self.group_ports.clear();
+            return self.evaluate_flat(request, started);
+        }
+        // Groups expand into their nodes; the evaluation runs that graph, and the ports
+        // asked for are those the group nodes' outputs stand for.
+        let flat = warpgraph_graph::group::flatten(&self.graph, catalog).map_err(|message| {
+            EngineError::Invalid(vec![Diagnostic {
+                severity: warpgraph_graph::Severity::Error,
+                problem: warpgraph_graph::Problem::BadGroup {
+                    group: String::new(),
+                    message,
+                },
+            }])
+        })?;
+        let mut flat_request = request.clone();
+        for port in flat_request.ports.iter_mut().chain(&mut flat_request.read) {
+            *port = flat.port(port);
+        }
+        self.group_ports = flat.ports;
+        let user = std::mem::replace(&mut self.graph, flat.graph);
+        let result = self.evaluate_flat(&flat_request, started);
+        self.graph = user;
+        let mut report = result?;
+        for (asked, flat_port) in request.read.iter().zip(&flat_request.read) {
+            if asked != flat_port
+                && let Some(image) = report.images.remove(flat_port)
+            {
+                report.images.insert(asked.clone(), image);
+            }
+        }
+        Ok(report)
+    }
+
+    /// Evaluates a graph without groups (the engine's, or the one they expand to).
+    fn evaluate_flat(
+        &mut self,
+        request: &Request,
+        started: Instant,
+    ) -> Result<Report, EngineError> {
         self.drop_removed_nodes();
         // Paths are checked before any GPU work, so a refused one costs nothing.
         let sink_files = if request.sinks {

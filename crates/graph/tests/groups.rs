@@ -1,0 +1,416 @@
+//! Groups: graphs used as node kinds, validated as one node, flattened for evaluation, made
+//! from a selection and taken apart again.
+
+mod common;
+
+use std::collections::BTreeSet;
+
+use common::{DIAMOND, catalog, graph};
+use warpgraph_graph::group::{self, GroupDef};
+use warpgraph_graph::validate::has_errors;
+use warpgraph_graph::{Graph, Literal, ParamValue, PortRef, PortType, Problem, validate};
+
+/// A graph that blurs twice inside a group `soften` defined in the file, exposing the
+/// second blur's sigma as `strength` (held at 4 inside).
+const WITH_GROUP: &str = r#"(
+    version: 1,
+    nodes: [
+        (id: "load", kind: "load", params: {"path": "in.png"}),
+        (id: "soft", kind: "soften", params: {"strength": 7.0}),
+        (id: "after", kind: "blur"),
+    ],
+    edges: [
+        (from: "load.image", to: "soft.image"),
+        (from: "soft.result", to: "after.input"),
+    ],
+    outputs: [(name: "out", port: "after.output"), (name: "soft", port: "soft.result")],
+    groups: {
+        "soften": (
+            version: 1,
+            description: "two blurs",
+            nodes: [
+                (id: "in", kind: "load"),
+                (id: "first", kind: "blur"),
+                (id: "second", kind: "blur", params: {"sigma": 4.0}),
+            ],
+            edges: [
+                (from: "in.image", to: "first.input"),
+                (from: "first.output", to: "second.input"),
+            ],
+            inputs: [(name: "image", node: "in")],
+            outputs: [(name: "result", port: "second.output")],
+            parameters: [(name: "strength", targets: ["second.sigma"])],
+        ),
+    },
+)"#;
+
+fn edge_set(graph: &Graph) -> BTreeSet<(String, String)> {
+    graph
+        .edges
+        .iter()
+        .map(|e| (e.from.to_string(), e.to.to_string()))
+        .collect()
+}
+
+#[test]
+fn a_group_defined_in_the_graph_is_a_node_kind_with_its_ports_and_parameters() {
+    let g = graph(WITH_GROUP);
+    assert_eq!(validate(&g, &catalog()), vec![]);
+    let base = catalog();
+    let scoped = group::scope(&base, &g);
+    assert!(scoped.errors.is_empty());
+    let kind = scoped.catalog.get("soften").expect("the group is a kind");
+    assert_eq!(kind.category, group::CATEGORY);
+    assert_eq!(kind.description, "two blurs");
+    assert_eq!(kind.inputs.len(), 1);
+    assert_eq!(
+        (kind.inputs[0].name.as_str(), kind.inputs[0].ty),
+        ("image", PortType::Color)
+    );
+    assert_eq!(
+        (kind.outputs[0].name.as_str(), kind.outputs[0].ty),
+        ("result", PortType::Color)
+    );
+    let strength = kind.param("strength").expect("exposed parameter");
+    assert_eq!(
+        strength.value.default_value(),
+        ParamValue::Float(4.0),
+        "defaults to the value inside"
+    );
+    // The range is the inner parameter's: blur's sigma allows at most 100.
+    let mut bad = g.clone();
+    bad.node_mut("soft")
+        .unwrap()
+        .params
+        .insert("strength".into(), Literal::Float(500.0));
+    assert!(has_errors(&validate(&bad, &catalog())));
+}
+
+#[test]
+fn flattening_puts_the_groups_nodes_in_its_place_under_prefixed_ids() {
+    let g = graph(WITH_GROUP);
+    let flat = group::flatten(&g, &catalog()).expect("flattens");
+    let ids: Vec<&str> = flat.graph.nodes.iter().map(|n| n.id.as_str()).collect();
+    assert_eq!(ids, ["load", "soft/first", "soft/second", "after"]);
+    assert_eq!(
+        edge_set(&flat.graph),
+        [
+            ("load.image", "soft/first.input"),
+            ("soft/first.output", "soft/second.input"),
+            ("soft/second.output", "after.input"),
+        ]
+        .iter()
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect()
+    );
+    // The value set on the group node reaches the node inside.
+    assert_eq!(
+        flat.graph.node("soft/second").unwrap().params["sigma"],
+        Literal::Float(7.0)
+    );
+    assert_eq!(
+        flat.port(&PortRef::new("soft", "result")),
+        PortRef::new("soft/second", "output")
+    );
+    assert_eq!(
+        flat.graph.output("soft").unwrap().port,
+        PortRef::new("soft/second", "output")
+    );
+    assert!(flat.graph.groups.is_empty());
+    // The flat graph is for evaluation only: its ids could not be written in a file.
+    assert!(
+        validate(&flat.graph, &catalog())
+            .iter()
+            .all(|d| matches!(&d.problem, Problem::InvalidNodeId { node } if node.contains('/')))
+    );
+}
+
+#[test]
+fn groups_nest_and_flatten_recursively() {
+    let mut g = graph(WITH_GROUP);
+    // `twice` runs `soften` (defined beside it) twice in a row.
+    let twice = graph(
+        r#"(
+        version: 1,
+        nodes: [
+            (id: "in", kind: "load"),
+            (id: "a", kind: "soften"),
+            (id: "b", kind: "soften", params: {"strength": 1.5}),
+        ],
+        edges: [(from: "in.image", to: "a.image"), (from: "a.result", to: "b.image")],
+        inputs: [(name: "image", node: "in")],
+        outputs: [(name: "result", port: "b.result")],
+    )"#,
+    );
+    g.groups.insert("twice".into(), twice);
+    g.node_mut("soft").unwrap().kind = "twice".into();
+    g.node_mut("soft").unwrap().params.clear();
+    assert_eq!(validate(&g, &catalog()), vec![]);
+    let flat = group::flatten(&g, &catalog()).expect("flattens");
+    let ids: Vec<&str> = flat.graph.nodes.iter().map(|n| n.id.as_str()).collect();
+    assert_eq!(
+        ids,
+        [
+            "load",
+            "soft/a/first",
+            "soft/a/second",
+            "soft/b/first",
+            "soft/b/second",
+            "after"
+        ]
+    );
+    assert!(edge_set(&flat.graph).contains(&(
+        "soft/a/second.output".to_string(),
+        "soft/b/first.input".to_string()
+    )));
+    assert_eq!(
+        flat.graph.node("soft/b/second").unwrap().params["sigma"],
+        Literal::Float(1.5)
+    );
+    assert_eq!(
+        flat.port(&PortRef::new("soft", "result")),
+        PortRef::new("soft/b/second", "output")
+    );
+}
+
+#[test]
+fn a_group_that_uses_itself_is_refused() {
+    let mut g = graph(WITH_GROUP);
+    let soften = g.groups.get_mut("soften").unwrap();
+    soften.node_mut("first").unwrap().kind = "soften".into();
+    let problems: Vec<Problem> = validate(&g, &catalog())
+        .into_iter()
+        .map(|d| d.problem)
+        .collect();
+    assert!(
+        matches!(&problems[0], Problem::BadGroup { group, .. } if group == "soften"),
+        "{problems:?}"
+    );
+    assert!(group::flatten(&g, &catalog()).is_err());
+}
+
+#[test]
+fn a_group_may_not_take_a_kinds_name() {
+    let mut g = graph(WITH_GROUP);
+    let soften = g.groups.remove("soften").unwrap();
+    g.groups.insert("blur".into(), soften);
+    let text: Vec<String> = validate(&g, &catalog())
+        .iter()
+        .map(|d| d.to_string())
+        .collect();
+    assert!(
+        text.iter()
+            .any(|t| t.contains("group `blur`") && t.contains("already")),
+        "{text:?}"
+    );
+}
+
+#[test]
+fn an_unconnected_optional_group_input_drops_out() {
+    let mut g = graph(WITH_GROUP);
+    g.groups.get_mut("soften").unwrap().inputs[0].optional = true;
+    g.edges.retain(|e| e.to.node != "soft");
+    // `first` requires its input, so the group graph itself is refused.
+    assert!(has_errors(&validate(&g, &catalog())));
+    // An optional input may feed only optional inputs: mix's mask.
+    let mut g = graph(WITH_GROUP);
+    let soften = g.groups.get_mut("soften").unwrap();
+    *soften = graph(
+        r#"(
+        version: 1,
+        nodes: [(id: "m", kind: "load_mask"), (id: "a", kind: "load", params: {"path": "x.png"}),
+                (id: "mx", kind: "mix")],
+        edges: [(from: "m.image", to: "mx.mask"), (from: "a.image", to: "mx.a"),
+                (from: "a.image", to: "mx.b")],
+        inputs: [(name: "image", node: "m", optional: true)],
+        outputs: [(name: "result", port: "mx.output")],
+    )"#,
+    );
+    g.node_mut("soft").unwrap().params.clear();
+    g.edges.retain(|e| e.to.node != "soft");
+    assert_eq!(validate(&g, &catalog()), vec![]);
+    let flat = group::flatten(&g, &catalog()).expect("flattens");
+    assert!(
+        flat.graph.node("soft/m").is_none(),
+        "the unfed input is gone"
+    );
+    assert!(
+        !flat.graph.edges.iter().any(|e| e.from.node == "soft/m"),
+        "with its edges"
+    );
+}
+
+#[test]
+fn a_graph_with_groups_saves_and_loads_back_the_same() {
+    let g = graph(WITH_GROUP);
+    let text = g.to_ron().unwrap();
+    assert!(text.contains("groups:"));
+    let back = Graph::from_ron(&text, std::path::Path::new("x.ron")).unwrap();
+    assert_eq!(back, g);
+    assert_eq!(back.to_ron().unwrap(), text);
+}
+
+#[test]
+fn a_group_file_resolves_its_input_paths_from_its_own_folder() {
+    let mut inner = graph(
+        r#"(
+        version: 1,
+        nodes: [(id: "tex", kind: "load", params: {"path": "textures/noise.png"}),
+                (id: "b", kind: "blur")],
+        edges: [(from: "tex.image", to: "b.input")],
+        outputs: [(name: "result", port: "b.output")],
+    )"#,
+    );
+    inner.description = "a blurred texture".into();
+    let def = GroupDef {
+        graph: inner,
+        folder: Some("/library/groups".into()),
+    };
+    let mut catalog = catalog();
+    let kind = group::group_kind("noise", def, &catalog, std::path::Path::new("x.graph.ron"))
+        .expect("a kind");
+    assert!(kind.inputs.is_empty());
+    catalog.insert(kind);
+    let user = graph(r#"(version: 1, nodes: [(id: "n", kind: "noise")])"#);
+    let flat = group::flatten(&user, &catalog).unwrap();
+    assert_eq!(
+        flat.graph.node("n/tex").unwrap().params["path"],
+        Literal::Str("/library/groups/textures/noise.png".into())
+    );
+}
+
+/// The nodes of a flat graph under their ids inside the group, with kinds and values.
+fn without_prefix(graph: &Graph, prefix: &str) -> BTreeSet<String> {
+    graph
+        .nodes
+        .iter()
+        .map(|n| {
+            let id = n.id.strip_prefix(prefix).unwrap_or(&n.id);
+            format!("{id} {} {:?}", n.kind, n.params)
+        })
+        .collect()
+}
+
+#[test]
+fn collapsing_a_selection_keeps_what_the_graph_computes() {
+    let original = graph(DIAMOND);
+    let mut g = original.clone();
+    let ids: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
+    let node = group::collapse(&mut g, &catalog(), &ids).expect("collapses");
+    assert_eq!(node, "group");
+    assert_eq!(validate(&g, &catalog()), vec![]);
+    assert!(g.node("a").is_none() && g.node("group").is_some());
+    let def = &g.groups["group"];
+    assert_eq!(def.inputs.len(), 1);
+    assert_eq!(
+        def.outputs.len(),
+        1,
+        "c.output is read by mix and by `chain`"
+    );
+    // sigma is shared by the three blurs, so each is exposed under its node.
+    let exposed: Vec<&str> = def.parameters.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(exposed, ["a_sigma", "b_sigma", "c_sigma"]);
+    // The graph's exposed `sigma` now sets the group's.
+    assert_eq!(
+        g.exposed("sigma").unwrap().targets[0].to_string(),
+        "group.b_sigma"
+    );
+    assert_eq!(g.output("chain").unwrap().port.node, "group");
+
+    // Flattened, it is the original graph with the selection under `group/`.
+    let flat = group::flatten(&g, &catalog()).unwrap();
+    assert_eq!(
+        without_prefix(&flat.graph, "group/"),
+        without_prefix(&original, "")
+    );
+    let renamed: BTreeSet<(String, String)> = edge_set(&flat.graph)
+        .into_iter()
+        .map(|(a, b)| (a.replace("group/", ""), b.replace("group/", "")))
+        .collect();
+    assert_eq!(renamed, edge_set(&original));
+    assert_eq!(
+        flat.graph.output("chain").unwrap().port.to_string(),
+        "group/c.output"
+    );
+    assert_eq!(
+        flat.graph.exposed("sigma").unwrap().targets[0].to_string(),
+        "group/b.sigma"
+    );
+}
+
+#[test]
+fn group_then_ungroup_gives_the_graph_back() {
+    let original = graph(DIAMOND);
+    for selection in [
+        vec!["a", "b", "c"],
+        vec!["b"],
+        vec!["side", "mix"],
+        vec!["a", "side"],
+    ] {
+        let mut g = original.clone();
+        let ids: Vec<String> = selection.iter().map(|s| s.to_string()).collect();
+        let node = group::collapse(&mut g, &catalog(), &ids).expect("collapses");
+        let back = group::ungroup(&mut g, &catalog(), &node).expect("ungroups");
+        assert_eq!(back.len(), selection.len());
+        assert!(g.groups.is_empty(), "the unused definition goes");
+        assert_eq!(
+            without_prefix(&g, ""),
+            without_prefix(&original, ""),
+            "{selection:?}"
+        );
+        assert_eq!(edge_set(&g), edge_set(&original), "{selection:?}");
+        for n in &original.nodes {
+            let p = g.node(&n.id).unwrap().position;
+            assert!(
+                (p.0 - n.position.0).abs() < 1e-3 && (p.1 - n.position.1).abs() < 1e-3,
+                "{selection:?}: {} moved",
+                n.id
+            );
+        }
+        let outputs: BTreeSet<String> = g
+            .outputs
+            .iter()
+            .map(|o| format!("{} {}", o.name, o.port))
+            .collect();
+        let expected: BTreeSet<String> = original
+            .outputs
+            .iter()
+            .map(|o| format!("{} {}", o.name, o.port))
+            .collect();
+        assert_eq!(outputs, expected);
+        assert_eq!(g.parameters, original.parameters);
+        assert_eq!(validate(&g, &catalog()), vec![]);
+    }
+}
+
+#[test]
+fn ungrouping_applies_the_values_set_on_the_group_node() {
+    let mut g = graph(WITH_GROUP);
+    let ids = group::ungroup(&mut g, &catalog(), "soft").expect("ungroups");
+    assert_eq!(ids, ["first", "second"]);
+    assert_eq!(
+        g.node("second").unwrap().params["sigma"],
+        Literal::Float(7.0)
+    );
+    assert!(edge_set(&g).contains(&("load.image".into(), "first.input".into())));
+    assert!(edge_set(&g).contains(&("second.output".into(), "after.input".into())));
+    assert_eq!(g.output("soft").unwrap().port.to_string(), "second.output");
+    assert!(g.groups.is_empty());
+    assert_eq!(validate(&g, &catalog()), vec![]);
+}
+
+#[test]
+fn a_graph_input_cannot_go_into_a_group() {
+    let mut g = graph(DIAMOND);
+    g.inputs.push(warpgraph_graph::GraphInput {
+        name: "image".into(),
+        node: "load".into(),
+        optional: false,
+        description: String::new(),
+        example: String::new(),
+    });
+    let before = g.clone();
+    let error = group::collapse(&mut g, &catalog(), &["load".into(), "a".into()]).unwrap_err();
+    assert!(error.to_string().contains("graph input `image`"), "{error}");
+    assert_eq!(g, before, "a refused collapse leaves the graph as it was");
+}
