@@ -165,6 +165,7 @@ fn print_kind(kind: &NodeKind) {
                 Some(SizeRule::Like(other)) => format!("size of `{other}`"),
                 Some(SizeRule::Scaled { like, factor }) => format!("size of `{like}` x {factor:?}"),
                 Some(SizeRule::Fixed { width, height }) => format!("{width:?} x {height:?}"),
+                None if kind.group.is_some() => "size made inside the group".to_string(),
                 None => "size of the file".to_string(),
             };
             say!("  {:16} {} ({size})  {}", p.name, p.ty, p.description);

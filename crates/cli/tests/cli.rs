@@ -536,3 +536,102 @@ fn a_one_pixel_output_is_printed_as_its_value() {
         .unwrap_or_else(|| panic!("{out}"));
     assert!(!image_line.contains('='), "{out}");
 }
+
+/// Two blurs, written out, inside a group defined in the graph, and as a group file of a
+/// node folder: the three write the same picture, and the group file is listed as a kind.
+#[test]
+fn groups_run_from_the_command_line() {
+    let dir = scratch("groups");
+    let photo = repo().join("samples/coffee.png").display().to_string();
+    let blurs = r#"
+        nodes: [
+            (id: "in", kind: "image_input"),
+            (id: "one", kind: "gaussian_blur", params: {"sigma": 1.0}),
+            (id: "two", kind: "gaussian_blur", params: {"sigma": 2.0}),
+        ],
+        edges: [(from: "in.image", to: "one.input"), (from: "one.output", to: "two.input")],
+        inputs: [(name: "image", node: "in")],
+        outputs: [(name: "blurred", port: "two.output")],
+        parameters: [(name: "sigma", targets: ["two.sigma"])],"#;
+    std::fs::create_dir_all(dir.join("nodes")).unwrap();
+    std::fs::write(
+        dir.join("nodes/soften.graph.ron"),
+        format!("(version: 1, description: \"Two blurs\", {blurs})"),
+    )
+    .unwrap();
+    let user = |kind: &str, groups: &str| {
+        format!(
+            r#"(version: 1,
+            nodes: [(id: "photo", kind: "image_input", params: {{"path": "{photo}"}}),
+                    (id: "s", kind: "{kind}", params: {{"sigma": 3.0}})],
+            edges: [(from: "photo.image", to: "s.image")],
+            outputs: [(name: "soft", port: "s.blurred")],
+            {groups})"#
+        )
+    };
+    std::fs::write(dir.join("library.ron"), user("soften", "")).unwrap();
+    std::fs::write(
+        dir.join("embedded.ron"),
+        user(
+            "mine",
+            &format!("groups: {{\"mine\": (version: 1, {blurs})}}"),
+        ),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("explicit.ron"),
+        format!(
+            r#"(version: 1,
+            nodes: [(id: "photo", kind: "image_input", params: {{"path": "{photo}"}}),
+                    (id: "one", kind: "gaussian_blur", params: {{"sigma": 1.0}}),
+                    (id: "two", kind: "gaussian_blur", params: {{"sigma": 3.0}})],
+            edges: [(from: "photo.image", to: "one.input"), (from: "one.output", to: "two.input")],
+            outputs: [(name: "soft", port: "two.output")])"#
+        ),
+    )
+    .unwrap();
+    let mut pictures = Vec::new();
+    for name in ["explicit", "embedded", "library"] {
+        let out = dir.join(format!("out-{name}"));
+        let o = warpgraph()
+            .arg("run")
+            .arg(dir.join(format!("{name}.ron")))
+            .arg("--nodes")
+            .arg(dir.join("nodes"))
+            .arg("--out-dir")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_exit(&o, 0);
+        pictures.push(std::fs::read(out.join("soft.png")).expect("the output is written"));
+    }
+    assert!(
+        pictures[0] == pictures[1],
+        "the embedded group computes the chain"
+    );
+    assert!(
+        pictures[0] == pictures[2],
+        "the group file computes the chain"
+    );
+
+    let o = warpgraph()
+        .arg("nodes")
+        .arg("--nodes")
+        .arg(dir.join("nodes"))
+        .output()
+        .unwrap();
+    assert_exit(&o, 0);
+    assert!(stdout(&o).contains("soften") && stdout(&o).contains("Two blurs"));
+    // Without the folder the kind is unknown, and said to be.
+    let o = warpgraph()
+        .arg("validate")
+        .arg(dir.join("library.ron"))
+        .output()
+        .unwrap();
+    assert_exit(&o, 2);
+    assert!(
+        stderr(&o).contains("unknown node kind `soften`"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -106,15 +106,16 @@ fn node_and_kind<'g, 'c>(
     Ok((node, kind))
 }
 
-/// The declaration of a node's parameter.
-pub fn param_kind<'a>(
+/// The declaration of a node's parameter (a group node's among the graph's groups).
+pub fn param_kind(
     graph: &Graph,
-    catalog: &'a Catalog,
+    catalog: &Catalog,
     target: &ParamRef,
-) -> Result<&'a ParamKind, EditError> {
-    let (node, kind) = node_and_kind(graph, catalog, &target.node)?;
+) -> Result<ParamKind, EditError> {
+    let scoped = crate::group::scope(catalog, graph);
+    let (node, kind) = node_and_kind(graph, &scoped.catalog, &target.node)?;
     kind.param(&target.param)
-        .map(|p| &p.value)
+        .map(|p| p.value.clone())
         .ok_or_else(|| EditError::UnknownParam {
             node: node.id.clone(),
             kind: node.kind.clone(),

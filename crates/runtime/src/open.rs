@@ -165,7 +165,8 @@ pub fn resolve_port(
     let node = graph
         .node(&port.node)
         .ok_or_else(|| format!("`{name}`: there is no node `{}`", port.node))?;
-    let kind = library.kind(&node.kind).ok_or_else(|| {
+    let scoped = warpgraph_graph::group::scope(library.catalog(), graph);
+    let kind = scoped.catalog.get(&node.kind).ok_or_else(|| {
         format!(
             "`{name}`: node `{}` has an unknown kind `{}`",
             port.node, node.kind

@@ -444,34 +444,22 @@ impl Engine {
 
     /// Sets a node's parameter after checking its type and range.
     pub fn set_param(&mut self, target: &ParamRef, value: ParamValue) -> Result<(), EngineError> {
-        Ok(edit::set_param(
-            &mut self.graph,
-            self.library.catalog(),
-            target,
-            value,
-        )?)
+        let catalog = self.catalog().into_owned();
+        Ok(edit::set_param(&mut self.graph, &catalog, target, value)?)
     }
 
     /// Sets a parameter from text, by exposed name or as `node.param` (see
     /// [`edit::set_param_text`]).
     pub fn set_param_text(&mut self, name: &str, text: &str) -> Result<(), EngineError> {
-        Ok(edit::set_param_text(
-            &mut self.graph,
-            self.library.catalog(),
-            name,
-            text,
-        )?)
+        let catalog = self.catalog().into_owned();
+        Ok(edit::set_param_text(&mut self.graph, &catalog, name, text)?)
     }
 
     /// Points a graph input at an image file.
     pub fn set_input_path(&mut self, input: &str, path: &Path) -> Result<(), EngineError> {
         let text = path.to_string_lossy();
-        Ok(edit::bind_input(
-            &mut self.graph,
-            self.library.catalog(),
-            input,
-            &text,
-        )?)
+        let catalog = self.catalog().into_owned();
+        Ok(edit::bind_input(&mut self.graph, &catalog, input, &text)?)
     }
 
     /// Feeds an image-input node from memory instead of its file (editor, tests).
