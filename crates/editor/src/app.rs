@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use egui::{Pos2, Ui};
-use warpgraph_graph::{Edge, Graph, Literal, Node, ParamRef, PortRef, PortType, edit, validate};
+use warpgraph_graph::{
+    Catalog, Edge, Graph, Literal, Node, ParamRef, PortRef, PortType, edit, group, validate,
+};
 use warpgraph_runtime::image_io::ImageData;
 use warpgraph_runtime::{EngineError, GpuContext, LibraryPaths, NodeLibrary};
 
@@ -63,6 +65,8 @@ pub struct EditorApp {
     gpu: Arc<GpuContext>,
     paths: LibraryPaths,
     library: Arc<NodeLibrary>,
+    /// The kinds the nodes being edited resolve against, and those of the file's graph.
+    catalogs: Catalogs,
     /// The engine, on its own thread.
     evaluator: Evaluator,
     pub doc: Document,
@@ -138,6 +142,70 @@ pub struct EditorApp {
     pub gpu_memory: Option<warpgraph_runtime::engine::MemoryStats>,
     /// The node menu opened with Tab at the pointer.
     node_search: Option<node_search::NodeSearch>,
+}
+
+/// The library's kinds extended by the groups the document defines (`warpgraph_graph::group`),
+/// cached per document revision and library.
+struct Catalogs {
+    key: (u64, usize),
+    /// For the graph being edited: the library, the enclosing graphs' groups and its own.
+    current: Arc<Catalog>,
+    /// For the file's graph, which is evaluated.
+    root: Arc<Catalog>,
+}
+
+impl Catalogs {
+    fn of(library: &Arc<NodeLibrary>, doc: &Document) -> Catalogs {
+        let root = Arc::new(
+            group::scope(library.catalog(), &doc.root())
+                .catalog
+                .into_owned(),
+        );
+        let mut current = library.catalog().clone();
+        for graph in doc.enclosing_graphs().chain([&doc.graph]) {
+            current = group::scope(&current, graph).catalog.into_owned();
+        }
+        Catalogs {
+            key: (doc.revision(), Arc::as_ptr(library) as usize),
+            current: Arc::new(current),
+            root,
+        }
+    }
+}
+
+/// The graph defining the node of a flattened id (`a/b/node`: inside the group of `b`, in
+/// the group of `a`), and the node's id there.
+fn group_graph_of<'g>(root: &'g mut Graph, flat: &str) -> Option<(&'g mut Graph, String)> {
+    let path: Vec<&str> = flat.split(group::SEPARATOR).collect();
+    let (last, groups) = path.split_last()?;
+    let mut graph = root;
+    for id in groups {
+        let kind = graph.node(id)?.kind.clone();
+        graph = graph.groups.get_mut(&kind)?;
+    }
+    Some((graph, last.to_string()))
+}
+
+/// The groups of the graphs around a group (`graph`) that it uses, directly or not.
+fn group_kinds_used(graph: &Graph, current: &Graph, root: &Graph) -> Vec<(String, Graph)> {
+    let mut found: Vec<(String, Graph)> = Vec::new();
+    let mut queue: Vec<Graph> = vec![graph.clone()];
+    while let Some(g) = queue.pop() {
+        for node in &g.nodes {
+            if g.groups.contains_key(&node.kind) || found.iter().any(|(n, _)| *n == node.kind) {
+                continue;
+            }
+            let def = current
+                .groups
+                .get(&node.kind)
+                .or_else(|| root.groups.get(&node.kind));
+            if let Some(def) = def {
+                found.push((node.kind.clone(), def.clone()));
+                queue.push(def.clone());
+            }
+        }
+    }
+    found
 }
 
 /// How smooth the window stays while the engine works: the gaps between frames drawn while
@@ -260,6 +328,7 @@ impl EditorApp {
             watch,
             last_reload: f64::NEG_INFINITY,
             pending_reload: false,
+            catalogs: Catalogs::of(&library, &Document::new(Graph::new(), None)),
             paths,
             library,
             evaluator,
@@ -334,6 +403,157 @@ impl EditorApp {
     }
 
     /// The node library the editor shows and evaluates with.
+    /// The kinds of the graph being edited (the library's and the document's groups).
+    pub fn catalog(&self) -> &Catalog {
+        &self.catalogs.current
+    }
+
+    fn refresh_catalogs(&mut self) {
+        let key = (self.doc.revision(), Arc::as_ptr(&self.library) as usize);
+        if self.catalogs.key != key {
+            self.catalogs = Catalogs::of(&self.library, &self.doc);
+        }
+    }
+
+    /// Collapses the selected nodes into a group node (one undo step).
+    pub fn group_selection(&mut self, ids: Vec<String>) {
+        let catalog = self.catalog().clone();
+        match self.doc.edit(|g| group::collapse(g, &catalog, &ids)) {
+            Ok(node) => {
+                self.refresh_catalogs();
+                self.selected = Some(node.clone());
+                self.log(
+                    LogLevel::Info,
+                    format!("grouped {} nodes into `{node}`", ids.len()),
+                );
+                self.after_structural_change();
+            }
+            Err(e) => self.log(LogLevel::Error, e.to_string()),
+        }
+    }
+
+    /// Puts the selected group node's nodes back in its place (one undo step).
+    pub fn ungroup_selected(&mut self) {
+        let Some(node) = self.selected.clone() else {
+            return self.log(LogLevel::Warning, "select a group node to ungroup");
+        };
+        let catalog = self.catalog().clone();
+        match self.doc.edit(|g| group::ungroup(g, &catalog, &node)) {
+            Ok(ids) => {
+                self.refresh_catalogs();
+                self.selected = None;
+                self.log(
+                    LogLevel::Info,
+                    format!("ungrouped `{node}` into {}", ids.join(", ")),
+                );
+                self.after_structural_change();
+            }
+            Err(e) => self.log(LogLevel::Error, e.to_string()),
+        }
+    }
+
+    /// Opens the selected group node to edit the graph inside.
+    pub fn enter_group(&mut self) {
+        let Some(node) = self.selected.clone() else {
+            return self.log(LogLevel::Warning, "select a group node to open");
+        };
+        if self.doc.enter(&node) {
+            self.refresh_catalogs();
+            self.selected = None;
+            self.view.request_fit();
+        } else {
+            let why = match self.catalog().get(
+                &self
+                    .doc
+                    .graph
+                    .node(&node)
+                    .map(|n| n.kind.clone())
+                    .unwrap_or_default(),
+            ) {
+                Some(kind) if kind.group.is_some() => format!(
+                    "`{node}` is a group of the library: open {} to edit it",
+                    kind.origin.display()
+                ),
+                _ => format!("`{node}` is not a group"),
+            };
+            self.log(LogLevel::Warning, why);
+        }
+    }
+
+    /// Back to the graph around the group being edited.
+    pub fn leave_group(&mut self) {
+        let left = self.doc.scope().last().map(|(_, node)| node.to_string());
+        if self.doc.leave() {
+            self.refresh_catalogs();
+            self.selected = left;
+            self.view.request_fit();
+        }
+    }
+
+    /// Saves the selected group node's group as a kind of the user's node folder, so that
+    /// every graph can use it; the library reloads with it.
+    pub fn save_group_as_kind(&mut self) {
+        let Some(node) = self.selected.clone() else {
+            return self.log(
+                LogLevel::Warning,
+                "select a group node to save as a node kind",
+            );
+        };
+        let Some(kind) = self.doc.graph.node(&node).map(|n| n.kind.clone()) else {
+            return;
+        };
+        let Some(mut graph) = self.doc.graph.groups.get(&kind).cloned() else {
+            return self.log(
+                LogLevel::Warning,
+                format!("`{node}` is not a group of this graph"),
+            );
+        };
+        // The groups it uses from the graphs around it go with it.
+        let around = self.doc.root();
+        for used in group_kinds_used(&graph, &self.doc.graph, &around) {
+            graph.groups.entry(used.0).or_insert(used.1);
+        }
+        let Some(folder) = warpgraph_runtime::library::user_node_dir() else {
+            return self.log(
+                LogLevel::Error,
+                "there is no user data folder to save node kinds in",
+            );
+        };
+        let path = folder.join(format!(
+            "{kind}{}",
+            warpgraph_graph::catalog::GROUP_FILE_SUFFIX
+        ));
+        if path.exists() {
+            return self.log(
+                LogLevel::Error,
+                format!("{} exists: rename the group first", path.display()),
+            );
+        }
+        // Input paths are rewritten for the folder the file goes to.
+        let catalog = self.catalog().clone();
+        edit::rebase_input_paths(&mut graph, &catalog, &self.doc.base_dir(), &folder);
+        let saved = warpgraph_files::paths::creatable_folder(&folder)
+            .map_err(|e| e.to_string())
+            .and_then(|()| std::fs::create_dir_all(&folder).map_err(|e| e.to_string()))
+            .and_then(|()| graph.save(&path).map_err(|e| e.to_string()));
+        match saved {
+            Ok(()) => {
+                if !self.paths.node_dirs.contains(&folder) {
+                    self.paths.add_node_dir(folder);
+                }
+                self.log(
+                    LogLevel::Info,
+                    format!(
+                        "saved the group `{kind}` as a node kind: {}",
+                        path.display()
+                    ),
+                );
+                self.check_library(f64::INFINITY, true);
+            }
+            Err(e) => self.log(LogLevel::Error, format!("{}: {e}", path.display())),
+        }
+    }
+
     pub fn library(&self) -> &Arc<NodeLibrary> {
         &self.library
     }
@@ -438,7 +658,7 @@ impl EditorApp {
             Ok(g) => g,
             Err(e) => return self.log(LogLevel::Error, e),
         };
-        for (input, e) in edit::bind_examples(&mut graph, self.library.catalog()) {
+        for (input, e) in edit::bind_examples(&mut graph, self.catalog()) {
             self.log(LogLevel::Warning, format!("{name}: input `{input}`: {e}"));
         }
         self.show(Document::new(graph, None), name);
@@ -450,7 +670,7 @@ impl EditorApp {
 
     /// Makes `doc` the document shown; `name` is how warnings name it.
     fn show(&mut self, doc: Document, name: &str) {
-        for d in validate(&doc.graph, self.library.catalog()) {
+        for d in validate(&doc.graph, self.catalog()) {
             self.log(LogLevel::Warning, format!("{name}: {d}"));
         }
         self.doc = doc;
@@ -492,7 +712,8 @@ impl EditorApp {
     /// Saves to `path`; input paths written relative to the graph's folder are rewritten to
     /// name the same files from the new one.
     pub fn save_as(&mut self, path: &Path) {
-        match self.doc.save_as(path, self.library.catalog()) {
+        let catalog = self.catalogs.root.clone();
+        match self.doc.save_as(path, &catalog) {
             Ok(rebased) => {
                 self.remember(path);
                 self.log(LogLevel::Info, format!("saved {}", path.display()));
@@ -529,7 +750,7 @@ impl EditorApp {
             self.selected = None;
         }
         if let Some(port) = &self.preview
-            && self.doc.graph.node(&port.node).is_none()
+            && self.port_type(port).is_none()
         {
             self.preview = None;
         }
@@ -537,7 +758,7 @@ impl EditorApp {
 
     /// Sets a node's parameter as the UI does (one undo step per drag).
     pub fn set_param(&mut self, target: &ParamRef, value: warpgraph_graph::ParamValue) {
-        let catalog = self.library.catalog().clone();
+        let catalog = self.catalog().clone();
         let key = target.to_string();
         let result = self
             .doc
@@ -547,12 +768,23 @@ impl EditorApp {
         }
     }
 
+    /// The node the inspector shows.
+    pub fn selected_node(&self) -> Option<&str> {
+        self.selected.as_deref()
+    }
+
     pub fn select(&mut self, node: Option<&str>) {
         self.selected = node.map(str::to_string);
     }
 
+    /// Shows `port` of the graph being edited (inside an open group, under its flattened id).
     pub fn set_preview(&mut self, port: Option<PortRef>) {
-        self.preview = port;
+        let prefix: String = self
+            .doc
+            .scope()
+            .map(|(_, node)| format!("{node}{}", group::SEPARATOR))
+            .collect();
+        self.preview = port.map(|p| PortRef::new(format!("{prefix}{}", p.node), p.port));
         self.needs_eval = true;
     }
 
@@ -601,27 +833,39 @@ impl EditorApp {
         let port = self.preview.as_ref()?;
         match self.port_type(port)? {
             PortType::Color => Some(port.clone()),
-            _ => Some(PortRef::new(PREVIEW_NODE, "output")),
+            _ => Some(PortRef::new(
+                match port.node.rsplit_once(group::SEPARATOR) {
+                    Some((groups, _)) => format!("{groups}{}{PREVIEW_NODE}", group::SEPARATOR),
+                    None => PREVIEW_NODE.to_string(),
+                },
+                "output",
+            )),
         }
     }
 
-    /// The type of a node's output port in the document.
+    /// The type of an output port of the file's graph (the preview's ports are its own, also
+    /// while a group is open).
     fn port_type(&self, port: &PortRef) -> Option<PortType> {
-        let node = self.doc.graph.node(&port.node)?;
-        Some(self.library.kind(&node.kind)?.output(&port.port)?.ty)
+        // A port inside a group is named by its flattened id, `group_node/node`.
+        let root = self.doc.root();
+        let mut graph = &root;
+        let mut catalog = (*self.catalogs.root).clone();
+        let path: Vec<&str> = port.node.split(group::SEPARATOR).collect();
+        let (last, groups) = path.split_last()?;
+        for id in groups {
+            let kind = graph.node(id)?.kind.clone();
+            graph = graph.groups.get(&kind)?;
+            catalog = group::scope(&catalog, graph).catalog.into_owned();
+        }
+        let node = graph.node(last)?;
+        Some(catalog.get(&node.kind)?.output(&port.port)?.ty)
     }
 
-    /// The document's graph plus the preview's view node.
+    /// The document's graph, with the groups being edited, plus the preview's view node.
     fn engine_graph(&self) -> Graph {
-        let mut g = self.doc.graph.clone();
+        let mut g = self.doc.root();
         let Some(port) = &self.preview else { return g };
-        let Some(node) = g.node(&port.node) else {
-            return g;
-        };
-        let Some(kind) = self.library.kind(&node.kind) else {
-            return g;
-        };
-        let Some(ty) = kind.output(&port.port).map(|o| o.ty) else {
+        let Some(ty) = self.port_type(port) else {
             return g;
         };
         let (view_kind, input) = match ty {
@@ -631,20 +875,29 @@ impl EditorApp {
             PortType::Warp => ("warp_view", "warp"),
             PortType::Color | PortType::Any => return g,
         };
-        if self.library.kind(view_kind).is_none() {
+        if self.catalog().get(view_kind).is_none() {
             return g;
         }
-        g.nodes.push(Node {
+        // A port inside a group is pictured by a view node inside that group.
+        let (host, local) = match port.node.rsplit_once(group::SEPARATOR) {
+            Some(_) => match group_graph_of(&mut g, &port.node) {
+                Some((host, local)) => (host, local),
+                None => return self.doc.root(),
+            },
+            None => (&mut g, port.node.clone()),
+        };
+        host.nodes.push(Node {
             id: PREVIEW_NODE.into(),
             kind: view_kind.into(),
             position: (0.0, 0.0),
             params: BTreeMap::new(),
         });
-        g.edges.push(Edge {
-            from: port.clone(),
+        host.edges.push(Edge {
+            from: PortRef::new(local, &port.port),
             to: PortRef::new(PREVIEW_NODE, input),
         });
         if ty == PortType::Warp
+            && !port.node.contains(group::SEPARATOR)
             && let Some(image) = self.input_image_port()
         {
             g.edges.push(Edge {
@@ -657,9 +910,10 @@ impl EditorApp {
 
     /// The colour output of the graph's first image input, for before/after and backgrounds.
     fn input_image_port(&self) -> Option<PortRef> {
-        self.doc.graph.inputs.iter().find_map(|input| {
-            let node = self.doc.graph.node(&input.node)?;
-            let kind = self.library.kind(&node.kind)?;
+        let root = self.doc.root();
+        root.inputs.iter().find_map(|input| {
+            let node = root.node(&input.node)?;
+            let kind = self.catalogs.root.get(&node.kind)?;
             let out = kind.outputs.first()?;
             (out.ty == PortType::Color).then(|| PortRef::new(&node.id, &out.name))
         })
@@ -677,7 +931,8 @@ impl EditorApp {
         // Painted maps feed their nodes; undoing a whole map gives the node its file back.
         // Handing over an unchanged map re-runs nothing.
         let mut maps = Vec::new();
-        for node in &self.doc.graph.nodes {
+        let root = self.doc.root();
+        for node in &root.nodes {
             let map = self.doc.maps().get(&node.id).cloned();
             if map.is_some() || self.painted_before.contains(&node.id) {
                 maps.push((node.id.clone(), map));
@@ -697,13 +952,7 @@ impl EditorApp {
         ports.extend(before);
         // With nothing to preview, bring the graph outputs up to date.
         if ports.is_empty() {
-            ports = self
-                .doc
-                .graph
-                .outputs
-                .iter()
-                .map(|o| o.port.clone())
-                .collect();
+            ports = root.outputs.iter().map(|o| o.port.clone()).collect();
         }
         // The image input's size is what a brush paints at.
         if let Some(image) = self.input_image_port()
@@ -901,7 +1150,7 @@ impl EditorApp {
 
     /// Binds a graph input to a file (one undo step).
     pub fn bind_input(&mut self, input: &str, path: &Path) {
-        let catalog = self.library.catalog().clone();
+        let catalog = self.catalog().clone();
         let text = path.to_string_lossy().into_owned();
         let node = self.doc.graph.input(input).map(|i| i.node.clone());
         match self.doc.edit_with_maps(|g, maps| {
@@ -1045,6 +1294,7 @@ impl EditorApp {
             self.doc.end_coalescing();
         }
 
+        self.refresh_catalogs();
         egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
         egui::Panel::bottom("log")
             .resizable(true)
@@ -1106,12 +1356,36 @@ impl EditorApp {
                 self.inspector_panel(ui);
             });
         let selected = self.selected.clone();
+        if let Some((group, node)) = self.doc.scope().last() {
+            let path: Vec<String> = self
+                .doc
+                .scope()
+                .map(|(g, n)| format!("{n} ({g})"))
+                .collect();
+            let (group, node) = (group.to_string(), node.to_string());
+            let mut leave = false;
+            egui::Panel::top("group_path").show(ui, |ui| {
+                ui.horizontal(|ui| {
+                    leave = ui
+                        .button("Leave group")
+                        .on_hover_text("U: back to the graph around it")
+                        .clicked();
+                    ui.label(format!(
+                        "Editing group `{group}` of node `{node}`: {}",
+                        path.join(" > ")
+                    ));
+                });
+            });
+            if leave {
+                self.leave_group();
+            }
+        }
         let requests = egui::CentralPanel::default()
             .show(ui, |ui| {
                 self.view.show(
                     ui,
                     &mut self.doc,
-                    self.library.catalog(),
+                    &self.catalogs.current,
                     &self.status,
                     self.show_timings,
                     selected.as_deref(),

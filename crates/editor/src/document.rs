@@ -23,6 +23,16 @@ pub type PaintedMaps = BTreeMap<String, Arc<ImageData>>;
 struct Snapshot {
     graph: Graph,
     maps: PaintedMaps,
+    scope: Vec<Enclosing>,
+}
+
+/// A graph whose group is being edited: the group's kind name, the node it was entered
+/// through, and the graph itself (its own copy of the group is stale until the group is left).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Enclosing {
+    pub group: String,
+    pub node: String,
+    pub graph: Graph,
 }
 
 fn same_maps(a: &PaintedMaps, b: &PaintedMaps) -> bool {
@@ -36,7 +46,10 @@ fn same_maps(a: &PaintedMaps, b: &PaintedMaps) -> bool {
 const UNDO_DEPTH: usize = 200;
 
 pub struct Document {
+    /// The graph being edited: the file's, or the group entered last.
     pub graph: Graph,
+    /// The graphs enclosing it, outermost first; empty at the file's level.
+    scope: Vec<Enclosing>,
     pub path: Option<PathBuf>,
     maps: PaintedMaps,
     /// The graph as it is on disk, to tell whether there are unsaved changes.
@@ -55,6 +68,7 @@ impl Document {
         Document {
             saved: graph.clone(),
             graph,
+            scope: Vec::new(),
             path,
             maps: PaintedMaps::new(),
             saved_maps: PaintedMaps::new(),
@@ -78,6 +92,9 @@ impl Document {
         path: &Path,
         catalog: &Catalog,
     ) -> Result<Vec<String>, GraphFileError> {
+        // The whole file is saved, whatever group is open.
+        let entered: Vec<String> = self.scope.iter().map(|e| e.node.clone()).collect();
+        while self.leave() {}
         let from = paths::normalize(&paths::absolute(&self.base_dir()));
         let to = paths::normalize(&paths::absolute(&paths::folder_of(path)));
         let mut graph = self.graph.clone();
@@ -99,17 +116,80 @@ impl Document {
         }
         self.saved = self.graph.clone();
         self.path = Some(path.to_path_buf());
+        for node in entered {
+            self.enter(&node);
+        }
         Ok(rebased)
+    }
+
+    /// The file's graph, with the groups being edited written back into it: what is saved
+    /// and evaluated.
+    pub fn root(&self) -> Graph {
+        let mut graph = self.graph.clone();
+        for enclosing in self.scope.iter().rev() {
+            let mut outer = enclosing.graph.clone();
+            outer.groups.insert(enclosing.group.clone(), graph);
+            graph = outer;
+        }
+        graph
+    }
+
+    /// The groups entered, outermost first, as (group, node entered through).
+    pub fn scope(&self) -> impl Iterator<Item = (&str, &str)> {
+        self.scope
+            .iter()
+            .map(|e| (e.group.as_str(), e.node.as_str()))
+    }
+
+    /// The graphs enclosing the one being edited, outermost first.
+    pub fn enclosing_graphs(&self) -> impl Iterator<Item = &Graph> {
+        self.scope.iter().map(|e| &e.graph)
+    }
+
+    /// Opens the group node `node` of the graph being edited, if its kind is a group this
+    /// graph defines (a library group is a file of its own, edited there). Not an undo step.
+    pub fn enter(&mut self, node: &str) -> bool {
+        let Some(kind) = self.graph.node(node).map(|n| n.kind.clone()) else {
+            return false;
+        };
+        let Some(inner) = self.graph.groups.get(&kind).cloned() else {
+            return false;
+        };
+        let outer = std::mem::replace(&mut self.graph, inner);
+        self.scope.push(Enclosing {
+            group: kind,
+            node: node.to_string(),
+            graph: outer,
+        });
+        self.coalescing = None;
+        self.revision += 1;
+        true
+    }
+
+    /// Back to the enclosing graph, the group's edits written into it. Not an undo step.
+    pub fn leave(&mut self) -> bool {
+        let Some(enclosing) = self.scope.pop() else {
+            return false;
+        };
+        let inner = std::mem::replace(&mut self.graph, enclosing.graph);
+        self.graph.groups.insert(enclosing.group, inner);
+        self.coalescing = None;
+        self.revision += 1;
+        true
     }
 
     /// Whether the graph differs from its file, or a map was painted and not written.
     pub fn is_modified(&self) -> bool {
-        self.graph != self.saved || !same_maps(&self.maps, &self.saved_maps)
+        self.graph_is_modified() || !same_maps(&self.maps, &self.saved_maps)
     }
 
     /// Whether the graph itself differs from its file.
     pub fn graph_is_modified(&self) -> bool {
-        self.graph != self.saved
+        if self.scope.is_empty() {
+            self.graph != self.saved
+        } else {
+            self.root() != self.saved
+        }
     }
 
     /// Whether the map painted for `node` differs from what was last written of it.
@@ -226,6 +306,7 @@ impl Document {
             self.push_undo(Snapshot {
                 graph: before,
                 maps: self.maps.clone(),
+                scope: self.scope.clone(),
             });
             self.revision += 1;
         }
@@ -249,6 +330,7 @@ impl Document {
         Snapshot {
             graph: self.graph.clone(),
             maps: self.maps.clone(),
+            scope: self.scope.clone(),
         }
     }
 
@@ -256,6 +338,7 @@ impl Document {
         let current = self.snapshot();
         self.graph = snapshot.graph;
         self.maps = snapshot.maps;
+        self.scope = snapshot.scope;
         self.revision += 1;
         current
     }

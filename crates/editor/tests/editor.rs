@@ -1234,3 +1234,120 @@ fn alt_clicking_an_input_pin_detaches_its_wire() {
     settle(&mut harness);
     assert_eq!(harness.state().doc.graph, before);
 }
+
+/// The previewed port's values, exported as raw floats and read back.
+fn preview_values(harness: &mut Harness<'_, EditorApp>, name: &str) -> Vec<f32> {
+    let file = scratch("group_values").join(format!("{name}.exr"));
+    harness.state_mut().export_preview(&file);
+    settle(harness);
+    image::open(&file)
+        .expect("the preview was exported")
+        .to_rgba32f()
+        .into_raw()
+}
+
+/// The flow-warp graph's analysis stages collapsed into a group node: the same picture, a
+/// value edited inside the group reaches the file's graph and the preview, and ungrouping
+/// gives the graph back.
+#[test]
+fn grouping_stages_keeps_the_picture_edits_inside_count_and_ungrouping_restores_the_graph() {
+    let mut harness = flow_warp();
+    let original = harness.state().doc.graph.clone();
+    let before = preview_values(&mut harness, "before");
+    let stages: Vec<String> = [
+        "gradients",
+        "scale_selection",
+        "structure_tensor",
+        "coherence",
+        "max_eigenvalue",
+    ]
+    .map(String::from)
+    .to_vec();
+    harness.state_mut().group_selection(stages.clone());
+    settle(&mut harness);
+    let app = harness.state();
+    let node = app
+        .selected_node()
+        .expect("the group node is selected")
+        .to_string();
+    let kind = app.doc.graph.node(&node).unwrap().kind.clone();
+    assert!(app.doc.graph.groups.contains_key(&kind));
+    assert!(stages.iter().all(|s| app.doc.graph.node(s).is_none()));
+    assert!(
+        app.log
+            .iter()
+            .all(|l| l.level != warpgraph_editor::app::LogLevel::Error),
+        "{:?}",
+        app.log
+    );
+    assert!(
+        preview_values(&mut harness, "grouped") == before,
+        "the group computes what its nodes did"
+    );
+
+    // Inside the group, its nodes are edited as any graph's.
+    harness.state_mut().enter_group();
+    harness.run();
+    assert_eq!(
+        harness.state().doc.scope().next(),
+        Some((kind.as_str(), node.as_str()))
+    );
+    assert!(harness.state().doc.graph.node("coherence").is_some());
+    harness.state_mut().doc.end_coalescing();
+    harness.state_mut().set_param(
+        &ParamRef::new("scale_selection", "s_max"),
+        warpgraph_graph::ParamValue::Float(3.0),
+    );
+    settle(&mut harness);
+    assert!(
+        preview_values(&mut harness, "edited") != before,
+        "the edit inside the group reaches the preview"
+    );
+    harness.state_mut().leave_group();
+    harness.run();
+    let app = harness.state();
+    assert!(app.doc.scope().next().is_none());
+    assert_eq!(
+        app.doc.graph.groups[&kind]
+            .node("scale_selection")
+            .unwrap()
+            .params["s_max"],
+        warpgraph_graph::Literal::Float(3.0)
+    );
+
+    // Undo the edit, ungroup: the graph as it was, node for node and wire for wire.
+    harness.state_mut().undo();
+    harness.state_mut().leave_group();
+    harness.state_mut().select(Some(&node));
+    harness.state_mut().ungroup_selected();
+    settle(&mut harness);
+    let graph = &harness.state().doc.graph;
+    assert!(graph.groups.is_empty());
+    let mut nodes: Vec<String> = graph
+        .nodes
+        .iter()
+        .map(|n| format!("{} {} {:?}", n.id, n.kind, n.params))
+        .collect();
+    let mut expected: Vec<String> = original
+        .nodes
+        .iter()
+        .map(|n| format!("{} {} {:?}", n.id, n.kind, n.params))
+        .collect();
+    nodes.sort();
+    expected.sort();
+    assert_eq!(nodes, expected);
+    let mut edges: Vec<String> = graph
+        .edges
+        .iter()
+        .map(|e| format!("{} {}", e.from, e.to))
+        .collect();
+    let mut expected: Vec<String> = original
+        .edges
+        .iter()
+        .map(|e| format!("{} {}", e.from, e.to))
+        .collect();
+    edges.sort();
+    expected.sort();
+    assert_eq!(edges, expected);
+    assert!(preview_values(&mut harness, "ungrouped") == before);
+}

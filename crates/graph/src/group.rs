@@ -573,10 +573,19 @@ pub fn collapse(
                 ),
                 params: BTreeMap::new(),
             });
+            // Optional when everything it feeds is: an unbound optional graph input
+            // upstream then leaves those inputs unconnected, as it did before.
+            let optional = entering.iter().filter(|e| e.from == edge.from).all(|e| {
+                graph
+                    .node(&e.to.node)
+                    .and_then(|n| catalog.get(&n.kind))
+                    .and_then(|k| k.input(&e.to.port))
+                    .is_some_and(|p| p.optional)
+            });
             inner.inputs.push(crate::GraphInput {
                 name: name.clone(),
                 node: name.clone(),
-                optional: false,
+                optional,
                 description: String::new(),
                 example: String::new(),
             });

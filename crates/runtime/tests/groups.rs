@@ -188,3 +188,78 @@ fn a_group_file_in_a_node_folder_is_a_library_kind() {
     let port = reference.output_port("out").unwrap();
     assert_eq!(got[0].pixels, evaluate(&mut reference, &[port])[0].pixels);
 }
+
+#[test]
+fn the_flow_warp_analysis_stages_collapsed_compute_the_same_result() {
+    let path = checkout().join("graphs/flow_warp.ron");
+    let original = Graph::load(&path).unwrap();
+    let small = checkout().join("samples/synthetic/rendered.png");
+    let run = |graph: Graph| {
+        let mut engine = project_engine();
+        engine.set_graph(graph, &checkout().join("graphs"));
+        engine.set_input_path("image", &small).unwrap();
+        let ports = [engine.output_port("result").unwrap()];
+        evaluate(&mut engine, &ports).remove(0)
+    };
+    let expected = run(original.clone());
+    let mut grouped = original;
+    let catalog = project_engine().library().catalog().clone();
+    let stages: Vec<String> = [
+        "gradients",
+        "scale_selection",
+        "structure_tensor",
+        "coherence",
+        "max_eigenvalue",
+    ]
+    .map(String::from)
+    .to_vec();
+    group::collapse(&mut grouped, &catalog, &stages).expect("collapses");
+    let got = run(grouped);
+    let differing = got
+        .pixels
+        .iter()
+        .zip(&expected.pixels)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert_eq!(differing, 0, "of {}", got.pixels.len());
+}
+
+#[test]
+fn collapsing_in_a_warm_engine_computes_the_same_result() {
+    let path = checkout().join("graphs/flow_warp.ron");
+    let original = Graph::load(&path).unwrap();
+    let small = checkout().join("samples/synthetic/rendered.png");
+    let mut engine = project_engine();
+    engine.set_graph(original.clone(), &checkout().join("graphs"));
+    engine.set_input_path("image", &small).unwrap();
+    let ports = [engine.output_port("result").unwrap()];
+    let expected = evaluate(&mut engine, &ports).remove(0);
+    let mut grouped = engine.graph().clone();
+    let catalog = engine.library().catalog().clone();
+    let stages: Vec<String> = [
+        "gradients",
+        "scale_selection",
+        "structure_tensor",
+        "coherence",
+        "max_eigenvalue",
+    ]
+    .map(String::from)
+    .to_vec();
+    group::collapse(&mut grouped, &catalog, &stages).expect("collapses");
+    engine.set_graph(grouped, &checkout().join("graphs"));
+    let report = engine
+        .evaluate(&Request {
+            read: ports.to_vec(),
+            ..Request::default()
+        })
+        .unwrap();
+    eprintln!("{:?}", report.ran_ids());
+    let got = &report.images[&ports[0]];
+    let differing = got
+        .pixels
+        .iter()
+        .zip(&expected.pixels)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert_eq!(differing, 0, "of {}", got.pixels.len());
+}

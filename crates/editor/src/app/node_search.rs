@@ -36,7 +36,7 @@ impl EditorApp {
     pub fn add_kind_at(&mut self, kind: &str, at: Pos2) -> Option<String> {
         let drawn: Vec<egui::Rect> = self.view.node_rects().values().copied().collect();
         let at = crate::layout::free_place(at, crate::layout::DEFAULT_NODE_SIZE, &drawn);
-        let catalog = self.library.catalog().clone();
+        let catalog = self.catalog().clone();
         let id = self
             .doc
             .edit(|g| edit::add_node(g, &catalog, kind, (at.x, at.y)))
@@ -50,7 +50,7 @@ impl EditorApp {
         let text = text.to_lowercase();
         let mut by_name = Vec::new();
         let mut by_words = Vec::new();
-        for kind in self.library.catalog().iter() {
+        for kind in self.catalog().iter() {
             if kind.name.to_lowercase().contains(&text) {
                 by_name.push(kind.name.clone());
             } else if kind.description.to_lowercase().contains(&text)
@@ -91,8 +91,8 @@ impl EditorApp {
                     let matches = self.matching_kinds(&text);
                     for name in matches.iter().take(SHOWN) {
                         let description = self
-                            .library
-                            .kind(name)
+                            .catalog()
+                            .get(name)
                             .map(|k| k.description.clone())
                             .unwrap_or_default();
                         if ui.button(name).on_hover_text(description).clicked() {

@@ -146,6 +146,19 @@ impl EditorApp {
             if pressed(ctx, Modifiers::NONE, Key::L) {
                 self.view.request_arrange();
             }
+            if pressed(ctx, command | Modifiers::ALT, Key::G) {
+                self.ungroup_selected();
+            }
+            if pressed(ctx, command, Key::G) {
+                let ids = self.selection(ctx);
+                self.group_selection(ids);
+            }
+            if pressed(ctx, Modifiers::NONE, Key::I) {
+                self.enter_group();
+            }
+            if pressed(ctx, Modifiers::NONE, Key::U) {
+                self.leave_group();
+            }
             if pressed(ctx, Modifiers::NONE, Key::Tab) || pressed(ctx, Modifiers::SHIFT, Key::A) {
                 self.open_node_search(ctx);
             }
@@ -279,6 +292,57 @@ impl EditorApp {
                     ui.close();
                 }
             });
+            ui.menu_button("Group", |ui| {
+                let ctx = ui.ctx().clone();
+                let is_group = self
+                    .selected
+                    .as_deref()
+                    .and_then(|id| self.doc.graph.node(id))
+                    .and_then(|n| self.catalog().get(&n.kind))
+                    .is_some_and(|k| k.group.is_some());
+                if ui
+                    .button("Group selection")
+                    .on_hover_text("Ctrl+G: the selected nodes become one group node, with their outside wires as its inputs and outputs and their parameters exposed")
+                    .clicked()
+                {
+                    let ids = self.selection(&ctx);
+                    self.group_selection(ids);
+                    ui.close();
+                }
+                if ui
+                    .add_enabled(is_group, egui::Button::new("Ungroup"))
+                    .on_hover_text("Ctrl+Alt+G: the group node's nodes back in its place")
+                    .clicked()
+                {
+                    self.ungroup_selected();
+                    ui.close();
+                }
+                if ui
+                    .add_enabled(is_group, egui::Button::new("Open group"))
+                    .on_hover_text("I: edit the graph inside the selected group node")
+                    .clicked()
+                {
+                    self.enter_group();
+                    ui.close();
+                }
+                if ui
+                    .add_enabled(self.doc.scope().next().is_some(), egui::Button::new("Leave group"))
+                    .on_hover_text("U: back to the graph around it")
+                    .clicked()
+                {
+                    self.leave_group();
+                    ui.close();
+                }
+                ui.separator();
+                if ui
+                    .add_enabled(is_group, egui::Button::new("Save group as node kind"))
+                    .on_hover_text("Writes the group to your node folder as NAME.graph.ron: a node kind every graph can use")
+                    .clicked()
+                {
+                    self.save_group_as_kind();
+                    ui.close();
+                }
+            });
             ui.menu_button("View", |ui| {
                 if ui.button("Arrange graph (L)").clicked() {
                     self.view.request_arrange();
@@ -403,7 +467,7 @@ impl EditorApp {
         let focus = self
             .library_focus
             .as_deref()
-            .and_then(|name| self.library.kind(name))
+            .and_then(|name| self.catalog().get(name))
             .cloned();
         egui::Panel::bottom("library_details")
             .resizable(true)
@@ -423,12 +487,8 @@ impl EditorApp {
         ui.add(egui::TextEdit::singleline(&mut self.library_filter).hint_text("search"))
             .labelled_by(heading.id);
         let filter = self.library_filter.to_lowercase();
-        let mut categories: Vec<String> = self
-            .library
-            .catalog()
-            .iter()
-            .map(|k| k.category.clone())
-            .collect();
+        let mut categories: Vec<String> =
+            self.catalog().iter().map(|k| k.category.clone()).collect();
         categories.sort();
         categories.dedup();
         egui::ScrollArea::vertical()
@@ -436,7 +496,6 @@ impl EditorApp {
             .show(ui, |ui| {
                 for category in categories {
                     let kinds: Vec<_> = self
-                        .library
                         .catalog()
                         .iter()
                         .filter(|k| k.category == category)
@@ -489,8 +548,8 @@ impl EditorApp {
                         continue;
                     };
                     let Some(spec) = self
-                        .library
-                        .kind(&node.kind)
+                        .catalog()
+                        .get(&node.kind)
                         .and_then(|k| k.param(&target.param))
                         .cloned()
                     else {
@@ -528,7 +587,7 @@ impl EditorApp {
                     return;
                 };
                 ui.label(egui::RichText::new(format!("{} ({})", node.id, node.kind)).strong());
-                let Some(kind) = self.library.kind(&node.kind).cloned() else {
+                let Some(kind) = self.catalog().get(&node.kind).cloned() else {
                     ui.colored_label(Color32::RED, "unknown node kind");
                     return;
                 };

@@ -313,7 +313,7 @@ impl EditorApp {
         self.doc
             .graph
             .node(node)
-            .and_then(|n| self.library.kind(&n.kind))
+            .and_then(|n| self.catalog().get(&n.kind))
             .and_then(|k| k.outputs.first())
             .map(|o| PortRef::new(node, &o.name))
     }
@@ -387,7 +387,7 @@ impl EditorApp {
         };
         match image_io::save_image(path, &map, PortType::Mask, options) {
             Ok(()) => {
-                let catalog = self.library.catalog().clone();
+                let catalog = self.catalog().clone();
                 let text = path.to_string_lossy().into_owned();
                 let target = ParamRef::new(node, "path");
                 let _ = self.doc.edit(|g| {
