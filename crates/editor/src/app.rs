@@ -147,7 +147,7 @@ pub struct EditorApp {
 /// The library's kinds extended by the groups the document defines (`warpgraph_graph::group`),
 /// cached per document revision and library.
 struct Catalogs {
-    key: (u64, usize),
+    key: (u64, u64, usize),
     /// For the graph being edited: the library, the enclosing graphs' groups and its own.
     current: Arc<Catalog>,
     /// For the file's graph, which is evaluated.
@@ -166,7 +166,11 @@ impl Catalogs {
             current = group::scope(&current, graph).catalog.into_owned();
         }
         Catalogs {
-            key: (doc.revision(), Arc::as_ptr(library) as usize),
+            key: (
+                doc.identity(),
+                doc.revision(),
+                Arc::as_ptr(library) as usize,
+            ),
             current: Arc::new(current),
             root,
         }
@@ -409,7 +413,11 @@ impl EditorApp {
     }
 
     fn refresh_catalogs(&mut self) {
-        let key = (self.doc.revision(), Arc::as_ptr(&self.library) as usize);
+        let key = (
+            self.doc.identity(),
+            self.doc.revision(),
+            Arc::as_ptr(&self.library) as usize,
+        );
         if self.catalogs.key != key {
             self.catalogs = Catalogs::of(&self.library, &self.doc);
         }
@@ -674,6 +682,7 @@ impl EditorApp {
             self.log(LogLevel::Warning, format!("{name}: {d}"));
         }
         self.doc = doc;
+        self.refresh_catalogs();
         self.selected = None;
         self.preview = self.doc.graph.outputs.first().map(|o| o.port.clone());
         self.preview_view = PreviewView::default();
@@ -777,13 +786,52 @@ impl EditorApp {
         self.selected = node.map(str::to_string);
     }
 
-    /// Shows `port` of the graph being edited (inside an open group, under its flattened id).
-    pub fn set_preview(&mut self, port: Option<PortRef>) {
-        let prefix: String = self
-            .doc
+    /// The flattened-id prefix of the nodes of the graph being edited: empty at the file's
+    /// level, `group_node/` inside a group.
+    fn scope_prefix(&self) -> String {
+        self.doc
             .scope()
             .map(|(_, node)| format!("{node}{}", group::SEPARATOR))
-            .collect();
+            .collect()
+    }
+
+    /// The statuses of the nodes of the graph being edited: a group node's gathers those of
+    /// the nodes inside it (ran if one ran, their GPU time summed, their errors).
+    fn scoped_status(&self) -> BTreeMap<String, NodeStatus> {
+        let prefix = self.scope_prefix();
+        let mut scoped: BTreeMap<String, NodeStatus> = BTreeMap::new();
+        for (id, status) in &self.status {
+            let Some(local) = id.strip_prefix(&prefix) else {
+                continue;
+            };
+            let (node, inside) = match local.split_once(group::SEPARATOR) {
+                Some((node, rest)) => (node, Some(rest)),
+                None => (local, None),
+            };
+            let s = scoped.entry(node.to_string()).or_default();
+            s.ran |= status.ran;
+            if status.ran {
+                s.gpu_ms = match (s.gpu_ms, status.gpu_ms) {
+                    (Some(a), Some(b)) => Some(a + b),
+                    (a, b) => a.or(b),
+                };
+            }
+            s.errors.extend(status.errors.iter().map(|e| match inside {
+                Some(rest) => format!("inside, `{rest}`: {e}"),
+                None => e.clone(),
+            }));
+        }
+        scoped
+    }
+
+    /// The status drawn on node `node` of the graph being edited.
+    pub fn shown_status(&self, node: &str) -> Option<NodeStatus> {
+        self.scoped_status().remove(node)
+    }
+
+    /// Shows `port` of the graph being edited (inside an open group, under its flattened id).
+    pub fn set_preview(&mut self, port: Option<PortRef>) {
+        let prefix = self.scope_prefix();
         self.preview = port.map(|p| PortRef::new(format!("{prefix}{}", p.node), p.port));
         self.needs_eval = true;
     }
@@ -960,8 +1008,11 @@ impl EditorApp {
         {
             ports.push(image);
         }
-        self.status
-            .retain(|id, _| self.doc.graph.node(id).is_some());
+        // Statuses are keyed by the ids the engine reports: inside groups, `group/node`.
+        self.status.retain(|id, _| {
+            let top = id.split(group::SEPARATOR).next().unwrap_or(id);
+            root.node(top).is_some()
+        });
         for s in self.status.values_mut() {
             s.errors.clear();
         }
@@ -1079,10 +1130,14 @@ impl EditorApp {
     }
 
     fn library_errors_to_status(&mut self) {
+        let prefix = self.scope_prefix();
         for node in &self.doc.graph.nodes {
             let errors = self.library.errors_for(&node.kind);
             if !errors.is_empty() {
-                let s = self.status.entry(node.id.clone()).or_default();
+                let s = self
+                    .status
+                    .entry(format!("{prefix}{}", node.id))
+                    .or_default();
                 s.errors.extend(errors.iter().map(|e| e.to_string()));
             }
         }
@@ -1380,13 +1435,14 @@ impl EditorApp {
                 self.leave_group();
             }
         }
+        let status = self.scoped_status();
         let requests = egui::CentralPanel::default()
             .show(ui, |ui| {
                 self.view.show(
                     ui,
                     &mut self.doc,
                     &self.catalogs.current,
-                    &self.status,
+                    &status,
                     self.show_timings,
                     selected.as_deref(),
                 )

@@ -61,7 +61,12 @@ pub struct Document {
     coalescing: Option<String>,
     /// Bumped by every change of `graph`, so that views know when to refresh.
     revision: u64,
+    /// Unique to this document in the process, so that a view keyed on the revision
+    /// tells two documents apart.
+    identity: u64,
 }
+
+static NEXT_IDENTITY: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 impl Document {
     pub fn new(graph: Graph, path: Option<PathBuf>) -> Document {
@@ -76,6 +81,7 @@ impl Document {
             redo: Vec::new(),
             coalescing: None,
             revision: 1,
+            identity: NEXT_IDENTITY.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
     }
 
@@ -249,6 +255,11 @@ impl Document {
 
     pub fn revision(&self) -> u64 {
         self.revision
+    }
+
+    /// Which document this is (see [`Document::revision`] for which state of it).
+    pub fn identity(&self) -> u64 {
+        self.identity
     }
 
     /// The folder relative paths in the graph are resolved against.

@@ -1351,3 +1351,62 @@ fn grouping_stages_keeps_the_picture_edits_inside_count_and_ungrouping_restores_
     assert_eq!(edges, expected);
     assert!(preview_values(&mut harness, "ungrouped") == before);
 }
+
+/// A graph file that defines a group opens with the group node known, previewing its output.
+#[test]
+fn a_graph_file_with_a_group_opens_with_its_group_node_working() {
+    let dir = scratch("group_file");
+    let photo = checkout().join("samples/synthetic/rendered.png");
+    std::fs::write(
+        dir.join("grouped.ron"),
+        format!(
+            r#"(version: 1,
+            nodes: [
+                (id: "photo", kind: "image_input", params: {{"path": "{}"}}),
+                (id: "soft", kind: "soften", position: (330.0, 0.0), params: {{"sigma": 3.0}}),
+            ],
+            edges: [(from: "photo.image", to: "soft.image")],
+            outputs: [(name: "soft", port: "soft.blurred")],
+            groups: {{"soften": (version: 1,
+                nodes: [(id: "in", kind: "image_input"), (id: "one", kind: "gaussian_blur")],
+                edges: [(from: "in.image", to: "one.input")],
+                inputs: [(name: "image", node: "in")],
+                outputs: [(name: "blurred", port: "one.output")],
+                parameters: [(name: "sigma", targets: ["one.sigma"])])}})"#,
+            photo.display()
+        ),
+    )
+    .unwrap();
+    let mut harness = harness_with(project_paths(), Some(dir.join("grouped.ron")));
+    settle(&mut harness);
+    let app = harness.state();
+    assert_eq!(
+        app.preview_port().map(|p| p.to_string()).as_deref(),
+        Some("soft.blurred")
+    );
+    assert!(
+        app.shown_texture_id().is_some(),
+        "the group's output is shown"
+    );
+    assert!(
+        app.status_of("soft").is_none_or(|s| s.errors.is_empty()),
+        "{:?}",
+        app.status_of("soft").map(|s| &s.errors)
+    );
+    assert!(
+        app.catalog()
+            .get("soften")
+            .is_some_and(|k| k.group.is_some())
+    );
+    assert!(
+        app.shown_status("soft").is_some_and(|s| s.ran),
+        "the group node shows that the nodes inside ran"
+    );
+    assert!(
+        app.log
+            .iter()
+            .all(|l| l.level != warpgraph_editor::app::LogLevel::Error),
+        "{:?}",
+        app.log
+    );
+}
