@@ -630,6 +630,18 @@ impl EditorApp {
     }
 
     /// The texture the preview shows (after any view node).
+    /// The preview picture as converted for the screen (width, height, sRGB RGBA8 rows),
+    /// read back from the GPU.
+    pub fn displayed_pixels(&self) -> Option<(u32, u32, Vec<u8>)> {
+        let display = self
+            .display
+            .as_ref()?
+            .lock()
+            .unwrap_or_else(|p| p.into_inner());
+        let (w, h) = display.size();
+        Some((w, h, display.read_pixels(&self.gpu)?))
+    }
+
     pub fn shown_texture_id(&self) -> Option<u64> {
         self.shown_texture
     }
@@ -934,11 +946,17 @@ impl EditorApp {
             },
             None => (&mut g, port.node.clone()),
         };
+        let mut params = BTreeMap::new();
+        if let (Some((low, high)), "scalar_view") = (self.preview_view.map_range, view_kind) {
+            params.insert("auto_range".to_string(), Literal::Bool(false));
+            params.insert("low".to_string(), Literal::Float(f64::from(low)));
+            params.insert("high".to_string(), Literal::Float(f64::from(high)));
+        }
         host.nodes.push(Node {
             id: PREVIEW_NODE.into(),
             kind: view_kind.into(),
             position: (0.0, 0.0),
-            params: BTreeMap::new(),
+            params,
         });
         host.edges.push(Edge {
             from: PortRef::new(local, &port.port),
@@ -954,6 +972,20 @@ impl EditorApp {
             });
         }
         g
+    }
+
+    /// The port a painted map's node outputs (its first), in the file's graph.
+    fn painted_output(&self, node: &str) -> Option<PortRef> {
+        let root = self.doc.root();
+        let n = root.node(node)?;
+        // An input with neither a painted map nor a file gives nothing to lay over.
+        let has_file = matches!(n.params.get("path"), Some(Literal::Str(p)) if !p.is_empty());
+        if !has_file && !self.doc.maps().contains_key(node) {
+            return None;
+        }
+        let kind = self.catalogs.root.get(&n.kind)?;
+        let out = kind.outputs.first()?;
+        matches!(out.ty, PortType::Mask | PortType::Scalar).then(|| PortRef::new(node, &out.name))
     }
 
     /// The colour output of the graph's first image input, for before/after and backgrounds.
@@ -991,13 +1023,24 @@ impl EditorApp {
             .preview_view
             .split
             .and_then(|_| self.input_image_port());
+        // While a map is painted, it is laid over the picture (unless the picture is it).
+        let overlay = self
+            .brush
+            .target
+            .as_deref()
+            .filter(|_| self.preview_view.show_mask)
+            .and_then(|node| self.painted_output(node))
+            .filter(|port| self.preview.as_ref() != Some(port));
         let show = self.shown_port().map(|shown| Show {
             shown,
             before: before.clone(),
             split: self.preview_view.split.unwrap_or(0.0),
+            overlay: overlay.clone(),
+            inspect: self.preview_view.inspect,
         });
         let mut ports: Vec<PortRef> = show.iter().map(|s| s.shown.clone()).collect();
         ports.extend(before);
+        ports.extend(overlay);
         // With nothing to preview, bring the graph outputs up to date.
         if ports.is_empty() {
             ports = root.outputs.iter().map(|o| o.port.clone()).collect();

@@ -7,6 +7,83 @@ use std::sync::Arc;
 use warpgraph_runtime::GpuContext;
 use warpgraph_runtime::pool::GpuTexture;
 
+/// Which part of the shown colour the preview pictures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Channel {
+    #[default]
+    Rgb,
+    Red,
+    Green,
+    Blue,
+    Alpha,
+    /// Rec. 709 luminance of the linear colour.
+    Luminance,
+}
+
+impl Channel {
+    pub const ALL: [Channel; 6] = [
+        Channel::Rgb,
+        Channel::Red,
+        Channel::Green,
+        Channel::Blue,
+        Channel::Alpha,
+        Channel::Luminance,
+    ];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Channel::Rgb => "RGB",
+            Channel::Red => "R",
+            Channel::Green => "G",
+            Channel::Blue => "B",
+            Channel::Alpha => "A",
+            Channel::Luminance => "Luminance",
+        }
+    }
+
+    fn code(self) -> u32 {
+        match self {
+            Channel::Rgb => 0,
+            Channel::Red => 1,
+            Channel::Green => 2,
+            Channel::Blue => 3,
+            Channel::Alpha => 4,
+            Channel::Luminance => 5,
+        }
+    }
+}
+
+/// How the preview pictures its colour: a channel, an exposure in stops (a gain of
+/// 2^exposure on RGB), and the range stretched to black..white.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inspect {
+    pub channel: Channel,
+    pub exposure: f32,
+    pub low: f32,
+    pub high: f32,
+}
+
+impl Default for Inspect {
+    fn default() -> Self {
+        Inspect {
+            channel: Channel::Rgb,
+            exposure: 0.0,
+            low: 0.0,
+            high: 1.0,
+        }
+    }
+}
+
+/// What the preview texture is made of, besides the shown port.
+pub struct Sources<'a> {
+    /// Left of `split`, for before/after.
+    pub before: Option<&'a GpuTexture>,
+    pub split: f32,
+    /// A mask laid over the picture in red (the map being painted).
+    pub overlay: Option<&'a GpuTexture>,
+    pub inspect: Inspect,
+}
+
 pub struct Display {
     pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
@@ -19,6 +96,9 @@ pub struct Display {
 /// The display shader with the project's colour conversions spliced in where it includes
 /// them, as node shaders do; both files are built into the binary, so the editor needs no
 /// shader folder for its own preview.
+/// The bytes of the shader's `Params`.
+const PARAMS_SIZE: u64 = 32;
+
 fn display_source() -> String {
     include_str!("display.wgsl").replacen(
         "#include \"lib/color.wgsl\"",
@@ -63,7 +143,7 @@ impl Display {
                     ty: wgpu::BindingType::Buffer {
                         ty: wgpu::BufferBindingType::Uniform,
                         has_dynamic_offset: false,
-                        min_binding_size: NonZeroU64::new(16),
+                        min_binding_size: NonZeroU64::new(PARAMS_SIZE),
                     },
                     count: None,
                 },
@@ -79,6 +159,7 @@ impl Display {
                     },
                     count: None,
                 },
+                texture(4),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -96,7 +177,7 @@ impl Display {
         });
         let params = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("editor display params"),
-            size: 16,
+            size: PARAMS_SIZE,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -118,16 +199,64 @@ impl Display {
         self.texture_id
     }
 
-    /// Converts `shown` (a linear colour texture) into the display texture; `before` fills
-    /// the part left of `split` (0 to 1) when given.
+    /// The picture as converted (sRGB-encoded RGBA8, row by row), read back from the GPU:
+    /// what the preview draws, before egui scales it onto the screen. For tests and checks.
+    pub fn read_pixels(&self, gpu: &GpuContext) -> Option<Vec<u8>> {
+        let (texture, _) = self.target.as_ref()?;
+        let (w, h) = self.size;
+        let row = (w * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("editor preview read-back"),
+            size: u64::from(row) * u64::from(h),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        encoder.copy_texture_to_buffer(
+            texture.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row),
+                    rows_per_image: Some(h),
+                },
+            },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+        let submission = gpu.submit(encoder.finish());
+        let slice = buffer.slice(..);
+        let (sender, receiver) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = sender.send(r);
+        });
+        gpu.wait(Some(submission), std::time::Duration::from_secs(60))
+            .ok()?;
+        receiver.recv().ok()?.ok()?;
+        let mapped = slice.get_mapped_range().ok()?;
+        let mut pixels = Vec::with_capacity((w * h * 4) as usize);
+        for y in 0..h as usize {
+            let start = y * row as usize;
+            pixels.extend_from_slice(&mapped[start..start + (w * 4) as usize]);
+        }
+        Some(pixels)
+    }
+
+    /// Converts `shown` (a linear colour texture) into the display texture, inspected as
+    /// `sources.inspect` says; `before` fills the part left of `split` (0 to 1) when given.
     pub fn update(
         &mut self,
         gpu: &Arc<GpuContext>,
         renderer: &egui_wgpu::RenderState,
         shown: &GpuTexture,
-        before: Option<&GpuTexture>,
-        split: f32,
+        sources: &Sources<'_>,
     ) -> egui::TextureId {
+        let before = sources.before;
         let device = &gpu.device;
         let size = (shown.desc.width, shown.desc.height);
         if self.target.is_none() || self.size != size {
@@ -142,7 +271,9 @@ impl Display {
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
                 format: wgpu::TextureFormat::Rgba8Unorm,
-                usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+                usage: wgpu::TextureUsages::STORAGE_BINDING
+                    | wgpu::TextureUsages::TEXTURE_BINDING
+                    | wgpu::TextureUsages::COPY_SRC,
                 view_formats: &[],
             });
             let view = texture.create_view(&Default::default());
@@ -165,9 +296,18 @@ impl Display {
             self.target = Some((texture, view));
             self.size = size;
         }
-        let mut params = [0u8; 16];
-        params[0..4].copy_from_slice(&split.to_le_bytes());
-        params[4..8].copy_from_slice(&u32::from(before.is_some()).to_le_bytes());
+        let inspect = sources.inspect;
+        let words: [[u8; 4]; 8] = [
+            sources.split.to_le_bytes(),
+            u32::from(before.is_some()).to_le_bytes(),
+            inspect.channel.code().to_le_bytes(),
+            inspect.exposure.exp2().to_le_bytes(),
+            inspect.low.to_le_bytes(),
+            inspect.high.to_le_bytes(),
+            u32::from(sources.overlay.is_some()).to_le_bytes(),
+            0u32.to_le_bytes(),
+        ];
+        let params: Vec<u8> = words.concat();
         gpu.queue.write_buffer(&self.params, 0, &params);
         let (_, target_view) = self.target.as_ref().expect("created above");
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -191,6 +331,12 @@ impl Display {
                 wgpu::BindGroupEntry {
                     binding: 3,
                     resource: wgpu::BindingResource::TextureView(target_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::TextureView(
+                        &sources.overlay.unwrap_or(shown).level_views[0],
+                    ),
                 },
             ],
         });

@@ -28,6 +28,9 @@ pub struct Show {
     /// The graph's input image, left of `split`, for before/after.
     pub before: Option<PortRef>,
     pub split: f32,
+    /// A mask laid over the picture (the map being painted).
+    pub overlay: Option<PortRef>,
+    pub inspect: crate::display::Inspect,
 }
 
 /// Everything one evaluation needs; the thread keeps its engine equal to the last job's.
@@ -369,14 +372,22 @@ impl Worker {
             .before
             .as_ref()
             .and_then(|p| self.engine.texture(p).cloned());
+        let overlay = show
+            .overlay
+            .as_ref()
+            .and_then(|p| self.engine.texture(p).cloned());
         if let Some((display, render_state)) = &self.display {
             let mut display = display.lock().unwrap_or_else(|p| p.into_inner());
             display.update(
                 self.engine.gpu(),
                 render_state,
                 &shown,
-                before.as_deref(),
-                show.split,
+                &crate::display::Sources {
+                    before: before.as_deref(),
+                    split: show.split,
+                    overlay: overlay.as_deref(),
+                    inspect: show.inspect,
+                },
             );
         }
         Some(shown.id)

@@ -469,6 +469,11 @@ fn painting_the_mask_with_the_brush_changes_only_the_composite_and_undoes_as_one
     harness.get_by_label("erase").click();
     settle(&mut harness);
     let before_paint = harness.state().doc.graph.clone();
+    // The pointer rests away from the preview for each picture compared (a tooltip's shadow
+    // at the last control clicked would otherwise reach the image's corner).
+    let away = egui::pos2(400.0, 450.0);
+    harness.hover_at(away);
+    settle(&mut harness);
     let before = harness.render().expect("renders");
     let rect = harness
         .state()
@@ -507,6 +512,7 @@ fn painting_the_mask_with_the_brush_changes_only_the_composite_and_undoes_as_one
     );
 
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.hover_at(away);
     settle(&mut harness);
     assert!(
         harness.state().painted_map("mask").is_none(),
@@ -515,6 +521,7 @@ fn painting_the_mask_with_the_brush_changes_only_the_composite_and_undoes_as_one
     assert_eq!(harness.state().doc.graph, before_paint);
     let undone = harness.render().expect("renders");
     let still_changed = differing_pixels(&before, &undone, rect);
+
     assert_eq!(still_changed, 0, "the preview went back");
 }
 
@@ -1409,4 +1416,230 @@ fn a_graph_file_with_a_group_opens_with_its_group_node_working() {
         "{:?}",
         app.log
     );
+}
+
+/// The standard sRGB curves, written here from the specification (IEC 61966-2-1).
+fn srgb_to_linear(v: f32) -> f32 {
+    if v <= 0.04045 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+fn linear_to_srgb(v: f32) -> f32 {
+    let v = v.clamp(0.0, 1.0);
+    if v <= 0.0031308 {
+        v * 12.92
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// Asserts that a picture level `shown` is `f` (in linear light) of the level `full`. Levels
+/// hold 8 bits: `full` says a value to within half a level, and the expected level is what
+/// those bounds give, give or take one.
+fn shown_as(shown: u8, full: u8, f: &dyn Fn(f32) -> f32, what: &str) {
+    let level = |c: f32| f(srgb_to_linear((c / 255.0).clamp(0.0, 1.0)));
+    let a = (linear_to_srgb(level(full as f32 - 0.5)) * 255.0).round();
+    let b = (linear_to_srgb(level(full as f32 + 0.5)) * 255.0).round();
+    let (lo, hi) = (a.min(b) - 1.0, a.max(b) + 1.0);
+    assert!(
+        (lo..=hi).contains(&(shown as f32)),
+        "{what}: shown {shown}, expected {lo}..{hi} from {full}"
+    );
+}
+
+/// The preview picture's levels (as converted for the screen, before egui draws it) at
+/// relative positions of the image.
+fn preview_samples(harness: &mut Harness<'_, EditorApp>, at: &[(f32, f32)]) -> Vec<[u8; 3]> {
+    let (w, h, pixels) = harness
+        .state()
+        .displayed_pixels()
+        .expect("a picture is shown");
+    at.iter()
+        .map(|&(u, v)| {
+            let (x, y) = ((u * w as f32) as usize, (v * h as f32) as usize);
+            let i = (y * w as usize + x) * 4;
+            [pixels[i], pixels[i + 1], pixels[i + 2]]
+        })
+        .collect()
+}
+
+const SAMPLES: [(f32, f32); 6] = [
+    (0.3, 0.3),
+    (0.5, 0.5),
+    (0.7, 0.4),
+    (0.45, 0.7),
+    (0.6, 0.62),
+    (0.35, 0.55),
+];
+
+/// Channel, exposure and range change the picture as their definitions say, checked against
+/// the RGB picture through the sRGB curves.
+#[test]
+fn the_preview_shows_a_channel_an_exposure_and_a_range_as_defined() {
+    use warpgraph_editor::display::{Channel, Inspect};
+    let mut harness = flow_warp();
+    let rgb = preview_samples(&mut harness, &SAMPLES);
+    let lin = |c: u8| srgb_to_linear(c as f32 / 255.0);
+
+    for (channel, index) in [(Channel::Red, 0), (Channel::Green, 1), (Channel::Blue, 2)] {
+        harness.state_mut().set_inspect(Inspect {
+            channel,
+            ..Inspect::default()
+        });
+        settle(&mut harness);
+        for (shown, full) in preview_samples(&mut harness, &SAMPLES).iter().zip(&rgb) {
+            assert!(
+                shown[0] == shown[1] && shown[1] == shown[2],
+                "{channel:?} is grey: {shown:?}"
+            );
+            shown_as(shown[0], full[index], &|v| v, &format!("{channel:?}"));
+        }
+    }
+    harness.state_mut().set_inspect(Inspect {
+        channel: Channel::Luminance,
+        ..Inspect::default()
+    });
+    settle(&mut harness);
+    for (shown, full) in preview_samples(&mut harness, &SAMPLES).iter().zip(&rgb) {
+        let y = 0.2126 * lin(full[0]) + 0.7152 * lin(full[1]) + 0.0722 * lin(full[2]);
+        let got = srgb_to_linear(shown[0] as f32 / 255.0);
+        assert!(
+            (got - y).abs() <= 0.02 * y.max(0.05),
+            "luminance: {got} for {y}"
+        );
+    }
+    harness.state_mut().set_inspect(Inspect {
+        exposure: 1.0,
+        ..Inspect::default()
+    });
+    settle(&mut harness);
+    for (shown, full) in preview_samples(&mut harness, &SAMPLES).iter().zip(&rgb) {
+        for c in 0..3 {
+            shown_as(shown[c], full[c], &|v| 2.0 * v, "one stop up");
+        }
+    }
+    harness.state_mut().set_inspect(Inspect {
+        low: 0.1,
+        high: 0.4,
+        ..Inspect::default()
+    });
+    settle(&mut harness);
+    for (shown, full) in preview_samples(&mut harness, &SAMPLES).iter().zip(&rgb) {
+        for c in 0..3 {
+            shown_as(shown[c], full[c], &|v| (v - 0.1) / 0.3, "range 0.1..0.4");
+        }
+    }
+}
+
+#[test]
+fn dragging_the_wipe_handle_moves_the_before_after_line() {
+    let mut harness = flow_warp();
+    harness.state_mut().set_split(Some(0.5));
+    settle(&mut harness);
+    let handle = harness
+        .state()
+        .wipe_handle_position()
+        .expect("a handle is drawn");
+    let rect = harness.state().preview_image_rect().unwrap();
+    let to = egui::pos2(rect.min.x + 0.8 * rect.width(), handle.y);
+    harness.hover_at(handle);
+    harness.step();
+    harness.drag_at(handle);
+    harness.step();
+    for k in 1..=4 {
+        harness.hover_at(handle + (to - handle) * (k as f32 / 4.0));
+        harness.step();
+    }
+    harness.drop_at(to);
+    settle(&mut harness);
+    let split = harness.state().split().expect("still split");
+    assert!((split - 0.8).abs() < 0.02, "split {split}");
+    // Left of the line is the input, right of it the result: they differ.
+    let samples = preview_samples(&mut harness, &[(0.4, 0.5), (0.9, 0.5)]);
+    let mut unsplit = flow_warp();
+    let whole = preview_samples(&mut unsplit, &[(0.4, 0.5), (0.9, 0.5)]);
+    assert_eq!(samples[1], whole[1], "right of the line: the result");
+    assert_ne!(samples[0], whole[0], "left of the line: the input");
+}
+
+/// A scalar preview has a colour bar whose ends are the field's minimum and maximum.
+#[test]
+fn a_scalar_preview_has_a_colour_bar_spanning_the_fields_range() {
+    let mut harness = flow_warp();
+    harness
+        .state_mut()
+        .set_preview(Some("scale_selection.scale".parse().unwrap()));
+    settle(&mut harness);
+    let mut range = None;
+    for _ in 0..20 {
+        range = harness.state_mut().colour_bar_range();
+        if range.is_some() {
+            break;
+        }
+        settle(&mut harness);
+    }
+    let (lo, hi) = range.expect("the values arrived");
+    let file = scratch("colour_bar").join("scale.exr");
+    harness.state_mut().export_preview(&file);
+    settle(&mut harness);
+    let values = image::open(&file).unwrap().to_rgba32f();
+    let (mut min, mut max) = (f32::INFINITY, f32::NEG_INFINITY);
+    for p in values.pixels() {
+        min = min.min(p[0]);
+        max = max.max(p[0]);
+    }
+    assert!(min < max, "a field with some range: {min}..{max}");
+    assert_eq!((lo, hi), (min, max));
+    harness.get_by_label("map: field's range").click();
+    settle(&mut harness);
+    assert_eq!(
+        harness.state_mut().colour_bar_range(),
+        Some((min, max)),
+        "set from the field"
+    );
+}
+
+/// While a mask is painted it is laid over the picture in red, unless turned off.
+#[test]
+fn the_mask_being_painted_is_laid_over_the_preview() {
+    let mut harness = flow_warp();
+    harness.state_mut().select(Some("mask"));
+    settle(&mut harness);
+    harness.get_by_label("Paint on the preview").click();
+    settle(&mut harness);
+    harness.get_by_label("erase").click();
+    settle(&mut harness);
+    // An erasing stroke across the middle: the map (1 where untouched) exists from then on.
+    let rect = harness.state().preview_image_rect().expect("shown");
+    let points: Vec<egui::Pos2> = (0..=8)
+        .map(|i| rect.lerp_inside(egui::vec2(0.2 + 0.6 * i as f32 / 8.0, 0.5)))
+        .collect();
+    stroke(&mut harness, &points);
+    let away = [(0.3, 0.2), (0.6, 0.15), (0.45, 0.85), (0.7, 0.8)];
+    let on_stroke = [(0.4, 0.5), (0.6, 0.5)];
+    let with = preview_samples(&mut harness, &away);
+    let with_stroke = preview_samples(&mut harness, &on_stroke);
+    harness.get_by_label("show").click();
+    settle(&mut harness);
+    let without = preview_samples(&mut harness, &away);
+    let without_stroke = preview_samples(&mut harness, &on_stroke);
+    // Where the map is 1, the picture is 40 % of the way to red in linear light.
+    for (a, b) in with.iter().zip(&without) {
+        for (c, tint) in [1.0f32, 0.08, 0.08].into_iter().enumerate() {
+            shown_as(a[c], b[c], &|v| 0.6 * v + 0.4 * tint, "tinted");
+        }
+    }
+    // Where the stroke erased, the tint is weaker.
+    for ((a, b), (c, d)) in with_stroke
+        .iter()
+        .zip(&without_stroke)
+        .zip(with.iter().zip(&without))
+    {
+        let erased = a[0] as i32 - b[0] as i32;
+        let kept = c[0] as i32 - d[0] as i32;
+        assert!(erased < kept, "erased tint {erased}, untouched tint {kept}");
+    }
 }

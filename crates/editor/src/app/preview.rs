@@ -8,6 +8,7 @@ use warpgraph_graph::{ParamRef, PortRef, PortType, edit};
 use warpgraph_runtime::image_io::{self, Encoding, ImageData, SaveOptions};
 
 use super::{EditorApp, LogLevel};
+use crate::display::{Channel, Inspect};
 use crate::evaluator::ReadPurpose;
 
 /// The preview's view of its image.
@@ -17,6 +18,12 @@ pub(super) struct PreviewView {
     pub(super) offset: egui::Vec2,
     pub(super) fit: bool,
     pub(super) split: Option<f32>,
+    /// Channel, exposure and range of the picture.
+    pub(super) inspect: Inspect,
+    /// The range a scalar's colour map spans; `None`: the field's own minimum and maximum.
+    pub(super) map_range: Option<(f32, f32)>,
+    /// Whether the map being painted is laid over the picture.
+    pub(super) show_mask: bool,
 }
 
 impl Default for PreviewView {
@@ -26,9 +33,17 @@ impl Default for PreviewView {
             offset: egui::Vec2::ZERO,
             fit: true,
             split: None,
+            inspect: Inspect::default(),
+            map_range: None,
+            show_mask: true,
         }
     }
 }
+
+/// The height of the colour bar under a scalar preview.
+const COLOUR_BAR_HEIGHT: f32 = 22.0;
+/// The wipe handle's size, in points.
+const WIPE_HANDLE: f32 = 16.0;
 
 /// Painting a map (mask, alpha map, gamma map) on the preview.
 #[derive(Clone, Debug)]
@@ -104,9 +119,17 @@ impl EditorApp {
                 self.needs_eval = true;
             }
         });
+        self.inspect_controls(ui);
         if let Some(target) = self.brush.target.clone() {
             ui.horizontal_wrapped(|ui| {
                 ui.label(format!("Painting `{target}`"));
+                if ui
+                    .checkbox(&mut self.preview_view.show_mask, "show")
+                    .on_hover_text("Lay the map over the picture in red")
+                    .changed()
+                {
+                    self.needs_eval = true;
+                }
                 ui.add(egui::Slider::new(&mut self.brush.radius_px, 1.0..=200.0).text("size"));
                 ui.add(egui::Slider::new(&mut self.brush.strength, 0.0..=1.0).text("strength"));
                 ui.checkbox(&mut self.brush.erase, "erase");
@@ -131,7 +154,11 @@ impl EditorApp {
             return;
         };
         let image_size = egui::vec2(w as f32, h as f32);
-        let available = ui.available_size();
+        let colour_bar = self.colour_bar_range();
+        let mut available = ui.available_size();
+        if colour_bar.is_some() {
+            available.y = (available.y - COLOUR_BAR_HEIGHT).max(16.0);
+        }
         let (rect, response) = ui.allocate_exact_size(available, egui::Sense::click_and_drag());
         if self.preview_view.fit {
             let z = (rect.width() / image_size.x)
@@ -209,6 +236,9 @@ impl EditorApp {
                 }
             }
         }
+        if let Some(split) = self.preview_view.split {
+            self.wipe_handle(ui, rect, image_rect, split);
+        }
         if let Some((x, y, v)) = hovered_value {
             ui.painter().text(
                 rect.left_bottom() + egui::vec2(6.0, -6.0),
@@ -218,6 +248,200 @@ impl EditorApp {
                 Color32::WHITE,
             );
         }
+        if let Some(range) = colour_bar {
+            self.colour_bar(ui, range);
+        }
+    }
+
+    /// Channel, exposure and range of the picture; for a scalar, the colour map's range.
+    fn inspect_controls(&mut self, ui: &mut Ui) {
+        let before = (self.preview_view.inspect, self.preview_view.map_range);
+        let is_scalar = matches!(
+            self.preview.as_ref().and_then(|p| self.port_type(p)),
+            Some(PortType::Scalar) | Some(PortType::Mask)
+        );
+        ui.horizontal_wrapped(|ui| {
+            ui.spacing_mut().slider_width = 60.0;
+            let inspect = &mut self.preview_view.inspect;
+            egui::ComboBox::from_id_salt("preview_channel")
+                .width(80.0)
+                .selected_text(inspect.channel.label())
+                .show_ui(ui, |ui| {
+                    for channel in Channel::ALL {
+                        ui.selectable_value(&mut inspect.channel, channel, channel.label());
+                    }
+                })
+                .response
+                .on_hover_text("The channel shown, as grey (luminance: Rec. 709)");
+            ui.add(
+                egui::Slider::new(&mut inspect.exposure, -8.0..=8.0)
+                    .step_by(0.1)
+                    .text("stops"),
+            )
+            .on_hover_text("Stops: the colour times 2^exposure");
+            ui.label("range");
+            ui.add(egui::DragValue::new(&mut inspect.low).speed(0.01))
+                .on_hover_text("Shown as black");
+            ui.add(egui::DragValue::new(&mut inspect.high).speed(0.01))
+                .on_hover_text("Shown as white");
+            if is_scalar {
+                let mut auto = self.preview_view.map_range.is_none();
+                if ui
+                    .checkbox(&mut auto, "map: field's range")
+                    .on_hover_text("The colour map spans the field's minimum and maximum; off: the values set here")
+                    .changed()
+                {
+                    self.preview_view.map_range = if auto {
+                        None
+                    } else {
+                        Some(self.colour_bar_range().unwrap_or((0.0, 1.0)))
+                    };
+                }
+                if let Some((low, high)) = &mut self.preview_view.map_range {
+                    ui.add(egui::DragValue::new(low).speed(0.01));
+                    ui.add(egui::DragValue::new(high).speed(0.01));
+                }
+            }
+            if ui.button("Reset").clicked() {
+                self.preview_view.inspect = Inspect::default();
+                self.preview_view.map_range = None;
+            }
+        });
+        if (self.preview_view.inspect, self.preview_view.map_range) != before {
+            self.needs_eval = true;
+        }
+    }
+
+    /// The range a scalar preview's colour map spans, when the preview is a scalar: the one
+    /// set, or the field's own (from the values read for the probe, once they are there).
+    pub fn colour_bar_range(&mut self) -> Option<(f32, f32)> {
+        let port = self.preview.clone()?;
+        if !matches!(
+            self.port_type(&port),
+            Some(PortType::Scalar) | Some(PortType::Mask)
+        ) {
+            return None;
+        }
+        if let Some(range) = self.preview_view.map_range {
+            return Some(range);
+        }
+        // Reading one value asks for the values if they are not there yet.
+        self.port_value_at(egui::vec2(0.5, 0.5))?;
+        let (_, _, values) = self.port_values.as_ref()?;
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        for y in 0..values.height {
+            for x in 0..values.width {
+                let v = values.get(x, y)[0];
+                if v.is_finite() {
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                }
+            }
+        }
+        (lo <= hi).then_some((lo, hi))
+    }
+
+    /// The colour map under a scalar preview, its ends labelled with the values they stand for.
+    fn colour_bar(&self, ui: &mut Ui, range: (f32, f32)) {
+        let (rect, _) = ui.allocate_exact_size(
+            egui::vec2(ui.available_width(), COLOUR_BAR_HEIGHT),
+            egui::Sense::hover(),
+        );
+        let bar = egui::Rect::from_min_max(
+            rect.min + egui::vec2(60.0, 4.0),
+            egui::pos2(rect.max.x - 60.0, rect.min.y + COLOUR_BAR_HEIGHT - 6.0),
+        );
+        let steps = 64;
+        for i in 0..steps {
+            let t = (i as f32 + 0.5) / steps as f32;
+            let [r, g, b] = warpgraph_runtime::visualize::colour_map(t);
+            let x0 = bar.min.x + bar.width() * i as f32 / steps as f32;
+            let x1 = bar.min.x + bar.width() * (i + 1) as f32 / steps as f32;
+            ui.painter().rect_filled(
+                egui::Rect::from_min_max(
+                    egui::pos2(x0, bar.min.y),
+                    egui::pos2(x1 + 0.5, bar.max.y),
+                ),
+                0.0,
+                Color32::from(egui::Rgba::from_rgb(r, g, b)),
+            );
+        }
+        let label = |v: f32| format!("{v:.4}");
+        ui.painter().text(
+            egui::pos2(bar.min.x - 4.0, bar.center().y),
+            egui::Align2::RIGHT_CENTER,
+            label(range.0),
+            egui::FontId::monospace(11.0),
+            ui.visuals().text_color(),
+        );
+        ui.painter().text(
+            egui::pos2(bar.max.x + 4.0, bar.center().y),
+            egui::Align2::LEFT_CENTER,
+            label(range.1),
+            egui::FontId::monospace(11.0),
+            ui.visuals().text_color(),
+        );
+    }
+
+    /// The before/after line across the image, with a handle that drags it.
+    fn wipe_handle(&mut self, ui: &mut Ui, clip: egui::Rect, image: egui::Rect, split: f32) {
+        let x = image.min.x + image.width() * split;
+        let painter = ui.painter().with_clip_rect(clip);
+        painter.line_segment(
+            [egui::pos2(x, image.min.y), egui::pos2(x, image.max.y)],
+            egui::Stroke::new(1.5, Color32::from_white_alpha(220)),
+        );
+        let centre = egui::pos2(
+            x,
+            image.center().y.clamp(clip.min.y + 12.0, clip.max.y - 12.0),
+        );
+        let handle = egui::Rect::from_center_size(centre, egui::vec2(WIPE_HANDLE, WIPE_HANDLE));
+        let response = ui
+            .interact(handle, ui.id().with("wipe_handle"), egui::Sense::drag())
+            .on_hover_cursor(egui::CursorIcon::ResizeHorizontal)
+            .on_hover_text("Drag: before on the left, after on the right");
+        painter.circle_filled(centre, WIPE_HANDLE / 2.0, Color32::from_white_alpha(230));
+        painter.circle_stroke(
+            centre,
+            WIPE_HANDLE / 2.0,
+            egui::Stroke::new(1.0, Color32::BLACK),
+        );
+        if response.dragged()
+            && let Some(pointer) = response.interact_pointer_pos()
+        {
+            let new = ((pointer.x - image.min.x) / image.width()).clamp(0.0, 1.0);
+            if new != split {
+                self.preview_view.split = Some(new);
+                self.needs_eval = true;
+            }
+        }
+    }
+
+    /// Where the wipe handle is drawn, when the before/after split is on.
+    pub fn wipe_handle_position(&self) -> Option<Pos2> {
+        let image = self.preview_image_rect?;
+        let split = self.preview_view.split?;
+        Some(egui::pos2(
+            image.min.x + image.width() * split,
+            image.center().y,
+        ))
+    }
+
+    /// The split of the before/after comparison (0 to 1), if on.
+    pub fn split(&self) -> Option<f32> {
+        self.preview_view.split
+    }
+
+    /// Turns the before/after comparison on at `split`, or off.
+    pub fn set_split(&mut self, split: Option<f32>) {
+        self.preview_view.split = split;
+        self.needs_eval = true;
+    }
+
+    /// Sets the channel, exposure and range of the picture.
+    pub fn set_inspect(&mut self, inspect: Inspect) {
+        self.preview_view.inspect = inspect;
+        self.needs_eval = true;
     }
 
     /// A probed value as its port type reads: the channels that mean something, named.
