@@ -12,6 +12,7 @@ use warpgraph_graph::{
 use warpgraph_runtime::image_io::ImageData;
 use warpgraph_runtime::{EngineError, GpuContext, LibraryPaths, NodeLibrary};
 
+mod code;
 mod node_search;
 mod panels;
 mod preview;
@@ -142,6 +143,10 @@ pub struct EditorApp {
     pub gpu_memory: Option<warpgraph_runtime::engine::MemoryStats>,
     /// The node menu opened with Tab at the pointer.
     node_search: Option<node_search::NodeSearch>,
+    /// The file of a node kind open in the code panel.
+    pub code: Option<code::CodeEditor>,
+    /// The name typed for File > New node kind, while its window is open.
+    new_kind_name: Option<String>,
 }
 
 /// The library's kinds extended by the groups the document defines (`warpgraph_graph::group`),
@@ -381,6 +386,8 @@ impl EditorApp {
             input_order: InputOrder::default(),
             timing: FrameClock::default(),
             node_search: None,
+            code: None,
+            new_kind_name: None,
             gpu_memory: None,
         };
         if let Some(e) = display_error {
@@ -1507,6 +1514,8 @@ impl EditorApp {
         self.refusal_toast(&ctx);
         self.node_search_menu(&ctx);
         self.dialogs(&ctx);
+        self.code_window(&ctx);
+        self.new_kind_window(&ctx);
         self.evaluate();
         // The progress bar moves while the thread works; its outcome wakes the UI at once.
         if self.input_order.is_holding() {

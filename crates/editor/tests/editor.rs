@@ -1643,3 +1643,56 @@ fn the_mask_being_painted_is_laid_over_the_preview() {
         assert!(erased < kept, "erased tint {erased}, untouched tint {kept}");
     }
 }
+
+/// New node kind writes a manifest and shader that load; the code panel shows a shader
+/// error saved into it at its line, and the fix clears it.
+#[test]
+fn a_new_node_kind_is_edited_in_the_code_panel_with_errors_at_their_lines() {
+    let mut harness = flow_warp();
+    let folder = scratch("new_kind");
+    harness.state_mut().new_node_kind_in(&folder, "my_tint");
+    harness.run();
+    let app = harness.state();
+    assert!(app.catalog().get("my_tint").is_some(), "{:?}", app.log);
+    assert!(folder.join("my_tint.ron").is_file() && folder.join("my_tint.wgsl").is_file());
+    let code = app.code.as_ref().expect("the shader is open");
+    assert_eq!(code.path, folder.join("my_tint.wgsl"));
+    assert!(app.code_errors().is_empty(), "{:?}", app.code_errors());
+
+    // Break the line that mixes, save: the error is at that line.
+    let text = code.text.clone();
+    let line = text
+        .lines()
+        .position(|l| l.contains("let inverted"))
+        .expect("the template has it") as u32
+        + 1;
+    harness.state_mut().code.as_mut().unwrap().text = text.replace(
+        "let inverted = vec3<f32>(1.0) - c.rgb;",
+        "let inverted = vec3<f32>(1.0) - c.nope;",
+    );
+    harness.state_mut().save_code();
+    harness.run();
+    let errors = harness.state().code_errors();
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert_eq!(errors[0].0, line, "{errors:?}");
+    assert!(
+        harness.state().catalog().get("my_tint").is_some(),
+        "the last good version stays"
+    );
+
+    harness.state_mut().code.as_mut().unwrap().text = text;
+    harness.state_mut().save_code();
+    harness.run();
+    assert!(harness.state().code_errors().is_empty());
+    // Never over an existing kind's files.
+    harness.state_mut().new_node_kind_in(&folder, "my_tint");
+    assert!(
+        harness
+            .state()
+            .log
+            .last()
+            .is_some_and(|l| l.text.contains("already")),
+        "{:?}",
+        harness.state().log.last()
+    );
+}

@@ -222,6 +222,14 @@ impl EditorApp {
                         ui.close();
                     }
                 }
+                if ui
+                    .button("New node kind…")
+                    .on_hover_text("A manifest and a shader from a template, in your node folder")
+                    .clicked()
+                {
+                    self.new_kind_name = Some(String::new());
+                    ui.close();
+                }
                 if ui.button("Export preview…").clicked() {
                     self.open_dialog(DialogPurpose::ExportPreview);
                     ui.close();
@@ -621,6 +629,14 @@ impl EditorApp {
                     if paintable && ui.button("Paint on the preview").clicked() {
                         self.brush.target = Some(id.clone());
                     }
+                }
+                if kind.group.is_none()
+                    && ui
+                        .button("Edit code")
+                        .on_hover_text("The kind's WGSL and manifest in the code panel")
+                        .clicked()
+                {
+                    self.open_code(&node.kind);
                 }
                 if let Some(s) = self.status.get(&id) {
                     for e in &s.errors {
