@@ -186,10 +186,11 @@ pub fn tokens(text: &str) -> Vec<(std::ops::Range<usize>, Token)> {
     out
 }
 
-/// The highlighted layout of WGSL text.
-fn highlighted(text: &str, wrap_width: f32) -> LayoutJob {
+/// The highlighted layout of WGSL text. Lines are never wrapped, so that each stays beside
+/// its number (the panel scrolls sideways).
+fn highlighted(text: &str) -> LayoutJob {
     let mut job = LayoutJob::default();
-    job.wrap.max_width = wrap_width;
+    job.wrap.max_width = f32::INFINITY;
     for (range, token) in tokens(text) {
         job.append(
             &text[range],
@@ -496,13 +497,14 @@ impl EditorApp {
                                 );
                             }
                             ui.label(gutter);
-                            let mut layouter = |ui: &Ui, text: &dyn egui::TextBuffer, wrap: f32| {
-                                ui.fonts_mut(|f| f.layout_job(highlighted(text.as_str(), wrap)))
-                            };
+                            let mut layouter =
+                                |ui: &Ui, text: &dyn egui::TextBuffer, _wrap: f32| {
+                                    ui.fonts_mut(|f| f.layout_job(highlighted(text.as_str())))
+                                };
                             ui.add(
                                 egui::TextEdit::multiline(&mut code.text)
                                     .code_editor()
-                                    .desired_width(f32::INFINITY)
+                                    .desired_width(560.0)
                                     .desired_rows(24)
                                     .lock_focus(true)
                                     .layouter(&mut layouter),
