@@ -30,6 +30,10 @@ pub const SEPARATOR: char = '/';
 /// another one would otherwise never end).
 pub const MAX_DEPTH: usize = 16;
 
+/// How deeply group definitions may nest inside one file (`groups` inside a group's graph):
+/// each level is validated as a kind of the level around it, so the cost doubles per level.
+pub const MAX_NESTING: usize = 8;
+
 /// The category group kinds are listed under.
 pub const CATEGORY: &str = "groups";
 
@@ -62,6 +66,18 @@ pub fn scope<'c>(catalog: &'c Catalog, graph: &Graph) -> Scope<'c> {
     }
     let mut extended = catalog.clone();
     let mut errors = Vec::new();
+    if nesting(graph, MAX_NESTING + 1) > MAX_NESTING {
+        for name in graph.groups.keys() {
+            errors.push((
+                name.clone(),
+                format!("group definitions are nested more than {MAX_NESTING} deep"),
+            ));
+        }
+        return Scope {
+            catalog: Cow::Owned(extended),
+            errors,
+        };
+    }
     let mut pending: Vec<&String> = Vec::new();
     for name in graph.groups.keys() {
         if catalog.get(name).is_some() {
@@ -104,6 +120,19 @@ pub fn scope<'c>(catalog: &'c Catalog, graph: &Graph) -> Scope<'c> {
         catalog: Cow::Owned(extended),
         errors,
     }
+}
+
+/// How deeply `graph.groups` nest, counted up to `limit` (so a hostile file costs no more).
+fn nesting(graph: &Graph, limit: usize) -> usize {
+    if graph.groups.is_empty() || limit == 0 {
+        return 0;
+    }
+    1 + graph
+        .groups
+        .values()
+        .map(|g| nesting(g, limit - 1))
+        .max()
+        .unwrap_or(0)
 }
 
 /// The node kind of a group named `name`: its named inputs as input ports (of the type their

@@ -414,3 +414,28 @@ fn a_graph_input_cannot_go_into_a_group() {
     assert!(error.to_string().contains("graph input `image`"), "{error}");
     assert_eq!(g, before, "a refused collapse leaves the graph as it was");
 }
+
+#[test]
+fn group_definitions_nested_too_deep_are_refused() {
+    // Forty levels, each a group defined inside the one before: refused before any is
+    // validated (each level validates the one inside twice).
+    let mut g = graph(WITH_GROUP);
+    for _ in 0..40 {
+        let mut outer = graph(WITH_GROUP);
+        outer
+            .groups
+            .get_mut("soften")
+            .unwrap()
+            .groups
+            .insert("inner".into(), g);
+        g = outer;
+    }
+    let problems = validate(&g, &catalog());
+    assert!(
+        problems
+            .iter()
+            .any(|d| d.to_string().contains("nested more than")),
+        "{problems:?}"
+    );
+    assert!(group::flatten(&g, &catalog()).is_err());
+}

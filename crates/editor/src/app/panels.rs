@@ -21,6 +21,8 @@ const SHORTCUTS: &[(&str, &str)] = &[
     ("Home", "fit the graph in view, at a readable zoom"),
     ("Shift+Home", "fit the whole graph, however small"),
     ("L", "arrange the graph left to right"),
+    ("Ctrl+G / Ctrl+Alt+G", "group the selected nodes / ungroup"),
+    ("I / U", "open the selected group / leave it"),
     (
         "Tab or Shift+A",
         "search node kinds and add one at the pointer",
@@ -30,6 +32,10 @@ const SHORTCUTS: &[(&str, &str)] = &[
     ("right-click the graph", "add a node"),
     ("click an output", "preview it"),
     ("wheel / drag on the preview", "zoom / pan"),
+    (
+        "drag the preview's round handle",
+        "move the before/after line",
+    ),
     ("drop a file", "open a graph or bind an input"),
 ];
 
