@@ -28,6 +28,31 @@ const REFUSAL_SECONDS: f64 = 4.0;
 
 /// The node the editor adds to the engine's graph to picture a non-colour port.
 pub const PREVIEW_NODE: &str = "editor_preview_view";
+/// The id stem of the view nodes that picture non-colour thumbnails.
+pub const THUMBNAIL_NODE: &str = "editor_thumbnail_view_";
+
+/// The view kind, and its input, that pictures a port type in colour; `None` for colour.
+fn view_of(ty: PortType) -> Option<(&'static str, &'static str)> {
+    match ty {
+        PortType::Scalar | PortType::Mask => Some(("scalar_view", "value")),
+        PortType::Tensor => Some(("tensor_view", "tensor")),
+        PortType::Vector => Some(("vector_view", "vectors")),
+        PortType::Warp => Some(("warp_view", "warp")),
+        PortType::Color | PortType::Any => None,
+    }
+}
+
+/// The colour port that shows `port`: itself, or the output of the view node `view` beside
+/// it (inside the same group).
+fn shown_by(port: &PortRef, ty: PortType, view: &str) -> PortRef {
+    if view_of(ty).is_none() {
+        return port.clone();
+    }
+    match port.node.rsplit_once(group::SEPARATOR) {
+        Some((groups, _)) => PortRef::new(format!("{groups}{}{view}", group::SEPARATOR), "output"),
+        None => PortRef::new(view, "output"),
+    }
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LogLevel {
@@ -147,12 +172,18 @@ pub struct EditorApp {
     pub code: Option<code::CodeEditor>,
     /// The name typed for File > New node kind, while its window is open.
     new_kind_name: Option<String>,
+    /// Nodes (flattened ids) that show a thumbnail of their first output.
+    thumbnails: std::collections::BTreeSet<String>,
 }
 
 /// The library's kinds extended by the groups the document defines (`warpgraph_graph::group`),
 /// cached per document revision and library.
 struct Catalogs {
-    key: (u64, u64, usize),
+    /// The document state they were made for.
+    key: (u64, u64),
+    /// The library they were made from, kept so that a reloaded library is never taken for
+    /// it (a freed one's address could be reused).
+    library: Arc<NodeLibrary>,
     /// For the graph being edited: the library, the enclosing graphs' groups and its own.
     current: Arc<Catalog>,
     /// For the file's graph, which is evaluated.
@@ -171,11 +202,8 @@ impl Catalogs {
             current = group::scope(&current, graph).catalog.into_owned();
         }
         Catalogs {
-            key: (
-                doc.identity(),
-                doc.revision(),
-                Arc::as_ptr(library) as usize,
-            ),
+            key: (doc.identity(), doc.revision()),
+            library: library.clone(),
             current: Arc::new(current),
             root,
         }
@@ -388,6 +416,7 @@ impl EditorApp {
             node_search: None,
             code: None,
             new_kind_name: None,
+            thumbnails: Default::default(),
             gpu_memory: None,
         };
         if let Some(e) = display_error {
@@ -420,12 +449,8 @@ impl EditorApp {
     }
 
     fn refresh_catalogs(&mut self) {
-        let key = (
-            self.doc.identity(),
-            self.doc.revision(),
-            Arc::as_ptr(&self.library) as usize,
-        );
-        if self.catalogs.key != key {
+        let key = (self.doc.identity(), self.doc.revision());
+        if self.catalogs.key != key || !Arc::ptr_eq(&self.catalogs.library, &self.library) {
             self.catalogs = Catalogs::of(&self.library, &self.doc);
         }
     }
@@ -843,6 +868,62 @@ impl EditorApp {
         scoped
     }
 
+    /// Shows or hides the thumbnail of node `node` of the graph being edited.
+    pub fn set_thumbnail(&mut self, node: &str, on: bool) {
+        let flat = format!("{}{node}", self.scope_prefix());
+        let changed = if on {
+            self.thumbnails.insert(flat)
+        } else {
+            self.thumbnails.remove(&flat)
+        };
+        self.needs_eval |= changed;
+    }
+
+    /// Whether node `node` of the graph being edited shows a thumbnail.
+    pub fn has_thumbnail(&self, node: &str) -> bool {
+        self.thumbnails
+            .contains(&format!("{}{node}", self.scope_prefix()))
+    }
+
+    /// The thumbnail of node `node` of the graph being edited, as converted (width, height,
+    /// sRGB RGBA8 rows), read back from the GPU.
+    pub fn thumbnail_pixels(&self, node: &str) -> Option<(u32, u32, Vec<u8>)> {
+        let flat = format!("{}{node}", self.scope_prefix());
+        let thumbnails = self
+            .evaluator
+            .thumbnails()
+            .lock()
+            .unwrap_or_else(|p| p.into_inner());
+        let display = thumbnails.get(&flat)?;
+        let (w, h) = display.size();
+        Some((w, h, display.read_pixels(&self.gpu)?))
+    }
+
+    /// The thumbnails of the nodes of the graph being edited, by their ids there.
+    fn scoped_thumbnails(&self) -> std::collections::HashMap<String, crate::graph_view::Thumbnail> {
+        let prefix = self.scope_prefix();
+        let thumbnails = self
+            .evaluator
+            .thumbnails()
+            .lock()
+            .unwrap_or_else(|p| p.into_inner());
+        thumbnails
+            .iter()
+            .filter(|(id, _)| self.thumbnails.contains(*id))
+            .filter_map(|(id, display)| {
+                let local = id.strip_prefix(&prefix)?;
+                if local.contains(group::SEPARATOR) {
+                    return None;
+                }
+                let (w, h) = display.size();
+                Some((
+                    local.to_string(),
+                    (display.texture_id()?, egui::vec2(w as f32, h as f32)),
+                ))
+            })
+            .collect()
+    }
+
     /// The status drawn on node `node` of the graph being edited.
     pub fn shown_status(&self, node: &str) -> Option<NodeStatus> {
         self.scoped_status().remove(node)
@@ -898,87 +979,118 @@ impl EditorApp {
     /// the view node that pictures it.
     fn shown_port(&self) -> Option<PortRef> {
         let port = self.preview.as_ref()?;
-        match self.port_type(port)? {
-            PortType::Color => Some(port.clone()),
-            _ => Some(PortRef::new(
-                match port.node.rsplit_once(group::SEPARATOR) {
-                    Some((groups, _)) => format!("{groups}{}{PREVIEW_NODE}", group::SEPARATOR),
-                    None => PREVIEW_NODE.to_string(),
-                },
-                "output",
-            )),
-        }
+        Some(shown_by(port, self.port_type(port)?, PREVIEW_NODE))
     }
 
-    /// The type of an output port of the file's graph (the preview's ports are its own, also
-    /// while a group is open).
-    fn port_type(&self, port: &PortRef) -> Option<PortType> {
-        // A port inside a group is named by its flattened id, `group_node/node`.
+    /// The kind of a node of the file's graph, named by its flattened id (`group_node/node`
+    /// for one inside a group).
+    fn flat_kind(&self, flat: &str) -> Option<Arc<warpgraph_graph::NodeKind>> {
         let root = self.doc.root();
         let mut graph = &root;
         let mut catalog = (*self.catalogs.root).clone();
-        let path: Vec<&str> = port.node.split(group::SEPARATOR).collect();
+        let path: Vec<&str> = flat.split(group::SEPARATOR).collect();
         let (last, groups) = path.split_last()?;
         for id in groups {
             let kind = graph.node(id)?.kind.clone();
             graph = graph.groups.get(&kind)?;
             catalog = group::scope(&catalog, graph).catalog.into_owned();
         }
-        let node = graph.node(last)?;
-        Some(catalog.get(&node.kind)?.output(&port.port)?.ty)
+        catalog.get(&graph.node(last)?.kind).cloned()
     }
 
-    /// The document's graph, with the groups being edited, plus the preview's view node.
+    /// The type of an output port of the file's graph (the preview's ports are its own, also
+    /// while a group is open).
+    fn port_type(&self, port: &PortRef) -> Option<PortType> {
+        Some(self.flat_kind(&port.node)?.output(&port.port)?.ty)
+    }
+
+    /// The thumbnails to make: each node's first output, and the colour port picturing it.
+    fn thumbnail_ports(&self) -> Vec<(String, PortRef, PortRef)> {
+        self.thumbnails
+            .iter()
+            .enumerate()
+            .filter_map(|(i, node)| {
+                let output = self.flat_kind(node)?.outputs.first()?.clone();
+                let port = PortRef::new(node, &output.name);
+                let shown = shown_by(&port, output.ty, &format!("{THUMBNAIL_NODE}{i}"));
+                Some((node.clone(), port, shown))
+            })
+            .collect()
+    }
+
+    /// The document's graph, with the groups being edited, plus the view nodes that picture
+    /// the preview and the thumbnails.
     fn engine_graph(&self) -> Graph {
         let mut g = self.doc.root();
-        let Some(port) = &self.preview else { return g };
-        let Some(ty) = self.port_type(port) else {
-            return g;
-        };
-        let (view_kind, input) = match ty {
-            PortType::Scalar | PortType::Mask => ("scalar_view", "value"),
-            PortType::Tensor => ("tensor_view", "tensor"),
-            PortType::Vector => ("vector_view", "vectors"),
-            PortType::Warp => ("warp_view", "warp"),
-            PortType::Color | PortType::Any => return g,
+        if let Some(port) = &self.preview
+            && let Some(ty) = self.port_type(port)
+        {
+            let mut params = BTreeMap::new();
+            if let Some((low, high)) = self.preview_view.map_range {
+                params.insert("auto_range".to_string(), Literal::Bool(false));
+                params.insert("low".to_string(), Literal::Float(f64::from(low)));
+                params.insert("high".to_string(), Literal::Float(f64::from(high)));
+            }
+            // The distorted grid is drawn over the input image (at the file's level).
+            let background = (ty == PortType::Warp && !port.node.contains(group::SEPARATOR))
+                .then(|| self.input_image_port())
+                .flatten();
+            self.add_view(&mut g, port, ty, PREVIEW_NODE, params, background);
+        }
+        for (i, (_, port, _)) in self.thumbnail_ports().into_iter().enumerate() {
+            if let Some(ty) = self.port_type(&port) {
+                let id = format!("{THUMBNAIL_NODE}{i}");
+                self.add_view(&mut g, &port, ty, &id, BTreeMap::new(), None);
+            }
+        }
+        g
+    }
+
+    /// Adds a view node `id` picturing `port` (a flattened id: the node goes inside the group
+    /// that holds the port's node) when its type is not a colour.
+    fn add_view(
+        &self,
+        g: &mut Graph,
+        port: &PortRef,
+        ty: PortType,
+        id: &str,
+        params: BTreeMap<String, Literal>,
+        background: Option<PortRef>,
+    ) {
+        let Some((view_kind, input)) = view_of(ty) else {
+            return;
         };
         if self.catalog().get(view_kind).is_none() {
-            return g;
+            return;
         }
-        // A port inside a group is pictured by a view node inside that group.
-        let (host, local) = match port.node.rsplit_once(group::SEPARATOR) {
-            Some(_) => match group_graph_of(&mut g, &port.node) {
-                Some((host, local)) => (host, local),
-                None => return self.doc.root(),
-            },
-            None => (&mut g, port.node.clone()),
+        let scalar_params = if view_kind == "scalar_view" {
+            params
+        } else {
+            BTreeMap::new()
         };
-        let mut params = BTreeMap::new();
-        if let (Some((low, high)), "scalar_view") = (self.preview_view.map_range, view_kind) {
-            params.insert("auto_range".to_string(), Literal::Bool(false));
-            params.insert("low".to_string(), Literal::Float(f64::from(low)));
-            params.insert("high".to_string(), Literal::Float(f64::from(high)));
-        }
+        let (host, local) = match port.node.rsplit_once(group::SEPARATOR) {
+            Some(_) => match group_graph_of(g, &port.node) {
+                Some(found) => found,
+                None => return,
+            },
+            None => (g, port.node.clone()),
+        };
         host.nodes.push(Node {
-            id: PREVIEW_NODE.into(),
+            id: id.into(),
             kind: view_kind.into(),
             position: (0.0, 0.0),
-            params,
+            params: scalar_params,
         });
         host.edges.push(Edge {
             from: PortRef::new(local, &port.port),
-            to: PortRef::new(PREVIEW_NODE, input),
+            to: PortRef::new(id, input),
         });
-        if ty == PortType::Warp
-            && !port.node.contains(group::SEPARATOR)
-            && let Some(image) = self.input_image_port()
-        {
-            g.edges.push(Edge {
+        if let Some(image) = background {
+            host.edges.push(Edge {
                 from: image,
-                to: PortRef::new(PREVIEW_NODE, "background"),
+                to: PortRef::new(id, "background"),
             });
         }
-        g
     }
 
     /// The port a painted map's node outputs (its first), in the file's graph.
@@ -1058,6 +1170,10 @@ impl EditorApp {
         {
             ports.push(image);
         }
+        self.thumbnails.retain(|id| {
+            let top = id.split(group::SEPARATOR).next().unwrap_or(id);
+            root.node(top).is_some()
+        });
         // Statuses are keyed by the ids the engine reports: inside groups, `group/node`.
         self.status.retain(|id, _| {
             let top = id.split(group::SEPARATOR).next().unwrap_or(id);
@@ -1070,7 +1186,14 @@ impl EditorApp {
         if ports.is_empty() {
             return;
         }
+        let thumbnails: Vec<(String, PortRef)> = self
+            .thumbnail_ports()
+            .into_iter()
+            .map(|(node, _, shown)| (node, shown))
+            .collect();
+        ports.extend(thumbnails.iter().map(|(_, shown)| shown.clone()));
         let job = self.evaluator.submit(Job {
+            thumbnails,
             graph: self.engine_graph(),
             base_dir: self.doc.base_dir(),
             library: self.library.clone(),
@@ -1486,6 +1609,7 @@ impl EditorApp {
             }
         }
         let status = self.scoped_status();
+        self.view.set_thumbnails(self.scoped_thumbnails());
         let requests = egui::CentralPanel::default()
             .show(ui, |ui| {
                 self.view.show(

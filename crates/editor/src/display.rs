@@ -82,6 +82,20 @@ pub struct Sources<'a> {
     /// A mask laid over the picture in red (the map being painted).
     pub overlay: Option<&'a GpuTexture>,
     pub inspect: Inspect,
+    /// The picture's size; `None`: the shown port's.
+    pub size: Option<(u32, u32)>,
+}
+
+impl Default for Sources<'_> {
+    fn default() -> Self {
+        Sources {
+            before: None,
+            split: 0.0,
+            overlay: None,
+            inspect: Inspect::default(),
+            size: None,
+        }
+    }
 }
 
 pub struct Display {
@@ -191,6 +205,14 @@ impl Display {
         }
     }
 
+    /// Gives the picture's texture back to egui's renderer (the display is going away).
+    pub fn release(&mut self, renderer: &egui_wgpu::RenderState) {
+        if let Some(id) = self.texture_id.take() {
+            renderer.renderer.write().free_texture(&id);
+        }
+        self.target = None;
+    }
+
     pub fn size(&self) -> (u32, u32) {
         self.size
     }
@@ -258,7 +280,9 @@ impl Display {
     ) -> egui::TextureId {
         let before = sources.before;
         let device = &gpu.device;
-        let size = (shown.desc.width, shown.desc.height);
+        let size = sources
+            .size
+            .unwrap_or((shown.desc.width, shown.desc.height));
         if self.target.is_none() || self.size != size {
             let texture = device.create_texture(&wgpu::TextureDescriptor {
                 label: Some("editor preview"),

@@ -1,7 +1,8 @@
 // The editor's preview: a linear colour image (a node's output, or a view node's picture of
 // it) converted to sRGB-encoded RGBA8, which egui draws as is. Left of `split` (a fraction of
 // the width) shows `before` instead, read at the same relative position, for before/after
-// comparisons. Both sides are inspected alike: one channel (or the luminance) as grey, an
+// comparisons. The picture may be smaller than the port (a thumbnail), which is then read at
+// the nearest pixel. Both sides are inspected alike: one channel (or the luminance) as grey, an
 // exposure gain, and a range [low, high] stretched to [0, 1]. A mask being painted may be laid
 // over the picture in red. Transparent pixels are shown over a checkerboard.
 #include "lib/color.wgsl"
@@ -38,7 +39,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let p = vec2<i32>(id.xy);
     let relative = (vec2<f32>(id.xy) + vec2<f32>(0.5)) / vec2<f32>(size);
-    var c = textureLoad(shown, p, 0);
+    // Read at the same relative position: the picture may be smaller (a node thumbnail).
+    var c = at_relative(shown, relative);
     if params.has_before != 0u && relative.x < params.split {
         c = at_relative(before, relative);
     }

@@ -33,6 +33,13 @@ pub struct Show {
     pub inspect: crate::display::Inspect,
 }
 
+/// How wide a node thumbnail is, at most, in pixels.
+pub const THUMBNAIL_WIDTH: u32 = 160;
+
+/// Node thumbnails by node (flattened id): each a small picture of a colour port, converted
+/// on the GPU after every evaluation. Shared with the UI, which draws them in the nodes.
+pub type Thumbnails = Arc<Mutex<BTreeMap<String, Display>>>;
+
 /// Everything one evaluation needs; the thread keeps its engine equal to the last job's.
 pub struct Job {
     pub graph: Graph,
@@ -44,6 +51,8 @@ pub struct Job {
     pub reload_inputs: bool,
     /// Ports to bring up to date.
     pub ports: Vec<PortRef>,
+    /// Node thumbnails wanted: (node, the colour port that pictures its first output).
+    pub thumbnails: Vec<(String, PortRef)>,
     pub show: Option<Show>,
 }
 
@@ -111,6 +120,7 @@ pub struct Evaluator {
     shared: Arc<Shared>,
     outcomes: mpsc::Receiver<Outcome>,
     thread: Option<JoinHandle<()>>,
+    thumbnails: Thumbnails,
     last_job: u64,
     /// The newest job an outcome arrived for.
     last_answered: u64,
@@ -133,12 +143,15 @@ impl Evaluator {
         });
         let (send, outcomes) = mpsc::channel();
         let thread_shared = shared.clone();
+        let thumbnails: Thumbnails = Arc::default();
+        let thread_thumbnails = thumbnails.clone();
         let thread = std::thread::Builder::new()
             .name("warpgraph evaluation".into())
             .spawn(move || {
                 let worker = Worker {
                     engine: Engine::new(gpu, library),
                     display,
+                    thumbnails: thread_thumbnails,
                     shared: thread_shared,
                     send,
                     wake: Box::new(wake),
@@ -152,10 +165,16 @@ impl Evaluator {
             shared,
             outcomes,
             thread: Some(thread),
+            thumbnails,
             last_job: 0,
             last_answered: 0,
             reads_pending: 0,
         }
+    }
+
+    /// The node thumbnails, as the last evaluation left them.
+    pub fn thumbnails(&self) -> &Thumbnails {
+        &self.thumbnails
     }
 
     /// Hands over a job; a waiting one is dropped and a running one cancelled. Returns its
@@ -264,6 +283,7 @@ enum Work {
 struct Worker {
     engine: Engine,
     display: Option<(Arc<Mutex<Display>>, egui_wgpu::RenderState)>,
+    thumbnails: Thumbnails,
     shared: Arc<Shared>,
     send: mpsc::Sender<Outcome>,
     wake: Box<dyn Fn() + Send>,
@@ -355,6 +375,7 @@ impl Worker {
         }
         self.last_sizes = sizes.clone();
         let shown_texture = content.show.as_ref().and_then(|show| self.show(show));
+        self.update_thumbnails(&content.thumbnails);
         Outcome::Evaluated {
             job,
             ran: report.ran,
@@ -362,6 +383,48 @@ impl Worker {
             shown_texture,
             sizes,
             memory: self.engine.memory_stats(),
+        }
+    }
+
+    /// Converts each wanted thumbnail's port into its small picture; drops the others.
+    fn update_thumbnails(&self, wanted: &[(String, PortRef)]) {
+        let Some((_, render_state)) = &self.display else {
+            return;
+        };
+        let mut thumbnails = self.thumbnails.lock().unwrap_or_else(|p| p.into_inner());
+        thumbnails.retain(|node, display| {
+            let keep = wanted.iter().any(|(n, _)| n == node);
+            if !keep {
+                display.release(render_state);
+            }
+            keep
+        });
+        for (node, port) in wanted {
+            let Some(texture) = self.engine.texture(port).cloned() else {
+                continue;
+            };
+            let (w, h) = (texture.desc.width, texture.desc.height);
+            let width = w.min(THUMBNAIL_WIDTH);
+            let height = ((h as f64 * width as f64 / w as f64).round() as u32).max(1);
+            if !thumbnails.contains_key(node) {
+                match Display::new(&self.engine.gpu().device) {
+                    Ok(display) => {
+                        thumbnails.insert(node.clone(), display);
+                    }
+                    Err(_) => continue,
+                }
+            }
+            if let Some(display) = thumbnails.get_mut(node) {
+                display.update(
+                    self.engine.gpu(),
+                    render_state,
+                    &texture,
+                    &crate::display::Sources {
+                        size: Some((width, height)),
+                        ..Default::default()
+                    },
+                );
+            }
         }
     }
 
@@ -387,6 +450,7 @@ impl Worker {
                     split: show.split,
                     overlay: overlay.as_deref(),
                     inspect: show.inspect,
+                    size: None,
                 },
             );
         }

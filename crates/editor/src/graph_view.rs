@@ -40,8 +40,13 @@ pub struct NodeStatus {
     pub errors: Vec<String>,
 }
 
+/// A node thumbnail to draw: egui's texture and its size in pixels.
+pub type Thumbnail = (egui::TextureId, egui::Vec2);
+
 pub struct GraphView {
     pub snarl: Snarl<String>,
+    /// Thumbnails drawn under their nodes, by node id of the graph shown.
+    thumbnails: HashMap<String, Thumbnail>,
     structure: u64,
     /// Node rects in graph space from the last frame, for drawing frames around groups and
     /// fitting the view.
@@ -97,6 +102,7 @@ fn structure_of(graph: &Graph) -> u64 {
 impl GraphView {
     pub fn new() -> GraphView {
         GraphView {
+            thumbnails: HashMap::new(),
             snarl: Snarl::new(),
             structure: 0,
             rects: HashMap::new(),
@@ -278,6 +284,11 @@ impl GraphView {
             .collect()
     }
 
+    /// The thumbnails to draw under their nodes from now on.
+    pub fn set_thumbnails(&mut self, thumbnails: HashMap<String, Thumbnail>) {
+        self.thumbnails = thumbnails;
+    }
+
     /// Draws the graph and turns user actions into document edits.
     pub fn show(
         &mut self,
@@ -298,6 +309,7 @@ impl GraphView {
             self.pending_fit.take()
         };
         let mut viewer = Viewer {
+            thumbnails: &self.thumbnails,
             doc,
             catalog,
             status,
@@ -644,6 +656,7 @@ fn draw_frames(painter: &egui::Painter, graph: &Graph, rects: &HashMap<String, R
 }
 
 struct Viewer<'a> {
+    thumbnails: &'a HashMap<String, Thumbnail>,
     doc: &'a mut Document,
     catalog: &'a Catalog,
     status: &'a BTreeMap<String, NodeStatus>,
@@ -745,6 +758,25 @@ impl SnarlViewer<String> for Viewer<'_> {
             background.draw(viewport, snarl_style, style, painter);
         }
         draw_frames(painter, &self.doc.graph, &self.previous_rects);
+    }
+
+    fn has_footer(&mut self, node: &String) -> bool {
+        self.thumbnails.contains_key(node)
+    }
+
+    fn show_footer(
+        &mut self,
+        node: NodeId,
+        _inputs: &[InPin],
+        _outputs: &[OutPin],
+        ui: &mut Ui,
+        snarl: &mut Snarl<String>,
+    ) {
+        let Some((texture, size)) = snarl.get_node(node).and_then(|id| self.thumbnails.get(id))
+        else {
+            return;
+        };
+        ui.add(egui::Image::new((*texture, *size)).corner_radius(2.0));
     }
 
     fn title(&mut self, node: &String) -> String {

@@ -1684,15 +1684,72 @@ fn a_new_node_kind_is_edited_in_the_code_panel_with_errors_at_their_lines() {
     harness.state_mut().save_code();
     harness.run();
     assert!(harness.state().code_errors().is_empty());
-    // Never over an existing kind's files.
+    // Never over an existing kind's files: refused (by the kind's name, or the files').
+    let shader = std::fs::read(folder.join("my_tint.wgsl")).unwrap();
     harness.state_mut().new_node_kind_in(&folder, "my_tint");
+    let last = harness
+        .state()
+        .log
+        .last()
+        .map(|l| l.text.clone())
+        .unwrap_or_default();
+    assert!(
+        last.contains("already") || last.contains("exists"),
+        "{last}"
+    );
+    assert_eq!(std::fs::read(folder.join("my_tint.wgsl")).unwrap(), shader);
+}
+
+/// Thumbnails: a node's first output pictured small under it, on the GPU after each
+/// evaluation; a colour one is the preview's picture read at the nearest pixel.
+#[test]
+fn node_thumbnails_show_their_output_under_the_node() {
+    let mut harness = flow_warp();
+    let height_before = harness.state().node_rects()["compose"].height();
+    harness.state_mut().set_thumbnail("compose", true);
+    harness.state_mut().set_thumbnail("scale_selection", true);
+    settle(&mut harness);
+    assert!(harness.state().has_thumbnail("compose"));
+    let (w, h, thumb) = harness
+        .state()
+        .thumbnail_pixels("compose")
+        .expect("a thumbnail");
+    assert_eq!((w, h), (160, 120), "256x192 at most 160 wide");
+    let (pw, ph, preview) = harness.state().displayed_pixels().expect("the preview");
+    assert_eq!((pw, ph), (256, 192));
+    for y in 0..h {
+        for x in 0..w {
+            let (sx, sy) = (
+                ((x as f32 + 0.5) / w as f32 * pw as f32) as u32,
+                ((y as f32 + 0.5) / h as f32 * ph as f32) as u32,
+            );
+            let t = ((y * w + x) * 4) as usize;
+            let p = ((sy * pw + sx) * 4) as usize;
+            assert_eq!(thumb[t..t + 4], preview[p..p + 4], "at ({x}, {y})");
+        }
+    }
+    // A scalar's thumbnail is its colour-mapped view: not one flat colour.
+    let (_, _, scale) = harness
+        .state()
+        .thumbnail_pixels("scale_selection")
+        .expect("a scalar thumbnail");
+    let first = &scale[0..3];
+    assert!(scale.chunks(4).any(|p| &p[0..3] != first));
+    // The node grew by the picture.
+    harness.run();
+    let height_after = harness.state().node_rects()["compose"].height();
+    let zoom = harness.state().graph_zoom();
+    assert!(
+        height_after - height_before >= 0.9 * 120.0 * zoom,
+        "{height_before} -> {height_after} at zoom {zoom}"
+    );
+    harness.state_mut().set_thumbnail("compose", false);
+    settle(&mut harness);
+    assert!(harness.state().thumbnail_pixels("compose").is_none());
     assert!(
         harness
             .state()
-            .log
-            .last()
-            .is_some_and(|l| l.text.contains("already")),
-        "{:?}",
-        harness.state().log.last()
+            .thumbnail_pixels("scale_selection")
+            .is_some()
     );
 }

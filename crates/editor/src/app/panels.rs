@@ -636,6 +636,16 @@ impl EditorApp {
                         self.brush.target = Some(id.clone());
                     }
                 }
+                if !kind.outputs.is_empty() {
+                    let mut on = self.has_thumbnail(&id);
+                    if ui
+                        .checkbox(&mut on, "Thumbnail in the graph")
+                        .on_hover_text("A small picture of the node's first output under it, updated after each evaluation")
+                        .changed()
+                    {
+                        self.set_thumbnail(&id, on);
+                    }
+                }
                 if kind.group.is_none()
                     && ui
                         .button("Edit code")
