@@ -1753,3 +1753,46 @@ fn node_thumbnails_show_their_output_under_the_node() {
             .is_some()
     );
 }
+
+/// A previewed output of one pixel (a mean, a statistic) is shown as its number.
+#[test]
+fn a_one_pixel_output_is_previewed_as_its_value() {
+    let dir = scratch("one_pixel");
+    std::fs::write(
+        dir.join("mean.ron"),
+        r#"(version: 1,
+            nodes: [
+                (id: "c", kind: "constant", params: {"width": 1, "height": 1, "color": [0.25, 0.5, 0.75, 1.0]}),
+                (id: "l", kind: "luminance", position: (330.0, 0.0)),
+            ],
+            edges: [(from: "c.output", to: "l.input")],
+            outputs: [(name: "luma", port: "l.output")])"#,
+    )
+    .unwrap();
+    let mut harness = harness_with(project_paths(), Some(dir.join("mean.ron")));
+    let mut text = None;
+    for _ in 0..20 {
+        settle(&mut harness);
+        text = harness.state_mut().single_value_text();
+        if text.is_some() {
+            break;
+        }
+    }
+    let text = text.expect("the value arrived");
+    // Rec. 709 luminance of (0.25, 0.5, 0.75): 0.2126 * 0.25 + 0.7152 * 0.5 + 0.0722 * 0.75.
+    let expected = 0.2126 * 0.25 + 0.7152 * 0.5 + 0.0722 * 0.75;
+    assert_eq!(text, format!("output = {expected:.4}"));
+    // A larger port is a picture, not a number.
+    harness
+        .state_mut()
+        .set_preview(Some("c.output".parse().unwrap()));
+    harness.state_mut().doc.edit(|g| {
+        g.node_mut("c")
+            .unwrap()
+            .params
+            .insert("width".into(), warpgraph_graph::Literal::Int(8));
+    });
+    settle(&mut harness);
+    settle(&mut harness);
+    assert_eq!(harness.state_mut().single_value_text(), None);
+}

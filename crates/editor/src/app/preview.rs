@@ -153,6 +153,21 @@ impl EditorApp {
             }
             return;
         };
+        if (w, h) == (1, 1) {
+            // One pixel (a mean, a statistic): its value, not a square of colour.
+            let (rect, _) = ui.allocate_exact_size(ui.available_size(), egui::Sense::hover());
+            let text = self
+                .single_value_text()
+                .unwrap_or_else(|| "reading the value...".to_string());
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                text,
+                egui::FontId::monospace(20.0),
+                ui.visuals().strong_text_color(),
+            );
+            return;
+        }
         let image_size = egui::vec2(w as f32, h as f32);
         let colour_bar = self.colour_bar_range();
         let mut available = ui.available_size();
@@ -442,6 +457,32 @@ impl EditorApp {
     pub fn set_inspect(&mut self, inspect: Inspect) {
         self.preview_view.inspect = inspect;
         self.needs_eval = true;
+    }
+
+    /// The value of a previewed port of one pixel, as the preview writes it; `None` for a
+    /// larger port, or until the value has been read.
+    pub fn single_value_text(&mut self) -> Option<String> {
+        let port = self.preview.clone()?;
+        let fresh = self
+            .port_values
+            .as_ref()
+            .is_some_and(|(_, p, _)| *p == port);
+        let one_pixel = match (&self.port_values, fresh) {
+            (Some((_, _, values)), true) => (values.width, values.height) == (1, 1),
+            _ => {
+                let display = self
+                    .display
+                    .as_ref()?
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner());
+                display.size() == (1, 1)
+            }
+        };
+        if !one_pixel {
+            return None;
+        }
+        let value = self.port_value_at(egui::vec2(0.5, 0.5))?;
+        Some(self.probe_text(value))
     }
 
     /// A probed value as its port type reads: the channels that mean something, named.
