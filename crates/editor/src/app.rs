@@ -462,6 +462,20 @@ impl EditorApp {
             Ok(node) => {
                 self.refresh_catalogs();
                 self.selected = Some(node.clone());
+                // A preview of a port now inside follows it to the group's output.
+                let prefix = self.scope_prefix();
+                let kind = self.doc.graph.node(&node).map(|n| n.kind.clone());
+                if let (Some(port), Some(kind)) = (self.preview.clone(), kind)
+                    && let Some(local) = port.node.strip_prefix(&prefix)
+                    && let Some(output) = self.doc.graph.groups.get(&kind).and_then(|def| {
+                        def.outputs
+                            .iter()
+                            .find(|o| o.port == PortRef::new(local, &port.port))
+                    })
+                {
+                    let name = output.name.clone();
+                    self.set_preview(Some(PortRef::new(&node, name)));
+                }
                 self.log(
                     LogLevel::Info,
                     format!("grouped {} nodes into `{node}`", ids.len()),
@@ -478,10 +492,26 @@ impl EditorApp {
             return self.log(LogLevel::Warning, "select a group node to ungroup");
         };
         let catalog = self.catalog().clone();
+        // A preview of the group's output follows it to the port inside.
+        let prefix = self.scope_prefix();
+        let inner = self.preview.as_ref().and_then(|port| {
+            let local = port.node.strip_prefix(&prefix)?;
+            if local != node {
+                return None;
+            }
+            let kind = &self.doc.graph.node(&node)?.kind;
+            let def = self.doc.graph.groups.get(kind)?;
+            def.output(&port.port).map(|o| o.port.clone())
+        });
         match self.doc.edit(|g| group::ungroup(g, &catalog, &node)) {
             Ok(ids) => {
                 self.refresh_catalogs();
                 self.selected = None;
+                if let Some(inner) = inner
+                    && ids.contains(&inner.node)
+                {
+                    self.set_preview(Some(inner));
+                }
                 self.log(
                     LogLevel::Info,
                     format!("ungrouped `{node}` into {}", ids.join(", ")),

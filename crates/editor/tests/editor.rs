@@ -1796,3 +1796,33 @@ fn a_one_pixel_output_is_previewed_as_its_value() {
     settle(&mut harness);
     assert_eq!(harness.state_mut().single_value_text(), None);
 }
+
+/// The preview follows a port into the group made around it, and back out on ungrouping.
+#[test]
+fn the_preview_follows_its_port_into_a_group_and_out() {
+    let mut harness = harness_with(project_paths(), Some(checkout().join("graphs/blur.ron")));
+    harness
+        .state_mut()
+        .set_preview(Some("blur.output".parse().unwrap()));
+    settle(&mut harness);
+    harness
+        .state_mut()
+        .group_selection(vec!["blur".to_string()]);
+    settle(&mut harness);
+    let node = harness.state().selected_node().unwrap().to_string();
+    assert_eq!(
+        harness.state().preview_port().map(|p| p.to_string()),
+        Some(format!("{node}.output"))
+    );
+    assert!(harness.state().shown_texture_id().is_some());
+    harness.state_mut().ungroup_selected();
+    settle(&mut harness);
+    assert_eq!(
+        harness
+            .state()
+            .preview_port()
+            .map(|p| p.to_string())
+            .as_deref(),
+        Some("blur.output")
+    );
+}
