@@ -145,6 +145,9 @@ pub struct EditorApp {
     /// The previewed port's raw values, read back the first time the cursor asks after an
     /// evaluation (tagged with `evaluations` and the port), so moving the cursor reads nothing.
     port_values: Option<(u64, PortRef, ImageData)>,
+    /// The first channel's finite minimum and maximum of `port_values`, for the colour bar
+    /// (computed once when the values arrive, not every frame).
+    port_range: Option<(f32, f32)>,
     title: String,
     /// Set when the user confirmed quitting.
     quit_confirmed: bool,
@@ -403,6 +406,7 @@ impl EditorApp {
             library_filter: String::new(),
             clipboard: None,
             port_values: None,
+            port_range: None,
             title: String::new(),
             quit_confirmed: false,
             after_save: None,

@@ -40,6 +40,18 @@ impl Default for PreviewView {
     }
 }
 
+/// The finite minimum and maximum of the first channel; `None` when none is finite.
+fn first_channel_range(values: &ImageData) -> Option<(f32, f32)> {
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    for v in values.pixels.chunks(values.channels.max(1)).map(|p| p[0]) {
+        if v.is_finite() {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    (lo <= hi).then_some((lo, hi))
+}
+
 /// The height of the colour bar under a scalar preview.
 const COLOUR_BAR_HEIGHT: f32 = 22.0;
 /// The wipe handle's size, in points.
@@ -342,18 +354,7 @@ impl EditorApp {
         }
         // Reading one value asks for the values if they are not there yet.
         self.port_value_at(egui::vec2(0.5, 0.5))?;
-        let (_, _, values) = self.port_values.as_ref()?;
-        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-        for y in 0..values.height {
-            for x in 0..values.width {
-                let v = values.get(x, y)[0];
-                if v.is_finite() {
-                    lo = lo.min(v);
-                    hi = hi.max(v);
-                }
-            }
-        }
-        (lo <= hi).then_some((lo, hi))
+        self.port_range
     }
 
     /// The colour map under a scalar preview, its ends labelled with the values they stand for.
@@ -597,6 +598,7 @@ impl EditorApp {
                     && *at == self.evaluations
                     && *asked == port
                 {
+                    self.port_range = first_channel_range(&values);
                     self.port_values = Some((*at, port, values));
                 }
             }
