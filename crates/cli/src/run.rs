@@ -461,6 +461,24 @@ pub fn print_stats(engine: &Engine, report: &Report) {
         memory.pool.free,
         memory.pool.budget_bytes as f64 / 1e6
     );
+    let pipelines = engine.pipeline_counts();
+    if pipelines.cache_available {
+        say!(
+            "pipelines: {} built, {} of them held by the pipeline cache ({} bytes of driver data, in {})",
+            pipelines.built,
+            pipelines.from_cache,
+            pipelines.cache_bytes,
+            warpgraph_runtime::pipeline_cache::cache_folder().map_or_else(
+                || "no cache folder".to_string(),
+                |d| d.display().to_string()
+            )
+        );
+    } else {
+        say!(
+            "pipelines: {} built (this adapter keeps no pipeline cache)",
+            pipelines.built
+        );
+    }
     if report.ran.is_empty() {
         return;
     }

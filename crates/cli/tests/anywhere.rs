@@ -28,6 +28,8 @@ fn run_away(binary: &Path, cwd: &Path, home: &Path, args: &[&str]) -> Output {
         .env("HOME", home)
         .env_remove("XDG_DATA_HOME")
         .env_remove("XDG_CONFIG_HOME")
+        .env_remove("XDG_CACHE_HOME")
+        .env_remove("WARPGRAPH_CACHE_DIR")
         .env_remove("WARPGRAPH_NODES")
         .env_remove("WARPGRAPH_BUILTIN")
         .env_remove("RUST_LOG")
@@ -83,12 +85,46 @@ fn a_copied_binary_runs_flow_warp_on_its_embedded_sample_and_matches_the_checkou
     let embedded = std::fs::read(work.join("out/result.png")).unwrap();
     let from_disk = std::fs::read(here.join("result.png")).unwrap();
     assert!(embedded == from_disk, "results differ");
-    // Nothing was written beside the binary or in the home folder.
+    // Nothing was written beside the binary, nor in the home folder but the pipeline cache
+    // in the platform's cache folder (where the adapter has one: Vulkan).
     assert_eq!(
         std::fs::read_dir(dir.path().join("bin")).unwrap().count(),
         1
     );
-    assert_eq!(std::fs::read_dir(&home).unwrap().count(), 0);
+    assert_eq!(written_under(&home), pipeline_cache_files(&home));
+}
+
+/// Every file under `folder`, relative to it.
+fn written_under(folder: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    let mut pending = vec![folder.to_path_buf()];
+    while let Some(dir) = pending.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap().flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                pending.push(path);
+            } else {
+                files.push(path.strip_prefix(folder).unwrap().to_path_buf());
+            }
+        }
+    }
+    files.sort();
+    files
+}
+
+/// The pipeline cache files under a home folder: at most one, in `.cache/warpgraph/pipelines`.
+fn pipeline_cache_files(home: &Path) -> Vec<PathBuf> {
+    let folder = Path::new(".cache/warpgraph/pipelines");
+    let files: Vec<PathBuf> = std::fs::read_dir(home.join(folder))
+        .map(|d| d.flatten().map(|e| folder.join(e.file_name())).collect())
+        .unwrap_or_default();
+    assert!(files.len() <= 1, "{files:?}");
+    assert!(
+        files
+            .iter()
+            .all(|f| f.extension().is_some_and(|e| e == "bin"))
+    );
+    files
 }
 
 #[test]

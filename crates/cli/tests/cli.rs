@@ -635,3 +635,58 @@ fn groups_run_from_the_command_line() {
         stderr(&o)
     );
 }
+
+/// A second run of a graph finds its pipelines in the pipeline cache where the adapter has
+/// one (Vulkan), and `--stats` says how many; OpenGL keeps none, and says so.
+#[test]
+fn stats_say_how_many_pipelines_the_pipeline_cache_held() {
+    let dir = scratch("pipeline_cache");
+    let graph = blur_graph(&dir);
+    let run = || {
+        let o = warpgraph()
+            .env("WARPGRAPH_CACHE_DIR", dir.join("cache"))
+            .arg("run")
+            .arg(&graph)
+            .arg("--stats")
+            .arg("--out-dir")
+            .arg(dir.join("out"))
+            .output()
+            .unwrap();
+        assert_exit(&o, 0);
+        stdout(&o)
+            .lines()
+            .find(|l| l.starts_with("pipelines:"))
+            .expect("--stats counts pipelines")
+            .to_string()
+    };
+    let first = run();
+    let second = run();
+    let cache_files: Vec<_> = std::fs::read_dir(dir.join("cache/pipelines"))
+        .map(|d| d.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    let numbers = |line: &str| -> Vec<usize> {
+        line.split(|c: char| !c.is_ascii_digit())
+            .filter_map(|w| w.parse().ok())
+            .collect()
+    };
+    if first.contains("keeps no pipeline cache") {
+        assert!(second.contains("keeps no pipeline cache"), "{second}");
+        assert!(cache_files.is_empty(), "nothing stored: {cache_files:?}");
+        return;
+    }
+    let (a, b) = (numbers(&first), numbers(&second));
+    assert!(
+        a[0] > 0 && a[1] == 0,
+        "the first run builds, none cached: {first}"
+    );
+    assert_eq!(b[0], a[0], "{second}");
+    assert_eq!(
+        b[1], b[0],
+        "the second run finds every pipeline in the cache: {second}"
+    );
+    assert_eq!(
+        cache_files.len(),
+        1,
+        "one file for the adapter: {cache_files:?}"
+    );
+}

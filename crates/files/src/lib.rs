@@ -48,6 +48,8 @@ pub enum FileRole {
     List,
     /// A record of finished work (a batch's journal).
     Journal,
+    /// Data a program keeps to start faster (compiled GPU pipelines).
+    Cache,
 }
 
 impl FileRole {
@@ -62,7 +64,7 @@ impl FileRole {
             FileRole::Image => 2048 * MIB,
             FileRole::Settings => MIB,
             FileRole::Folder => 0,
-            FileRole::List | FileRole::Journal => 256 * MIB,
+            FileRole::List | FileRole::Journal | FileRole::Cache => 256 * MIB,
         }
     }
 
@@ -77,6 +79,7 @@ impl FileRole {
             FileRole::Folder => "folder",
             FileRole::List => "list file",
             FileRole::Journal => "journal",
+            FileRole::Cache => "cache file",
         }
     }
 }

@@ -220,13 +220,14 @@ impl StoredFormats {
     }
 }
 
-/// The device warpgraph asks of `adapter`: all its limits, its timestamp queries where it
-/// has them, and its own format features where it can say them (the stored formats are
+/// The device warpgraph asks of `adapter`: all its limits, its timestamp queries and its
+/// pipeline cache where it has them, and its own format features where it can say them (the stored formats are
 /// chosen from those, [`StoredFormats`]; downlevel backends such as OpenGL follow them
 /// anyway).
 pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'static> {
-    let wanted =
-        wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;
+    let wanted = wgpu::Features::TIMESTAMP_QUERY
+        | wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES
+        | wgpu::Features::PIPELINE_CACHE;
     wgpu::DeviceDescriptor {
         label: Some("warpgraph"),
         required_features: adapter.features() & wanted,

@@ -10,6 +10,7 @@ pub mod image_io;
 pub mod library;
 pub mod logging;
 pub mod open;
+pub mod pipeline_cache;
 pub mod pool;
 pub mod shader;
 pub mod standard;

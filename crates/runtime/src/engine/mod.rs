@@ -314,6 +314,8 @@ pub struct Engine {
     /// Each output port of a group node of the graph, with the port of the flattened graph
     /// (`warpgraph_graph::group`) that holds its data, as of the last evaluation.
     group_ports: HashMap<PortRef, PortRef>,
+    /// Compiled pipelines kept between runs, where the adapter has a pipeline cache.
+    pipeline_store: crate::pipeline_cache::PipelineStore,
 }
 
 /// GPU memory held by an engine, by what holds it.
@@ -332,7 +334,9 @@ impl Engine {
     /// [`GpuContext::memory_budget`] allows; the graph's folder is the current one.
     pub fn new(gpu: Arc<GpuContext>, library: Arc<NodeLibrary>) -> Engine {
         let pool = TexturePool::with_device_budget(gpu.memory_budget());
+        let pipeline_store = crate::pipeline_cache::PipelineStore::open(&gpu);
         Engine {
+            pipeline_store,
             gpu,
             library,
             graph: Graph::new(),
@@ -532,6 +536,11 @@ impl Engine {
     pub fn texture(&self, port: &PortRef) -> Option<&Arc<GpuTexture>> {
         let port = self.group_ports.get(port).unwrap_or(port);
         self.outputs.get(&port.node)?.get(&port.port)
+    }
+
+    /// How many pipelines this engine built, and how many of them its pipeline cache held.
+    pub fn pipeline_counts(&self) -> crate::pipeline_cache::PipelineCounts {
+        self.pipeline_store.counts()
     }
 
     /// The texture pool's counters.
@@ -923,6 +932,8 @@ impl Engine {
         self.state.commit(&effective, &plan, &fingerprints);
         self.pool.end_evaluation();
         self.write_sinks(&sink_files, &sinks, &mut report)?;
+        // Pipelines built by this evaluation are kept for the next run.
+        self.pipeline_store.save();
         report.total_ms = started.elapsed().as_secs_f64() * 1e3;
         Ok(report)
     }

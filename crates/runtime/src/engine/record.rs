@@ -608,7 +608,7 @@ impl Engine {
                 constants: &constants,
                 ..Default::default()
             },
-            cache: None,
+            cache: self.pipeline_store.cache(),
         });
         if let Some(error) = pollster::block_on(scope.pop()) {
             return Err(EngineError::Pipeline {
@@ -618,6 +618,12 @@ impl Engine {
             });
         }
         let p = Arc::new(Pipeline { pipeline, layout });
+        // The pipeline cache file lists what it holds by this key.
+        let mut hasher = std::collections::hash_map::DefaultHasher::new();
+        std::hash::Hash::hash(&key, &mut hasher);
+        std::hash::Hash::hash(&self.gpu.uniform_level_reads, &mut hasher);
+        self.pipeline_store
+            .created(std::hash::Hasher::finish(&hasher));
         self.pipelines.insert(key, p.clone());
         Ok(p)
     }
