@@ -1020,10 +1020,14 @@ impl EditorApp {
     /// for one inside a group).
     fn flat_kind(&self, flat: &str) -> Option<Arc<warpgraph_graph::NodeKind>> {
         let root = self.doc.root();
-        let mut graph = &root;
-        let mut catalog = (*self.catalogs.root).clone();
         let path: Vec<&str> = flat.split(group::SEPARATOR).collect();
         let (last, groups) = path.split_last()?;
+        // Called every frame (probe, colour bar): a node of the file's graph needs no walk.
+        if groups.is_empty() {
+            return self.catalogs.root.get(&root.node(last)?.kind).cloned();
+        }
+        let mut graph: &Graph = &root;
+        let mut catalog = (*self.catalogs.root).clone();
         for id in groups {
             let kind = graph.node(id)?.kind.clone();
             graph = graph.groups.get(&kind)?;
@@ -1055,7 +1059,7 @@ impl EditorApp {
     /// The document's graph, with the groups being edited, plus the view nodes that picture
     /// the preview and the thumbnails.
     fn engine_graph(&self) -> Graph {
-        let mut g = self.doc.root();
+        let mut g = self.doc.root().into_owned();
         if let Some(port) = &self.preview
             && let Some(ty) = self.port_type(port)
         {

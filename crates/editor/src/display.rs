@@ -213,6 +213,24 @@ impl Display {
         self.target = None;
     }
 
+    /// Another display with the same conversion pipeline (compiled once), its own
+    /// parameters and picture: for node thumbnails.
+    pub fn sibling(&self, device: &wgpu::Device) -> Display {
+        Display {
+            pipeline: self.pipeline.clone(),
+            layout: self.layout.clone(),
+            params: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("editor display params"),
+                size: PARAMS_SIZE,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            target: None,
+            size: (0, 0),
+            texture_id: None,
+        }
+    }
+
     pub fn size(&self) -> (u32, u32) {
         self.size
     }

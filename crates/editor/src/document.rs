@@ -130,14 +130,17 @@ impl Document {
 
     /// The file's graph, with the groups being edited written back into it: what is saved
     /// and evaluated.
-    pub fn root(&self) -> Graph {
+    pub fn root(&self) -> std::borrow::Cow<'_, Graph> {
+        if self.scope.is_empty() {
+            return std::borrow::Cow::Borrowed(&self.graph);
+        }
         let mut graph = self.graph.clone();
         for enclosing in self.scope.iter().rev() {
             let mut outer = enclosing.graph.clone();
             outer.groups.insert(enclosing.group.clone(), graph);
             graph = outer;
         }
-        graph
+        std::borrow::Cow::Owned(graph)
     }
 
     /// The groups entered, outermost first, as (group, node entered through).
@@ -191,11 +194,7 @@ impl Document {
 
     /// Whether the graph itself differs from its file.
     pub fn graph_is_modified(&self) -> bool {
-        if self.scope.is_empty() {
-            self.graph != self.saved
-        } else {
-            self.root() != self.saved
-        }
+        *self.root() != self.saved
     }
 
     /// Whether the map painted for `node` differs from what was last written of it.

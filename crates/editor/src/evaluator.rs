@@ -388,7 +388,7 @@ impl Worker {
 
     /// Converts each wanted thumbnail's port into its small picture; drops the others.
     fn update_thumbnails(&self, wanted: &[(String, PortRef)]) {
-        let Some((_, render_state)) = &self.display else {
+        let Some((display, render_state)) = &self.display else {
             return;
         };
         let mut thumbnails = self.thumbnails.lock().unwrap_or_else(|p| p.into_inner());
@@ -407,12 +407,11 @@ impl Worker {
             let width = w.min(THUMBNAIL_WIDTH);
             let height = ((h as f64 * width as f64 / w as f64).round() as u32).max(1);
             if !thumbnails.contains_key(node) {
-                match Display::new(&self.engine.gpu().device) {
-                    Ok(display) => {
-                        thumbnails.insert(node.clone(), display);
-                    }
-                    Err(_) => continue,
-                }
+                let sibling = display
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .sibling(&self.engine.gpu().device);
+                thumbnails.insert(node.clone(), sibling);
             }
             if let Some(display) = thumbnails.get_mut(node) {
                 display.update(

@@ -98,8 +98,8 @@ pub fn read_manifest(path: &Path) -> Result<String, ManifestError> {
     })
 }
 
-/// File errors start with the path; manifest errors print it already.
-fn strip_path_prefix(message: &str, path: &Path) -> String {
+/// File errors start with the path; manifest (and library) errors print it already.
+pub fn strip_path_prefix(message: &str, path: &Path) -> String {
     let prefix = format!("{}: ", path.display());
     message.strip_prefix(&prefix).unwrap_or(message).to_string()
 }

@@ -78,48 +78,64 @@ pub fn scope<'c>(catalog: &'c Catalog, graph: &Graph) -> Scope<'c> {
             errors,
         };
     }
-    let mut pending: Vec<&String> = Vec::new();
-    for name in graph.groups.keys() {
+    let mut defs = Vec::new();
+    for (name, inner) in &graph.groups {
         if catalog.get(name).is_some() {
             errors.push((
                 name.clone(),
                 format!("the name `{name}` is already a node kind's"),
             ));
         } else {
-            pending.push(name);
-        }
-    }
-    // Groups are built once every group they use is: a pass that builds none ends it.
-    let mut last_error: BTreeMap<&String, String> = BTreeMap::new();
-    loop {
-        let before = pending.len();
-        pending.retain(|name| {
             let def = GroupDef {
-                graph: graph.groups[*name].clone(),
+                graph: inner.clone(),
                 folder: None,
             };
-            match group_kind(name, def, &extended, Path::new("")) {
-                Ok(kind) => {
-                    extended.insert(kind);
-                    false
-                }
-                Err(why) => {
-                    last_error.insert(name, why);
-                    true
-                }
-            }
-        });
-        if pending.is_empty() || pending.len() == before {
-            break;
+            defs.push((name.clone(), def, PathBuf::new()));
         }
     }
-    for name in pending {
-        errors.push((name.clone(), last_error.remove(name).unwrap_or_default()));
-    }
+    errors.extend(
+        build_groups(&mut extended, defs)
+            .into_iter()
+            .map(|(name, _, why)| (name, why)),
+    );
     Scope {
         catalog: Cow::Owned(extended),
         errors,
     }
+}
+
+/// Adds the groups `defs` (name, definition, file it came from) to `catalog` as kinds. A
+/// group is built once every group it uses is, so groups may use each other in any order;
+/// a pass that builds none ends it, and what is left (a circle, an invalid graph) is
+/// returned with why.
+pub fn build_groups(
+    catalog: &mut Catalog,
+    defs: Vec<(String, GroupDef, PathBuf)>,
+) -> Vec<(String, PathBuf, String)> {
+    let mut pending: Vec<(String, GroupDef, PathBuf, String)> = defs
+        .into_iter()
+        .map(|(name, def, origin)| (name, def, origin, String::new()))
+        .collect();
+    loop {
+        let before = pending.len();
+        let mut left = Vec::new();
+        for (name, def, origin, _) in pending {
+            match group_kind(&name, def.clone(), catalog, &origin) {
+                Ok(kind) => {
+                    catalog.insert(kind);
+                }
+                Err(why) => left.push((name, def, origin, why)),
+            }
+        }
+        pending = left;
+        if pending.is_empty() || pending.len() == before {
+            break;
+        }
+    }
+    pending
+        .into_iter()
+        .map(|(name, _, origin, why)| (name, origin, why))
+        .collect()
 }
 
 /// How deeply `graph.groups` nest, counted up to `limit` (so a hostile file costs no more).
@@ -151,7 +167,10 @@ pub fn group_kind(
         ));
     }
     let graph = &def.graph;
-    let errors: Vec<String> = validate(graph, catalog)
+    // One scope for validation and for the types below (validating nested groups twice
+    // would double the cost at every level).
+    let inner = scope(catalog, graph);
+    let errors: Vec<String> = crate::validate::validate_in_scope(graph, &inner)
         .into_iter()
         .filter(|d| d.severity == Severity::Error)
         .map(|d| d.problem.to_string())
@@ -169,7 +188,6 @@ pub fn group_kind(
         };
         return Err(format!("its graph is not valid: {shown}{more}"));
     }
-    let inner = scope(catalog, graph);
     let kind_of = |node: &str| {
         graph
             .node(node)

@@ -351,9 +351,13 @@ pub fn has_errors(diagnostics: &[Diagnostic]) -> bool {
 
 /// Checks a graph against the node kinds of `catalog` and returns every problem found.
 pub fn validate(graph: &Graph, catalog: &Catalog) -> Vec<Diagnostic> {
-    let mut problems = Vec::new();
     // The graph's own groups are kinds for its nodes.
-    let scoped = crate::group::scope(catalog, graph);
+    validate_in_scope(graph, &crate::group::scope(catalog, graph))
+}
+
+/// [`validate`] against a scope already made for `graph` (its groups built once).
+pub fn validate_in_scope(graph: &Graph, scoped: &crate::group::Scope<'_>) -> Vec<Diagnostic> {
+    let mut problems = Vec::new();
     for (group, message) in &scoped.errors {
         problems.push(Problem::BadGroup {
             group: group.clone(),

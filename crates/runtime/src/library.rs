@@ -329,40 +329,41 @@ impl NodeLibrary {
                         kind: name,
                         error: ManifestError {
                             file: file.clone(),
-                            message: strip_prefix(&e.to_string(), &file),
+                            message: warpgraph_graph::catalog::strip_path_prefix(
+                                &e.to_string(),
+                                &file,
+                            ),
                         },
                     }),
                 }
             }
         }
-        let mut last_error: HashMap<String, String> = HashMap::new();
-        loop {
-            let before = pending.len();
-            pending.retain(|(name, file, graph)| {
+        let defs = pending
+            .into_iter()
+            .map(|(name, file, graph)| {
                 let def = warpgraph_graph::group::GroupDef {
-                    graph: graph.clone(),
-                    folder: Some(warpgraph_files::paths::folder_of(file)),
+                    graph,
+                    folder: Some(warpgraph_files::paths::folder_of(&file)),
                 };
-                match warpgraph_graph::group::group_kind(name, def, &self.catalog, file) {
-                    Ok(kind) => {
-                        if let Some(old) = self.catalog.insert(kind) {
-                            self.overrides
-                                .push((name.clone(), old.origin.clone(), file.clone()));
-                        }
-                        false
-                    }
-                    Err(why) => {
-                        last_error.insert(name.clone(), why);
-                        true
-                    }
-                }
-            });
-            if pending.is_empty() || pending.len() == before {
-                break;
+                (name, def, file)
+            })
+            .collect();
+        // A group replacing a manifest kind of the same name is an override too.
+        let before: HashMap<String, PathBuf> = self
+            .catalog
+            .iter()
+            .map(|k| (k.name.clone(), k.origin.clone()))
+            .collect();
+        let refused = warpgraph_graph::group::build_groups(&mut self.catalog, defs);
+        for kind in self.catalog.iter().filter(|k| k.group.is_some()) {
+            if let Some(old) = before.get(&kind.name)
+                && *old != kind.origin
+            {
+                self.overrides
+                    .push((kind.name.clone(), old.clone(), kind.origin.clone()));
             }
         }
-        for (name, file, _) in pending {
-            let why = last_error.remove(&name).unwrap_or_default();
+        for (name, file, why) in refused {
             self.errors.push(LibraryError::Group {
                 error: ManifestError {
                     file,
@@ -871,10 +872,4 @@ pub fn resolve_params(
             (spec.name.clone(), value)
         })
         .collect()
-}
-
-/// File errors start with the path; library errors print it already.
-fn strip_prefix(message: &str, path: &Path) -> String {
-    let prefix = format!("{}: ", path.display());
-    message.strip_prefix(&prefix).unwrap_or(message).to_string()
 }

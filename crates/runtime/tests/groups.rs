@@ -189,6 +189,19 @@ fn a_group_file_in_a_node_folder_is_a_library_kind() {
     assert_eq!(got[0].pixels, evaluate(&mut reference, &[port])[0].pixels);
 }
 
+/// The flow-warp graph's analysis stages, 1 to 5.
+fn analysis_stages() -> Vec<String> {
+    [
+        "gradients",
+        "scale_selection",
+        "structure_tensor",
+        "coherence",
+        "max_eigenvalue",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
 #[test]
 fn the_flow_warp_analysis_stages_collapsed_compute_the_same_result() {
     let path = checkout().join("graphs/flow_warp.ron");
@@ -204,16 +217,7 @@ fn the_flow_warp_analysis_stages_collapsed_compute_the_same_result() {
     let expected = run(original.clone());
     let mut grouped = original;
     let catalog = project_engine().library().catalog().clone();
-    let stages: Vec<String> = [
-        "gradients",
-        "scale_selection",
-        "structure_tensor",
-        "coherence",
-        "max_eigenvalue",
-    ]
-    .map(String::from)
-    .to_vec();
-    group::collapse(&mut grouped, &catalog, &stages).expect("collapses");
+    group::collapse(&mut grouped, &catalog, &analysis_stages()).expect("collapses");
     let got = run(grouped);
     let differing = got
         .pixels
@@ -236,16 +240,7 @@ fn collapsing_in_a_warm_engine_computes_the_same_result() {
     let expected = evaluate(&mut engine, &ports).remove(0);
     let mut grouped = engine.graph().clone();
     let catalog = engine.library().catalog().clone();
-    let stages: Vec<String> = [
-        "gradients",
-        "scale_selection",
-        "structure_tensor",
-        "coherence",
-        "max_eigenvalue",
-    ]
-    .map(String::from)
-    .to_vec();
-    group::collapse(&mut grouped, &catalog, &stages).expect("collapses");
+    group::collapse(&mut grouped, &catalog, &analysis_stages()).expect("collapses");
     engine.set_graph(grouped, &checkout().join("graphs"));
     let report = engine
         .evaluate(&Request {
