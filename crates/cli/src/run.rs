@@ -440,7 +440,8 @@ fn check_targets(
 }
 
 pub fn print_stats(engine: &Engine, report: &Report) {
-    let total_nodes = engine.graph().nodes.len();
+    // Groups count as the nodes they expand to, as `ran` does.
+    let total_nodes = engine.flat().nodes.len();
     let gpu = match report.gpu_ms() {
         Some(ms) => format!("{ms:.2} ms"),
         None => "not measured (no timestamp queries)".to_string(),

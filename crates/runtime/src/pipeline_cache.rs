@@ -117,7 +117,8 @@ impl PipelineStore {
 
     /// Notes that the pipeline `key` was created.
     pub fn created(&mut self, key: u64) {
-        if self.cache.is_some() && self.created.insert(key) {
+        // Counted on every adapter; stored only where there is a cache.
+        if self.created.insert(key) && self.cache.is_some() {
             self.dirty = true;
         }
     }
