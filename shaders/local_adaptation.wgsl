@@ -9,7 +9,6 @@ alias PyramidTarget = texture_storage_2d<rg32float, write>;
 #include "lib/pyramid_passes.wgsl"
 
 @group(0) @binding(0) var value: texture_2d<f32>;
-@group(0) @binding(1) var values: texture_storage_2d<rg32float, write>;
 @group(0) @binding(2) var moments: texture_2d<f32>;
 @group(0) @binding(3) var scale: texture_2d<f32>;
 @group(0) @binding(4) var output: texture_storage_2d<r32float, write>;
@@ -19,12 +18,22 @@ fn moments_at(p: vec2<i32>) -> vec4<f32> {
     return vec4<f32>(l, l * l, 0.0, 0.0);
 }
 
-// (l, l^2) per pixel: the field whose scale space gives E[l] and E[l^2].
+// The first pass of the scale space of (l, l^2) (`pyramid_base_x`), squaring as it reads,
+// so that the moments need no full-size texture of their own.
 @compute @workgroup_size(8, 8)
-fn square(@builtin(global_invocation_id) id: vec3<u32>) {
-    if inside(id, textureDimensions(values)) {
-        textureStore(values, vec2<i32>(id.xy), moments_at(vec2<i32>(id.xy)));
+fn moments_base_x(@builtin(global_invocation_id) id: vec3<u32>) {
+    if !inside(id, textureDimensions(pyramid_dst)) {
+        return;
     }
+    let p = vec2<i32>(id.xy);
+    var sum = vec4<f32>(0.0);
+    var total = 0.0;
+    for (var k = -3; k <= 3; k++) {
+        let w = scale_space_base_weight(k);
+        sum += w * moments_at(p + vec2<i32>(k, 0));
+        total += w;
+    }
+    textureStore(pyramid_dst, p, sum / total);
 }
 
 @compute @workgroup_size(8, 8)

@@ -27,6 +27,18 @@ struct Params {
 // Keeps flat regions defined: with no gradient energy at all, every scale weighs the same.
 const BETA_FLOOR: f32 = 1e-12;
 
+// The trace of version `index` of the tensor at pixel `p`: 0 the unblurred tensor, l + 1
+// level l of its scale space.
+fn version_trace(unblurred: vec4<f32>, p: vec2<i32>, index: i32) -> f32 {
+    var t = unblurred;
+    if index == 1 {
+        t = textureLoad(scale_space, p, 0);
+    } else if index > 1 {
+        t = scale_space_level(scale_space, vec2<f32>(p) + vec2<f32>(0.5), index - 1);
+    }
+    return t.x + t.z;
+}
+
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let size = textureDimensions(scale);
@@ -38,19 +50,44 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let map_pos = (vec2<f32>(p) + vec2<f32>(0.5)) * vec2<f32>(textureDimensions(gamma_map)) / vec2<f32>(size);
     let gamma = params.gamma * sample_bilinear(gamma_map, map_pos).r;
     let unblurred = textureLoad(tensor, p, 0);
+    let levels = i32(textureNumLevels(scale_space));
     let count = max(params.scales, 2);
     let ratio = log(params.s_max / params.s_min) / f32(count - 1);
+    // The trace is linear, so the trace of a mix of two versions is the mix of their traces:
+    // each version is read once, however many samples fall between the same two levels
+    // (12 samples from 0.5 to 8 pixels read 5 versions instead of 24). The samples' scales
+    // grow, so the versions they mix only move up: `finer` and `coarser` hold the traces of
+    // the last two read, versions `coarser_version` - 1 and `coarser_version`. The scales are the same at every pixel, so the levels read are too
+    // (uniform control flow, which OpenGL on llvmpipe needs for reads at a level).
+    var coarser_version = 1;
+    var finer = version_trace(unblurred, p, 0);
+    var coarser = version_trace(unblurred, p, 1);
     var numerator = 0.0;
     var denominator = 0.0;
+    // s_k and s_k^(2 gamma) by one multiplication a sample rather than a power each.
+    let growth = exp(ratio);
+    let weight_growth = pow(growth, 2.0 * gamma);
+    var s = params.s_min;
+    var s_weight = pow(params.s_min, 2.0 * gamma);
     for (var k = 0; k < count; k++) {
-        let s = params.s_min * exp(ratio * f32(k));
-        let t = scale_space_sample(unblurred, scale_space, p, s);
-        let beta = max(t.x + t.z, 0.0) + BETA_FLOOR;
+        if k > 0 {
+            s *= growth;
+            s_weight *= weight_growth;
+        }
+        let m = scale_space_mix(s * s, levels);
+        while coarser_version < m.coarser + 1 {
+            coarser_version++;
+            finer = coarser;
+            coarser = version_trace(unblurred, p, coarser_version);
+        }
+        // Beyond the coarsest level both ends are the coarsest.
+        let low = select(finer, coarser, m.finer == m.coarser);
+        let beta = max(mix(low, coarser, m.t), 0.0) + BETA_FLOOR;
         // The trapezoidal rule: the two end samples weigh half. Full end weights bias sigma
         // by 7 to 12 % toward the middle of the range (measured against Eq. 6 integrated over
         // 200 scales, tests/paper_references.rs).
         let end = select(1.0, 0.5, k == 0 || k == count - 1);
-        let w = end * pow(s, 2.0 * gamma) * beta;
+        let w = end * s_weight * beta;
         numerator += s * w;
         denominator += w;
     }

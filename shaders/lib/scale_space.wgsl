@@ -40,52 +40,26 @@ fn scale_space_base(src: texture_2d<f32>, p: vec2<i32>, axis: vec2<i32>) -> vec4
     return sum / total;
 }
 
-// Building a level from the one below it (bound alone as `finer`). A coarse texel's centre
-// falls between fine texels 2i and 2i + 1, and the step Gaussian reaches
-// SCALE_SPACE_STEP_TAPS fine texels each side: fine texels 2i - 5 ... 2i + 6. A workgroup
-// makes an 8x8 tile of coarse texels: it loads the 26x26 fine texels they need once into
-// workgroup memory, filters them along x into a 26x8 block, then along y. That is the same
-// separable filter as a 12x12 window per texel at a sixth of the reads.
-const SCALE_SPACE_TILE: u32 = 8u;
-const SCALE_SPACE_SPAN: u32 = 26u;
-
-var<workgroup> scale_space_fine: array<vec4<f32>, 676>;
-var<workgroup> scale_space_rows: array<vec4<f32>, 208>;
-
+// Building a level from the one below it, in two 1-D passes (`separable` in the manifest:
+// no workgroup barriers, which llvmpipe runs slowly). A coarse texel's centre falls between
+// fine texels 2i and 2i + 1, and the step Gaussian reaches SCALE_SPACE_STEP_TAPS fine texels
+// each side: fine texels 2i - 5 ... 2i + 6. Along `axis` (1, 0), texel `p` of a scratch
+// texture of the coarse width and the fine height is made from the finer level; along
+// (0, 1), texel `p` of the level from the scratch.
 fn scale_space_step_weight(k: i32) -> f32 {
     let o = f32(k) - 0.5;
     return exp(-o * o / (2.0 * SCALE_SPACE_STEP_SIGMA * SCALE_SPACE_STEP_SIGMA));
 }
 
-// The coarse texel of this invocation (`group` * 8 + `local`). Call it from uniform
-// control flow with an 8x8 workgroup: it synchronises the workgroup.
-fn scale_space_reduce_tile(finer: texture_2d<f32>, group: vec2<u32>, local: vec2<u32>) -> vec4<f32> {
-    let thread = local.y * SCALE_SPACE_TILE + local.x;
-    let origin = vec2<i32>(group * SCALE_SPACE_TILE) * 2 - vec2<i32>(SCALE_SPACE_STEP_TAPS - 1);
-    for (var n = thread; n < SCALE_SPACE_SPAN * SCALE_SPACE_SPAN; n += 64u) {
-        let at = vec2<i32>(vec2<u32>(n % SCALE_SPACE_SPAN, n / SCALE_SPACE_SPAN));
-        scale_space_fine[n] = load_clamped(finer, origin + at);
-    }
-    workgroupBarrier();
+fn scale_space_reduce(src: texture_2d<f32>, p: vec2<i32>, axis: vec2<i32>) -> vec4<f32> {
+    // 2 p along the axis, p across it.
+    let centre = p + p * axis;
+    var sum = vec4<f32>(0.0);
     var total = 0.0;
     for (var k = 1 - SCALE_SPACE_STEP_TAPS; k <= SCALE_SPACE_STEP_TAPS; k++) {
-        total += scale_space_step_weight(k);
-    }
-    for (var n = thread; n < SCALE_SPACE_SPAN * SCALE_SPACE_TILE; n += 64u) {
-        let row = n / SCALE_SPACE_TILE;
-        let column = n % SCALE_SPACE_TILE;
-        var sum = vec4<f32>(0.0);
-        for (var k = 1 - SCALE_SPACE_STEP_TAPS; k <= SCALE_SPACE_STEP_TAPS; k++) {
-            let x = u32(i32(2u * column) + k + SCALE_SPACE_STEP_TAPS - 1);
-            sum += scale_space_step_weight(k) * scale_space_fine[row * SCALE_SPACE_SPAN + x];
-        }
-        scale_space_rows[n] = sum / total;
-    }
-    workgroupBarrier();
-    var sum = vec4<f32>(0.0);
-    for (var k = 1 - SCALE_SPACE_STEP_TAPS; k <= SCALE_SPACE_STEP_TAPS; k++) {
-        let y = u32(i32(2u * local.y) + k + SCALE_SPACE_STEP_TAPS - 1);
-        sum += scale_space_step_weight(k) * scale_space_rows[y * SCALE_SPACE_TILE + local.x];
+        let w = scale_space_step_weight(k);
+        sum += w * load_clamped(src, centre + k * axis);
+        total += w;
     }
     return sum / total;
 }
@@ -113,15 +87,20 @@ fn scale_space_level(pyramid: texture_2d<f32>, pos: vec2<f32>, l: i32) -> vec4<f
     return mix(mix(a, b, f.x), mix(c, d, f.x), f.y);
 }
 
-// The field at full-resolution pixel `p` blurred by a Gaussian of standard deviation `sigma`
-// pixels. `unblurred` is the field's own value at `p`.
-fn scale_space_sample(unblurred: vec4<f32>, pyramid: texture_2d<f32>, p: vec2<i32>, sigma: f32) -> vec4<f32> {
-    let v = sigma * sigma;
+// Which two versions of the field a read at variance `v` mixes, and how: `finer` and
+// `coarser` are pyramid levels, -1 standing for the unblurred field, and the read is
+// mix(finer, coarser, t). Beyond the coarsest level both are the coarsest (the best there
+// is).
+struct ScaleSpaceMix {
+    finer: i32,
+    coarser: i32,
+    t: f32,
+}
+
+fn scale_space_mix(v: f32, levels: i32) -> ScaleSpaceMix {
     if v <= 1.0 {
-        return mix(unblurred, textureLoad(pyramid, p, 0), v);
+        return ScaleSpaceMix(-1, 0, v);
     }
-    let levels = i32(textureNumLevels(pyramid));
-    let pos = vec2<f32>(p) + vec2<f32>(0.5);
     var l = 0;
     loop {
         if l + 1 >= levels || scale_space_level_variance(l + 1) >= v {
@@ -130,23 +109,41 @@ fn scale_space_sample(unblurred: vec4<f32>, pyramid: texture_2d<f32>, p: vec2<i3
         l++;
     }
     if l + 1 >= levels {
-        // Beyond the coarsest level: the coarsest is the best there is.
-        return scale_space_level(pyramid, pos, levels - 1);
+        return ScaleSpaceMix(levels - 1, levels - 1, 0.0);
     }
     let v0 = scale_space_level_variance(l);
     let v1 = scale_space_level_variance(l + 1);
-    let t = (v - v0) / (v1 - v0);
-    if !uniform_level_reads {
-        return mix(scale_space_level(pyramid, pos, l), scale_space_level(pyramid, pos, l + 1), t);
+    return ScaleSpaceMix(l, l + 1, (v - v0) / (v1 - v0));
+}
+
+// The field at full-resolution pixel `p` blurred by a Gaussian of standard deviation `sigma`
+// pixels. `unblurred` is the field's own value at `p`.
+fn scale_space_sample(unblurred: vec4<f32>, pyramid: texture_2d<f32>, p: vec2<i32>, sigma: f32) -> vec4<f32> {
+    let levels = i32(textureNumLevels(pyramid));
+    return scale_space_sample_mix(unblurred, pyramid, p, scale_space_mix(sigma * sigma, levels));
+}
+
+// The same, with the versions to mix already chosen (for several reads at one scale).
+fn scale_space_sample_mix(unblurred: vec4<f32>, pyramid: texture_2d<f32>, p: vec2<i32>, m: ScaleSpaceMix) -> vec4<f32> {
+    if m.finer < 0 {
+        return mix(unblurred, textureLoad(pyramid, p, 0), m.t);
     }
+    let pos = vec2<f32>(p) + vec2<f32>(0.5);
+    if m.finer == m.coarser {
+        return scale_space_level(pyramid, pos, m.finer);
+    }
+    if !uniform_level_reads {
+        return mix(scale_space_level(pyramid, pos, m.finer), scale_space_level(pyramid, pos, m.coarser), m.t);
+    }
+    let levels = i32(textureNumLevels(pyramid));
     var finer = vec4<f32>(0.0);
     var coarser = vec4<f32>(0.0);
     for (var k = 0; k < levels; k++) {
-        if k == l {
+        if k == m.finer {
             finer = scale_space_level(pyramid, pos, k);
-        } else if k == l + 1 {
+        } else if k == m.coarser {
             coarser = scale_space_level(pyramid, pos, k);
         }
     }
-    return mix(finer, coarser, t);
+    return mix(finer, coarser, m.t);
 }

@@ -147,6 +147,7 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
         read: Vec::new(),
         sinks: false,
         progress: None,
+        proxy: false,
     };
     let (full, full_nodes) = time_full(&mut engine, &request, args.repeat as usize)?;
     let update = match &vary {
@@ -165,6 +166,7 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
             engine.texture(port).map(|t| (t.desc.width, t.desc.height))
         })
         .unwrap_or((0, 0));
+    let memory = engine.memory_stats();
     if args.json {
         let mut object = serde_json::json!({
             "graph": args.graph.display().to_string(),
@@ -177,6 +179,9 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
             "full_ms": full.median_ms,
             "full_min_ms": full.min_ms,
             "full_nodes": full_nodes,
+            "gpu_live_bytes": memory.live_bytes,
+            "gpu_pool_free_bytes": memory.pool.free_bytes,
+            "gpu_peak_bytes": memory.pool.peak_bytes,
         });
         if let Some(((timing, nodes), (name, values))) = update.zip(vary.as_ref()) {
             object["vary"] = serde_json::json!({ "name": name, "values": values });
@@ -203,6 +208,12 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
                 timing.min_ms
             );
         }
+        say!(
+            "  GPU memory: {:.1} MB in node outputs and {:.1} MB free in the pool after it, at most {:.1} MB at once",
+            memory.live_bytes as f64 / 1e6,
+            memory.pool.free_bytes as f64 / 1e6,
+            memory.pool.peak_bytes as f64 / 1e6
+        );
     }
     Ok(())
 }

@@ -107,6 +107,7 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
             // The image-output nodes are among the targets, written below like the others.
             sinks: false,
             progress: None,
+            proxy: false,
         };
         let report = engine.evaluate(&request)?;
         write_targets(&engine, &report, targets)?;
@@ -456,11 +457,12 @@ pub fn print_stats(engine: &Engine, report: &Report) {
     say!("adapter: {}", engine.gpu().chosen);
     let memory = engine.memory_stats();
     say!(
-        "GPU memory: {:.1} MB in node outputs, {:.1} MB free in the pool ({} textures; it keeps at most {:.0} MB free)",
+        "GPU memory: {:.1} MB in node outputs, {:.1} MB free in the pool ({} textures; it keeps at most {:.0} MB free); at most {:.1} MB at once",
         memory.live_bytes as f64 / 1e6,
         memory.pool.free_bytes as f64 / 1e6,
         memory.pool.free,
-        memory.pool.budget_bytes as f64 / 1e6
+        memory.pool.budget_bytes as f64 / 1e6,
+        memory.pool.peak_bytes as f64 / 1e6
     );
     let pipelines = engine.pipeline_counts();
     if pipelines.cache_available {

@@ -19,7 +19,7 @@ mod preview;
 
 use crate::display::Display;
 use crate::document::Document;
-use crate::evaluator::{Evaluator, Job, Outcome, Running, Show};
+use crate::evaluator::{Evaluator, Job, Outcome, ProxyPolicy, Running, Show};
 use crate::graph_view::{GraphView, NodeStatus, ViewRequest};
 use preview::{Brush, PreviewView};
 
@@ -163,6 +163,13 @@ pub struct EditorApp {
     preview_image_rect: Option<egui::Rect>,
     /// Show per-node GPU times in node headers (off for reproducible screenshots).
     pub show_timings: bool,
+    /// On large inputs, preview a reduced-resolution evaluation first (View menu); the
+    /// policy says when and how small.
+    pub proxy: Option<ProxyPolicy>,
+    /// The resolution the preview shows while the full evaluation runs, after a proxy.
+    proxy_shown: Option<f64>,
+    /// How many proxies the preview has shown, for tests and the log.
+    pub proxies_shown: usize,
     /// Pointer releases and what follows them, in frames of their own.
     input_order: InputOrder,
     /// Frame times while evaluations run, and the delay from an edit to its picture.
@@ -415,6 +422,9 @@ impl EditorApp {
             painted_before: Vec::new(),
             preview_image_rect: None,
             show_timings: true,
+            proxy: Some(ProxyPolicy::default()),
+            proxy_shown: None,
+            proxies_shown: 0,
             input_order: InputOrder::default(),
             timing: FrameClock::default(),
             node_search: None,
@@ -1239,6 +1249,7 @@ impl EditorApp {
             reload_inputs: std::mem::take(&mut self.reload_inputs),
             ports,
             show,
+            proxy: self.proxy,
         });
         self.timing.submitted(job);
     }
@@ -1247,6 +1258,17 @@ impl EditorApp {
     fn receive(&mut self) {
         for outcome in self.evaluator.outcomes() {
             match outcome {
+                Outcome::Proxy {
+                    job,
+                    factor,
+                    wall_ms,
+                } => {
+                    if job == self.evaluator.last_job() {
+                        tracing::info!(job, factor, wall_ms, "proxy shown");
+                        self.proxy_shown = Some(factor);
+                        self.proxies_shown += 1;
+                    }
+                }
                 Outcome::Evaluated {
                     job,
                     ran,
@@ -1256,6 +1278,7 @@ impl EditorApp {
                     memory,
                 } => {
                     self.gpu_memory = Some(memory);
+                    self.proxy_shown = None;
                     self.timing.finished(job);
                     self.port_sizes = sizes;
                     self.shown_texture = shown_texture;
@@ -1590,6 +1613,12 @@ impl EditorApp {
                                 .text(format!("{} / {} nodes", running.done, running.total)),
                         );
                         ui.label(format!("running `{}` (Esc cancels)", running.current));
+                        if let Some(factor) = self.proxy_shown {
+                            ui.label(format!(
+                                "| preview at 1/{:.0} resolution until this finishes",
+                                1.0 / factor
+                            ));
+                        }
                     }
                     None => {
                         let memory = match self.gpu_memory {

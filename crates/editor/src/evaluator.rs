@@ -33,6 +33,26 @@ pub struct Show {
     pub inspect: crate::display::Inspect,
 }
 
+/// When a job first shows a reduced-resolution evaluation (a proxy), then the full one: for
+/// inputs larger than `above_pixels`, at the largest power of 1/2 that brings them to
+/// `target_pixels` or fewer (`warpgraph_graph::proxy`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProxyPolicy {
+    pub above_pixels: u64,
+    pub target_pixels: u64,
+}
+
+impl Default for ProxyPolicy {
+    /// Above a megapixel, a proxy of at most a quarter of one: on a software renderer it
+    /// takes a tenth of the full evaluation or less.
+    fn default() -> Self {
+        ProxyPolicy {
+            above_pixels: 1 << 20,
+            target_pixels: 1 << 18,
+        }
+    }
+}
+
 /// How wide a node thumbnail is, at most, in pixels.
 pub const THUMBNAIL_WIDTH: u32 = 160;
 
@@ -54,6 +74,8 @@ pub struct Job {
     /// Node thumbnails wanted: (node, the colour port that pictures its first output).
     pub thumbnails: Vec<(String, PortRef)>,
     pub show: Option<Show>,
+    /// Show a proxy first on large inputs; `None`: never.
+    pub proxy: Option<ProxyPolicy>,
 }
 
 /// Why a port's values are read back.
@@ -69,6 +91,13 @@ pub enum ReadPurpose {
 
 /// What the thread reports.
 pub enum Outcome {
+    /// The preview now shows the job's proxy, at `factor` of the resolution; the full
+    /// evaluation follows (as `Evaluated` or `Failed`).
+    Proxy {
+        job: u64,
+        factor: f64,
+        wall_ms: f64,
+    },
     Evaluated {
         job: u64,
         ran: Vec<NodeRun>,
@@ -222,6 +251,7 @@ impl Evaluator {
                     self.last_answered = self.last_answered.max(*job);
                 }
                 Outcome::Read { .. } => self.reads_pending = self.reads_pending.saturating_sub(1),
+                Outcome::Proxy { .. } => {}
             }
         }
         outcomes
@@ -349,6 +379,15 @@ impl Worker {
         if content.reload_inputs {
             self.engine.reload_inputs();
         }
+        if let Err(error) = self.proxy_first(
+            job,
+            content.proxy,
+            content.show.as_ref(),
+            &progress,
+            started,
+        ) {
+            return Outcome::Failed { job, error };
+        }
         let report = match self.engine.evaluate(&Request {
             ports: content.ports.clone(),
             progress: Some(progress),
@@ -384,6 +423,64 @@ impl Worker {
             sizes,
             memory: self.engine.memory_stats(),
         }
+    }
+
+    /// On large inputs, evaluates the shown ports' proxy first and shows it (announced by
+    /// `Outcome::Proxy`). Nothing is shown when the proxy ran nothing (what is asked for is
+    /// already computed: the full picture follows at once).
+    fn proxy_first(
+        &mut self,
+        job: u64,
+        policy: Option<ProxyPolicy>,
+        show: Option<&Show>,
+        progress: &Arc<Progress>,
+        started: std::time::Instant,
+    ) -> Result<(), EngineError> {
+        let factor = policy.and_then(|policy| {
+            let largest = self
+                .engine
+                .input_sizes()
+                .into_iter()
+                .map(|(_, (w, h))| w as u64 * h as u64)
+                .max()?;
+            warpgraph_graph::proxy::factor_for(largest, policy.above_pixels, policy.target_pixels)
+        });
+        self.engine.set_proxy(factor);
+        let (Some(factor), Some(show)) = (factor, show) else {
+            return Ok(());
+        };
+        let ports: Vec<PortRef> = std::iter::once(&show.shown)
+            .chain(&show.before)
+            .chain(&show.overlay)
+            .cloned()
+            .collect();
+        let report = self.engine.evaluate(&Request {
+            ports,
+            progress: Some(progress.clone()),
+            proxy: true,
+            ..Request::default()
+        })?;
+        if report.ran.is_empty() {
+            return Ok(());
+        }
+        let Some(proxied) = self.engine.proxy_texture(&show.shown) else {
+            return Ok(());
+        };
+        // Drawn at the size of the full picture, so that the view does not jump.
+        let size = self.last_sizes.get(&show.shown).copied().unwrap_or((
+            ((proxied.desc.width as f64 / factor).round() as u32).max(1),
+            ((proxied.desc.height as f64 / factor).round() as u32).max(1),
+        ));
+        self.present(show, true, Some(size));
+        let outcome = Outcome::Proxy {
+            job,
+            factor,
+            wall_ms: started.elapsed().as_secs_f64() * 1e3,
+        };
+        if self.send.send(outcome).is_ok() {
+            (self.wake)();
+        }
+        Ok(())
     }
 
     /// Converts each wanted thumbnail's port into its small picture; drops the others.
@@ -429,15 +526,23 @@ impl Worker {
 
     /// Converts the shown port into the preview texture; returns the shown texture's id.
     fn show(&self, show: &Show) -> Option<u64> {
-        let shown = self.engine.texture(&show.shown)?.clone();
-        let before = show
-            .before
-            .as_ref()
-            .and_then(|p| self.engine.texture(p).cloned());
-        let overlay = show
-            .overlay
-            .as_ref()
-            .and_then(|p| self.engine.texture(p).cloned());
+        self.present(show, false, None)
+    }
+
+    /// Converts the shown port (of the proxy copy, with `proxy`) into the preview texture,
+    /// with its before/after and overlay, drawn at `size` (else its own); returns the shown
+    /// texture's id.
+    fn present(&self, show: &Show, proxy: bool, size: Option<(u32, u32)>) -> Option<u64> {
+        let texture = |port: &PortRef| {
+            if proxy {
+                self.engine.proxy_texture(port).cloned()
+            } else {
+                self.engine.texture(port).cloned()
+            }
+        };
+        let shown = texture(&show.shown)?;
+        let before = show.before.as_ref().and_then(texture);
+        let overlay = show.overlay.as_ref().and_then(texture);
         if let Some((display, render_state)) = &self.display {
             let mut display = display.lock().unwrap_or_else(|p| p.into_inner());
             display.update(
@@ -449,7 +554,7 @@ impl Worker {
                     split: show.split,
                     overlay: overlay.as_deref(),
                     inspect: show.inspect,
-                    size: None,
+                    size,
                 },
             );
         }

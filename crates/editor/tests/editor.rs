@@ -1826,3 +1826,37 @@ fn the_preview_follows_its_port_into_a_group_and_out() {
         Some("blur.output")
     );
 }
+
+#[test]
+fn a_large_image_is_previewed_first_at_a_reduced_resolution_then_in_full() {
+    let mut harness = flow_warp();
+    // The default policy leaves the 256x192 rendering alone (it is under a megapixel).
+    assert_eq!(harness.state().proxies_shown, 0);
+    let full_before = harness.state().displayed_pixels().expect("a picture");
+    // A policy under which it is large: above 10000 pixels, a proxy of at most 4000
+    // (a quarter a side: 64x48).
+    harness.state_mut().proxy = Some(warpgraph_editor::evaluator::ProxyPolicy {
+        above_pixels: 10_000,
+        target_pixels: 4_000,
+    });
+    set_slider(&mut harness, "alpha", -0.5);
+    settle(&mut harness);
+    assert_eq!(
+        harness.state().proxies_shown,
+        1,
+        "one proxy before the full picture"
+    );
+    let (w, h, after) = harness.state().displayed_pixels().expect("a picture");
+    // The full picture replaced it, at the full size, and it shows the change.
+    assert_eq!((w, h), (full_before.0, full_before.1));
+    assert_ne!(after, full_before.2);
+    // Nothing to run, nothing to show twice: the same value again gives no proxy.
+    set_slider(&mut harness, "alpha", -0.5);
+    settle(&mut harness);
+    assert_eq!(harness.state().proxies_shown, 1);
+    // Turned off, none.
+    harness.state_mut().proxy = None;
+    set_slider(&mut harness, "alpha", 0.5);
+    settle(&mut harness);
+    assert_eq!(harness.state().proxies_shown, 1);
+}

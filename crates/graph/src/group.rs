@@ -243,6 +243,7 @@ pub fn group_kind(
             name: exposed.name.clone(),
             value: spec.value.with_default(&held),
             description,
+            unit: spec.unit,
         });
     }
     let mut names = BTreeSet::new();
@@ -270,6 +271,7 @@ pub fn group_kind(
         passes: Vec::new(),
         host: None,
         ordered: Vec::new(),
+        identity: None,
         origin: origin.to_path_buf(),
         group: Some(Arc::new(def)),
         revision: hasher.finish(),

@@ -47,6 +47,11 @@ pub struct NodeKind {
     /// "s_max")`): validation refuses a node that sets them the other way round.
     #[serde(default)]
     pub ordered: Vec<(String, String)>,
+    /// Parameter values at which the node passes an input on unchanged (a resize by 1, a
+    /// blur of sigma 0): the runtime then hands the input's texture on as the output and
+    /// runs no pass.
+    #[serde(default)]
+    pub identity: Option<Identity>,
     /// The manifest file this kind was read from.
     #[serde(skip)]
     pub origin: PathBuf,
@@ -58,6 +63,26 @@ pub struct NodeKind {
     /// kind re-run after a reload.
     #[serde(skip)]
     pub revision: u64,
+}
+
+/// When a node's only output equals one of its inputs ([`NodeKind::identity`]).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Identity {
+    /// The input passed on; of the output's type.
+    pub input: String,
+    /// Number parameters and the values at which the output equals the input; all must
+    /// hold.
+    pub when: BTreeMap<String, f64>,
+}
+
+impl Identity {
+    /// Whether `params` (a node's resolved values) make the node an identity.
+    pub fn holds(&self, params: &BTreeMap<String, crate::ParamValue>) -> bool {
+        self.when.iter().all(|(name, value)| {
+            params.get(name).and_then(crate::ParamValue::as_f64) == Some(*value)
+        })
+    }
 }
 
 /// Node kinds implemented by the runtime itself rather than by WGSL passes.
@@ -230,6 +255,13 @@ pub struct PassSpec {
     /// (a multigrid's prolongation). The coarsest level is only read.
     #[serde(default)]
     pub coarse_to_fine: bool,
+    /// With `mip_chain` (up the pyramid): each level is made in two 1-D dispatches of the
+    /// pass, told apart by `pass_info.iteration`: 0 filters level `l - 1` along x into a
+    /// scratch texture the runtime provides (the coarse width, the fine height), 1 filters
+    /// that along y into level `l`. A separable filter needs no workgroup barrier this way
+    /// (which software renderers run slowly) and reads each texel a few times only.
+    #[serde(default)]
+    pub separable: bool,
     /// This pass and the next `passes - 1` run as a group, `repeat` times over (a solver's
     /// cycle); `pass_info.group_iteration` counts the rounds.
     #[serde(default)]
@@ -476,6 +508,32 @@ impl NodeKind {
         }
     }
 
+    /// What is wrong with an `identity` declaration.
+    fn check_identity(&self, identity: &Identity, problems: &mut Vec<String>) {
+        match (self.input(&identity.input), self.outputs.as_slice()) {
+            (None, _) => problems.push(format!(
+                "`identity` passes on the unknown input `{}`",
+                identity.input
+            )),
+            (Some(input), [output]) if input.ty != output.ty => problems.push(format!(
+                "`identity` passes the {:?} input `{}` on as the {:?} output `{}`",
+                input.ty, input.name, output.ty, output.name
+            )),
+            (Some(_), [_]) => {}
+            (Some(_), _) => problems.push("`identity` needs a kind with one output".to_string()),
+        }
+        for name in identity.when.keys() {
+            if !matches!(
+                self.param(name).map(|p| &p.value),
+                Some(ParamKind::Float { .. } | ParamKind::Int { .. })
+            ) {
+                problems.push(format!(
+                    "`identity` names `{name}`, which is not a number parameter"
+                ));
+            }
+        }
+    }
+
     /// Everything wrong with the manifest on its own, without looking at shaders.
     pub fn check(&self) -> Vec<String> {
         let mut problems = Vec::new();
@@ -593,6 +651,9 @@ impl NodeKind {
                 }
             }
         }
+        if let Some(identity) = &self.identity {
+            self.check_identity(identity, &mut problems);
+        }
         if self.inputs.len() > MAX_INPUTS {
             problems.push(format!(
                 "{} inputs; a node may have at most {MAX_INPUTS} (shaders see which are connected as bits of one u32)",
@@ -650,8 +711,15 @@ impl NodeKind {
                         "{what}: `mip_chain` and `ping_pong` cannot be combined"
                     ));
                 }
+                if pass.separable && pass.coarse_to_fine {
+                    problems.push(format!(
+                        "{what}: `separable` builds a pyramid upwards, not with `coarse_to_fine`"
+                    ));
+                }
             } else if pass.coarse_to_fine {
                 problems.push(format!("{what} has `coarse_to_fine` but no `mip_chain`"));
+            } else if pass.separable {
+                problems.push(format!("{what} has `separable` but no `mip_chain`"));
             }
         }
         self.check_groups(&mut problems);

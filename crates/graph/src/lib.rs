@@ -9,8 +9,10 @@ pub mod edit;
 pub mod graph;
 pub mod group;
 pub mod kind;
+pub mod lifetime;
 pub mod param;
 pub mod plan;
+pub mod proxy;
 mod ron_util;
 pub mod types;
 pub mod validate;
@@ -22,10 +24,10 @@ pub use graph::{
     PortRef,
 };
 pub use kind::{
-    DELAYED_INPUT, HostKind, INITIAL_INPUT, InputPort, Levels, ManifestError, NodeKind, Num,
-    PassGroup, PassSpec, SizeRule, TextureSpec,
+    DELAYED_INPUT, HostKind, INITIAL_INPUT, Identity, InputPort, Levels, ManifestError, NodeKind,
+    Num, PassGroup, PassSpec, SizeRule, TextureSpec,
 };
-pub use param::{Literal, ParamError, ParamKind, ParamSpec, ParamValue};
+pub use param::{Literal, ParamError, ParamKind, ParamSpec, ParamUnit, ParamValue};
 pub use plan::{EvalState, Plan, PlannedNode, RunReason};
 pub use ron_util::TextError;
 pub use types::{PortType, StorageFormat};

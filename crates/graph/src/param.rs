@@ -18,6 +18,17 @@ pub struct ParamSpec {
     /// What the parameter does, for help text.
     #[serde(default)]
     pub description: String,
+    /// What the number measures, where it matters to the runtime: a length in pixels scales
+    /// with the image (a proxy at half the resolution halves it, `crate::proxy`).
+    #[serde(default)]
+    pub unit: Option<ParamUnit>,
+}
+
+/// What a number parameter measures ([`ParamSpec::unit`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+pub enum ParamUnit {
+    /// A length in pixels of the image (a standard deviation, a radius, a size).
+    Pixels,
 }
 
 /// The type of a parameter, with its default and its allowed range.

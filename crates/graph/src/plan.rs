@@ -25,6 +25,10 @@ pub enum RunReason {
         /// The input port whose data is new.
         port: String,
     },
+    /// Nothing changed, but its outputs were freed after their last use
+    /// ([`EvalState::free_output`]) and a node that runs, or the request, needs them again.
+    /// They come out as before, so the node keeps its generation.
+    OutputsFreed,
 }
 
 /// A node that runs in a plan, and why.
@@ -75,6 +79,8 @@ struct NodeRecord {
     generation: u64,
     /// Input port -> (source node, source generation it was computed from).
     inputs: BTreeMap<String, (String, u64)>,
+    /// Its output ports computed, then freed to save memory.
+    freed: BTreeSet<String>,
 }
 
 /// What the last evaluations computed, per node.
@@ -122,16 +128,31 @@ impl EvalState {
     }
 
     /// Plans the evaluation of `requested` nodes. `fingerprints` holds every node's current
-    /// fingerprint (see [`node_fingerprint`]).
+    /// fingerprint (see [`node_fingerprint`]). Every output of a requested node counts as
+    /// read: see [`EvalState::plan_reading`].
     pub fn plan(
         &self,
         graph: &Graph,
         fingerprints: &HashMap<String, u64>,
         requested: &[String],
     ) -> Result<Plan, PlanError> {
+        self.plan_reading(graph, fingerprints, requested, |port| {
+            requested.contains(&port.node)
+        })
+    }
+
+    /// Plans the evaluation of `requested` nodes, of which the caller reads the ports `read`
+    /// marks: a freed one of those runs its node again.
+    pub fn plan_reading(
+        &self,
+        graph: &Graph,
+        fingerprints: &HashMap<String, u64>,
+        requested: &[String],
+        read: impl Fn(&crate::graph::PortRef) -> bool,
+    ) -> Result<Plan, PlanError> {
         let needed = needed_in_order(graph, requested)?;
         let mut will_run: BTreeSet<&str> = BTreeSet::new();
-        let mut run = Vec::new();
+        let mut reasons: HashMap<&str, RunReason> = HashMap::new();
         for id in &needed {
             let reason = match self.records.get(id) {
                 None => Some(RunReason::NotComputed),
@@ -157,18 +178,52 @@ impl EvalState {
             };
             if let Some(reason) = reason {
                 will_run.insert(id);
-                run.push(PlannedNode {
-                    id: id.clone(),
-                    reason,
-                });
+                reasons.insert(id, reason);
             }
         }
+        // Consumers before producers: a node whose outputs were freed runs again when the
+        // request or a node that runs reads them.
+        for id in needed.iter().rev() {
+            let Some(freed) = self.records.get(id).map(|r| &r.freed) else {
+                continue;
+            };
+            if freed.is_empty() || will_run.contains(id.as_str()) {
+                continue;
+            }
+            let read = freed
+                .iter()
+                .any(|port| read(&crate::graph::PortRef::new(id.clone(), port.clone())))
+                || graph.edges.iter().any(|e| {
+                    &e.from.node == id
+                        && freed.contains(&e.from.port)
+                        && will_run.contains(e.to.node.as_str())
+                });
+            if read {
+                will_run.insert(id);
+                reasons.insert(id, RunReason::OutputsFreed);
+            }
+        }
+        let run = needed
+            .iter()
+            .filter_map(|id| {
+                Some(PlannedNode {
+                    id: id.clone(),
+                    reason: reasons.remove(id.as_str())?,
+                })
+            })
+            .collect();
         Ok(Plan { run, needed })
     }
 
     /// Records that a plan ran to completion.
     pub fn commit(&mut self, graph: &Graph, plan: &Plan, fingerprints: &HashMap<String, u64>) {
         for planned in &plan.run {
+            if planned.reason == RunReason::OutputsFreed
+                && let Some(record) = self.records.get_mut(&planned.id)
+            {
+                record.freed.clear();
+                continue;
+            }
             self.next_generation += 1;
             let generation = self.next_generation;
             let inputs = graph
@@ -186,6 +241,7 @@ impl EvalState {
                     fingerprint: fingerprints.get(&planned.id).copied().unwrap_or(0),
                     generation,
                     inputs,
+                    freed: BTreeSet::new(),
                 },
             );
         }
@@ -199,6 +255,14 @@ impl EvalState {
     /// Forgets a node's outputs, so that it and everything downstream re-run.
     pub fn forget(&mut self, id: &str) {
         self.records.remove(id);
+    }
+
+    /// Records that a node's output `port` was freed (its data is as it was, but gone): the
+    /// node runs again, as [`RunReason::OutputsFreed`], when the port is read.
+    pub fn free_output(&mut self, id: &str, port: &str) {
+        if let Some(record) = self.records.get_mut(id) {
+            record.freed.insert(port.to_string());
+        }
     }
 
     /// Forgets every node.
@@ -288,6 +352,7 @@ impl std::fmt::Display for RunReason {
             RunReason::NotComputed => f.write_str("not computed yet"),
             RunReason::SettingsChanged => f.write_str("settings changed"),
             RunReason::InputChanged { port } => write!(f, "input `{port}` changed"),
+            RunReason::OutputsFreed => f.write_str("outputs freed after use, needed again"),
         }
     }
 }

@@ -26,10 +26,17 @@ const KINDS: &[&str] = &[
         params: [(name: "path", value: Path(default: ""))],
     )"#,
     r#"(
+        name: "box",
+        inputs: [(name: "input", type: Color)],
+        outputs: [(name: "output", type: Color, size: Like("input"))],
+        params: [(name: "radius", value: Int(default: 4, min: 1, max: 64), unit: Pixels)],
+        passes: [(shader: "box.wgsl")],
+    )"#,
+    r#"(
         name: "blur",
         inputs: [(name: "input", type: Color)],
         outputs: [(name: "output", type: Color, size: Like("input"))],
-        params: [(name: "sigma", value: Float(default: 2.0, min: 0.0, max: 100.0))],
+        params: [(name: "sigma", value: Float(default: 2.0, min: 0.0, max: 100.0), unit: Pixels)],
         passes: [(shader: "blur.wgsl")],
     )"#,
     r#"(

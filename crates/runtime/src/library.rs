@@ -190,6 +190,9 @@ pub struct PassProgram {
     pub mip_chain: Option<String>,
     /// With `mip_chain`: the pass goes down the pyramid, reading level `l + 1`, writing `l`.
     pub coarse_to_fine: bool,
+    /// With `mip_chain`: each level in two 1-D dispatches through a scratch texture
+    /// ([`warpgraph_graph::PassSpec::separable`]).
+    pub separable: bool,
     /// The group of passes this pass starts, which runs several times over.
     pub group: Option<PassGroup>,
 }
@@ -816,6 +819,7 @@ fn build_program(
             ping_pong,
             mip_chain: pass.mip_chain.clone(),
             coarse_to_fine: pass.coarse_to_fine,
+            separable: pass.separable,
             group: pass.group.clone(),
         });
     }

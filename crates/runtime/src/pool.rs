@@ -171,6 +171,8 @@ pub struct TexturePool {
     allocated: Arc<AtomicU64>,
     budget: PoolBudget,
     evaluation: u64,
+    /// The most bytes its textures held at once.
+    peak: u64,
     created: u64,
     reused: u64,
     evicted: u64,
@@ -199,6 +201,9 @@ pub struct PoolStats {
     pub free_bytes: u64,
     /// Bytes of every live texture the pool made, in use or free.
     pub allocated_bytes: u64,
+    /// The most bytes the pool's textures held at once (in use and free), since it was made:
+    /// the peak of an evaluation's textures.
+    pub peak_bytes: u64,
     /// The budget's cap on free bytes ([`PoolBudget::free_bytes`]).
     pub budget_bytes: u64,
 }
@@ -265,7 +270,8 @@ impl TexturePool {
         }
         self.created += 1;
         let mut texture = GpuTexture::new(device, desc, label);
-        self.allocated.fetch_add(needed, Ordering::Relaxed);
+        let now = self.allocated.fetch_add(needed, Ordering::Relaxed) + needed;
+        self.peak = self.peak.max(now);
         texture.accounting = Some(self.allocated.clone());
         Ok(Arc::new(texture))
     }
@@ -333,6 +339,7 @@ impl TexturePool {
             free: self.free.len(),
             free_bytes: self.free_bytes(),
             allocated_bytes: self.allocated_bytes(),
+            peak_bytes: self.peak,
             budget_bytes: self.budget.free_bytes,
         }
     }

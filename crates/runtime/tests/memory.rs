@@ -120,3 +120,178 @@ fn a_texture_beyond_the_device_budget_is_refused_before_anything_runs() {
     engine.set_param_text("size.scale", "0.5").unwrap();
     engine.evaluate(&request()).unwrap();
 }
+
+fn port(text: &str) -> warpgraph_graph::PortRef {
+    text.parse().unwrap()
+}
+
+fn read(engine: &mut warpgraph_runtime::Engine, ports: &[&str]) -> warpgraph_runtime::Report {
+    engine
+        .evaluate(&Request {
+            read: ports.iter().map(|p| port(p)).collect(),
+            ..Request::default()
+        })
+        .unwrap()
+}
+
+fn dispatches_of(report: &warpgraph_runtime::Report, id: &str) -> Option<u32> {
+    report.ran.iter().find(|r| r.id == id).map(|r| r.dispatches)
+}
+
+#[test]
+fn a_resize_by_one_passes_its_input_on_and_a_later_scale_gets_a_texture_of_its_own() {
+    let mut engine = engine();
+    engine.set_param_text("size.scale", "1").unwrap();
+    let report = read(&mut engine, &["blur.output", "photo.image"]);
+    // No pass ran for the resize, and its output is the photograph's texture.
+    assert_eq!(dispatches_of(&report, "size"), Some(0));
+    let photo = engine.texture(&port("photo.image")).unwrap().id;
+    assert_eq!(engine.texture(&port("size.output")).unwrap().id, photo);
+    // The blur of the passed-on photograph is the blur of the photograph.
+    let mut direct = project_engine();
+    let text = GRAPH.replace(
+        "\"size\", kind: \"resize\", params: {\"scale\": 0.5}",
+        "\"size\", kind: \"gaussian_blur\", params: {\"sigma\": 0.0}",
+    );
+    direct.set_graph(
+        Graph::from_ron(&text, Path::new("m.ron")).unwrap(),
+        Path::new("."),
+    );
+    direct.set_image("photo", engine_photo());
+    let expected = read(&mut direct, &["blur.output"]);
+    assert_eq!(
+        dispatches_of(&expected, "size"),
+        Some(0),
+        "a blur of sigma 0 is an identity too"
+    );
+    assert_eq!(
+        report.images[&port("blur.output")].pixels,
+        expected.images[&port("blur.output")].pixels
+    );
+    // A scale of 0.5 writes a texture of its own and leaves the photograph as it was.
+    engine.set_param_text("size.scale", "0.5").unwrap();
+    let report = read(&mut engine, &["size.output", "photo.image"]);
+    assert_eq!(dispatches_of(&report, "size"), Some(1));
+    let resized = engine.texture(&port("size.output")).unwrap();
+    assert_ne!(resized.id, photo);
+    assert_eq!((resized.desc.width, resized.desc.height), (32, 24));
+    assert_eq!(
+        report.images[&port("photo.image")].pixels,
+        engine_photo().pixels
+    );
+}
+
+#[test]
+fn a_blur_that_stops_being_an_identity_does_not_write_into_its_input() {
+    let mut engine = project_engine();
+    let text = GRAPH.replace(
+        "\"size\", kind: \"resize\", params: {\"scale\": 0.5}",
+        "\"size\", kind: \"gaussian_blur\", params: {\"sigma\": 0.0}",
+    );
+    engine.set_graph(
+        Graph::from_ron(&text, Path::new("m.ron")).unwrap(),
+        Path::new("."),
+    );
+    engine.set_image("photo", engine_photo());
+    read(&mut engine, &["blur.output"]);
+    // Same size, same format: a texture reused in place would be the photograph's.
+    engine.set_param_text("size.sigma", "3").unwrap();
+    let report = read(&mut engine, &["size.output", "photo.image"]);
+    assert_eq!(dispatches_of(&report, "size"), Some(2));
+    assert_ne!(
+        engine.texture(&port("size.output")).unwrap().id,
+        engine.texture(&port("photo.image")).unwrap().id
+    );
+    assert_eq!(
+        report.images[&port("photo.image")].pixels,
+        engine_photo().pixels
+    );
+    assert_ne!(
+        report.images[&port("size.output")].pixels,
+        engine_photo().pixels
+    );
+}
+
+fn engine_photo() -> ImageData {
+    ImageData::from_fn(64, 48, 4, |x, y| {
+        [x as f32 / 64.0, y as f32 / 48.0, 0.5, 1.0]
+    })
+}
+
+/// `graphs/flow_warp.ron` on a 96x72 pattern, its mask and maps unbound.
+fn flow_warp_engine() -> warpgraph_runtime::Engine {
+    let path = warpgraph_runtime::testing::checkout().join("graphs/flow_warp.ron");
+    let graph = Graph::load(&path).unwrap();
+    let mut engine = project_engine();
+    engine.set_graph(graph, path.parent().unwrap());
+    engine.set_image(
+        "image",
+        ImageData::from_fn(96, 72, 4, |x, y| {
+            let (u, v) = (x as f32 / 96.0 - 0.5, y as f32 / 72.0 - 0.5);
+            let shade = (1.0 - 3.0 * (u * u + v * v)).max(0.0);
+            [shade, shade * 0.8, 0.3 + 0.2 * (x as f32 * 0.3).sin(), 1.0]
+        }),
+    );
+    engine
+}
+
+fn ran(report: &warpgraph_runtime::Report) -> Vec<(String, String)> {
+    report
+        .ran
+        .iter()
+        .map(|r| (r.id.clone(), r.reason.to_string()))
+        .collect()
+}
+
+#[test]
+fn flow_warp_frees_what_only_the_next_stage_reads_and_makes_it_again_on_demand() {
+    let mut engine = flow_warp_engine();
+    let result = read(&mut engine, &["compose.output"]);
+    // Kept: the graph's outputs and what a change of a parameter or an input needs. Freed:
+    // the scale space and the stages between the structure tensor and the guiding flow.
+    for kept in [
+        "image.image",
+        "gradients.tensor",
+        "scale_selection.scale",
+        "structure_tensor.output",
+        "guiding_flow.flow",
+        "warp.output",
+        "warp_smoothing.output",
+        "compose.output",
+    ] {
+        assert!(engine.texture(&port(kept)).is_some(), "{kept} was freed");
+    }
+    for freed in [
+        "scale_selection.scale_space",
+        "coherence.output",
+        "max_eigenvalue.output",
+        "local_adaptation.output",
+    ] {
+        assert!(engine.texture(&port(freed)).is_none(), "{freed} was kept");
+    }
+    // A slider move on alpha still re-runs the last three stages only.
+    engine.set_param_text("alpha", "-0.5").unwrap();
+    let report = read(&mut engine, &["compose.output"]);
+    let ids: Vec<&str> = report.ran.iter().map(|r| r.id.as_str()).collect();
+    assert_eq!(ids, ["warp", "warp_smoothing", "compose"]);
+    // Back to the default (-1): the picture of the first evaluation again.
+    engine.set_param_text("alpha", "-1").unwrap();
+    let again = read(&mut engine, &["compose.output"]);
+    assert_eq!(
+        again.images[&port("compose.output")].pixels,
+        result.images[&port("compose.output")].pixels
+    );
+    // Asking for the coherent tensor makes it again from the structure tensor (kept: a
+    // graph output), and gives what a fresh engine computes.
+    let report = read(&mut engine, &["coherence.output"]);
+    let freed = "outputs freed after use, needed again".to_string();
+    assert_eq!(ran(&report), [("coherence".to_string(), freed.clone())]);
+    let mut fresh = flow_warp_engine();
+    let expected = read(&mut fresh, &["coherence.output"]);
+    assert_eq!(
+        report.images[&port("coherence.output")].pixels,
+        expected.images[&port("coherence.output")].pixels
+    );
+    // They came out as before, so nothing downstream of them runs again.
+    assert!(read(&mut engine, &["compose.output"]).ran.is_empty());
+}

@@ -116,6 +116,7 @@ pub fn run(
         read: Vec::new(),
         sinks: false,
         progress: None,
+        proxy: false,
     };
     for port in &ports {
         if !request.read.contains(port) {

@@ -7,6 +7,7 @@ use egui::{Color32, Key, KeyboardShortcut, Modifiers, Ui};
 use warpgraph_graph::{Frame, Graph, HostKind, ParamRef, PortType, edit};
 
 use super::{DialogPurpose, EditorApp, LogLevel, Pending, REFUSAL_SECONDS};
+use crate::evaluator::ProxyPolicy;
 use crate::graph_view::type_colour;
 use crate::inspector::param_widget;
 
@@ -375,6 +376,16 @@ impl EditorApp {
                     ui.close();
                 }
                 ui.checkbox(&mut self.show_timings, "GPU times on nodes");
+                let mut proxy_first = self.proxy.is_some();
+                if ui
+                    .checkbox(&mut proxy_first, "Proxy first on large images")
+                    .on_hover_text(
+                        "Above a megapixel, show a reduced-resolution evaluation first, then the full one",
+                    )
+                    .changed()
+                {
+                    self.proxy = proxy_first.then(ProxyPolicy::default);
+                }
             });
             ui.menu_button("Help", |ui| {
                 egui::Grid::new("shortcuts").striped(true).show(ui, |ui| {

@@ -4,7 +4,7 @@
 //! evaluations; temporaries come from and return to the texture pool.
 
 use std::borrow::Cow;
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -47,6 +47,10 @@ pub struct Request {
     /// Reports how far the evaluation went and lets another thread cancel it between
     /// nodes; each node is then submitted and waited for on its own (see [`Progress`]).
     pub progress: Option<Arc<Progress>>,
+    /// Evaluate the ports of the reduced-resolution copy of the graph instead
+    /// ([`Engine::set_proxy`]; `warpgraph_graph::proxy`); read-backs keep the names asked
+    /// for.
+    pub proxy: bool,
 }
 
 /// One node that ran.
@@ -301,6 +305,17 @@ pub struct Engine {
     protected: Vec<PathBuf>,
     state: EvalState,
     outputs: HashMap<String, BTreeMap<String, Arc<GpuTexture>>>,
+    /// Outputs that are another node's texture passed on (an identity node,
+    /// [`warpgraph_graph::Identity`]): never written in place, never given to the pool.
+    aliases: HashSet<PortRef>,
+    /// The resolution of the graph's proxy copy ([`Engine::set_proxy`]), if it has one.
+    proxy: Option<f64>,
+    /// Each proxy image-input node's image: the full node's image it was made from and the
+    /// reduced one.
+    proxy_images: HashMap<String, (Arc<ImageData>, Arc<ImageData>)>,
+    /// Transient outputs freed by the evaluation under way; marked in `state` again after it
+    /// commits (a commit records a node afresh).
+    freed_now: Vec<PortRef>,
     images: HashMap<String, ImageSlot>,
     pool: TexturePool,
     pipelines: HashMap<(String, u64, usize), Arc<Pipeline>>,
@@ -346,6 +361,10 @@ impl Engine {
             protected: Vec::new(),
             state: EvalState::new(),
             outputs: HashMap::new(),
+            aliases: HashSet::new(),
+            freed_now: Vec::new(),
+            proxy: None,
+            proxy_images: HashMap::new(),
             images: HashMap::new(),
             pool,
             pipelines: HashMap::new(),
@@ -365,13 +384,31 @@ impl Engine {
     pub fn set_graph(&mut self, graph: Graph, base_dir: &Path) {
         self.graph = graph;
         self.base_dir = base_dir.to_path_buf();
-        if let Cow::Owned(flat) = self.flat() {
-            // The nodes groups expand to are kept under their flattened ids.
-            let user = std::mem::replace(&mut self.graph, flat);
-            self.drop_removed_nodes();
-            self.graph = user;
-        } else {
-            self.drop_removed_nodes();
+        self.drop_nodes_not_evaluated();
+    }
+
+    /// Drops what the engine holds for nodes the next evaluation will not have. The nodes
+    /// groups expand to are kept under their flattened ids, proxy copies under theirs.
+    fn drop_nodes_not_evaluated(&mut self) {
+        let flat = match self.flat() {
+            Cow::Owned(flat) => Some(flat),
+            Cow::Borrowed(_) => None,
+        };
+        let evaluated = match self.proxy {
+            Some(factor) => Some(warpgraph_graph::proxy::with_proxy(
+                flat.as_ref().unwrap_or(&self.graph),
+                self.library.catalog(),
+                factor,
+            )),
+            None => flat,
+        };
+        match evaluated {
+            Some(graph) => {
+                let user = std::mem::replace(&mut self.graph, graph);
+                self.drop_removed_nodes();
+                self.graph = user;
+            }
+            None => self.drop_removed_nodes(),
         }
     }
 
@@ -538,6 +575,32 @@ impl Engine {
         self.outputs.get(&port.node)?.get(&port.port)
     }
 
+    /// The texture of a port's proxy copy ([`Engine::set_proxy`]), if it was evaluated.
+    pub fn proxy_texture(&self, port: &PortRef) -> Option<&Arc<GpuTexture>> {
+        let port = self.group_ports.get(port).unwrap_or(port);
+        let proxy = warpgraph_graph::proxy::proxy_port(port);
+        self.outputs.get(&proxy.node)?.get(&proxy.port)
+    }
+
+    /// Gives the graph a copy at `factor` (between 0 and 1, exclusive) of the resolution,
+    /// evaluated by requests with [`Request::proxy`] beside the graph itself, each with its
+    /// own cached outputs; `None` removes it. Parameters in pixels are scaled, image inputs
+    /// reduced (a box filter), files are never written by it.
+    pub fn set_proxy(&mut self, factor: Option<f64>) {
+        let factor = factor.filter(|f| f.is_finite() && *f > 0.0 && *f < 1.0);
+        if factor != self.proxy {
+            // A copy at another resolution is another copy.
+            self.proxy = None;
+            self.drop_nodes_not_evaluated();
+            self.proxy = factor;
+        }
+    }
+
+    /// The resolution of the proxy copy, if there is one.
+    pub fn proxy(&self) -> Option<f64> {
+        self.proxy
+    }
+
     /// How many pipelines this engine built, and how many of them its pipeline cache held.
     pub fn pipeline_counts(&self) -> crate::pipeline_cache::PipelineCounts {
         self.pipeline_store.counts()
@@ -554,13 +617,20 @@ impl Engine {
         self.pool.trim();
     }
 
-    /// What the node outputs and the pool hold.
+    /// What the node outputs and the pool hold (a texture passed on by identity nodes
+    /// counted once).
     pub fn memory_stats(&self) -> MemoryStats {
-        let live = self.outputs.values().flat_map(|o| o.values());
+        let mut seen = HashSet::new();
+        let live: Vec<&Arc<GpuTexture>> = self
+            .outputs
+            .values()
+            .flat_map(|o| o.values())
+            .filter(|t| seen.insert(t.id))
+            .collect();
         let (held_bytes, held) = self.history.bytes();
         MemoryStats {
-            live_bytes: live.clone().map(|t| t.desc.bytes()).sum::<u64>() + held_bytes,
-            live_textures: live.count() + held,
+            live_bytes: live.iter().map(|t| t.desc.bytes()).sum::<u64>() + held_bytes,
+            live_textures: live.len() + held,
             pool: self.pool.stats(),
         }
     }
@@ -625,12 +695,14 @@ impl Engine {
             .collect();
         for id in removed {
             if let Some(textures) = self.outputs.remove(&id) {
-                for tex in textures.into_values() {
-                    self.pool.release(tex);
+                for (port, tex) in textures {
+                    self.release_output(&id, &port, tex);
                 }
             }
         }
+        let graph = &self.graph;
         self.images.retain(|id, _| graph.node(id).is_some());
+        self.proxy_images.retain(|id, _| graph.node(id).is_some());
         let gone: Vec<String> = self
             .history
             .nodes()
@@ -689,13 +761,18 @@ impl Engine {
     }
 
     /// Image-input nodes with neither a provided image nor a path.
-    fn unbound_inputs(&self) -> Vec<String> {
+    pub(super) fn unbound_inputs(&self) -> Vec<String> {
         self.graph
             .nodes
             .iter()
             .filter(|n| {
+                // A proxy copy is bound when the node it copies is.
+                let image_node = warpgraph_graph::proxy::full_id(&n.id).unwrap_or(&n.id);
                 self.is_image_input(n)
-                    && self.images.get(&n.id).is_none_or(|s| s.provided.is_none())
+                    && self
+                        .images
+                        .get(image_node)
+                        .is_none_or(|s| s.provided.is_none())
                     && n.params.get("path").is_none_or(
                         |p| matches!(p, warpgraph_graph::Literal::Str(s) if s.is_empty()),
                     )
@@ -744,27 +821,51 @@ impl Engine {
             ));
         }
         let catalog = self.library.catalog();
-        if !warpgraph_graph::group::uses_groups(&self.graph, catalog) {
+        let grouped = warpgraph_graph::group::uses_groups(&self.graph, catalog);
+        if request.proxy && self.proxy.is_none() {
+            return Err(EngineError::Gpu(
+                "a proxy evaluation was asked for, but the engine has no proxy (set_proxy)"
+                    .to_string(),
+            ));
+        }
+        if !grouped && self.proxy.is_none() {
             self.group_ports.clear();
             return self.evaluate_flat(request, started);
         }
-        // Groups expand into their nodes; the evaluation runs that graph, and the ports
-        // asked for are those the group nodes' outputs stand for.
-        let flat = warpgraph_graph::group::flatten(&self.graph, catalog).map_err(|message| {
-            EngineError::Invalid(vec![Diagnostic {
-                severity: warpgraph_graph::Severity::Error,
-                problem: warpgraph_graph::Problem::BadGroup {
-                    group: String::new(),
-                    message,
-                },
-            }])
-        })?;
+        // Groups expand into their nodes, and the proxy copy joins them; the evaluation runs
+        // that graph, and the ports asked for are those the group nodes' outputs stand for
+        // (in the proxy copy, for a proxy request).
+        let (flat, ports) = if grouped {
+            let flat =
+                warpgraph_graph::group::flatten(&self.graph, catalog).map_err(|message| {
+                    EngineError::Invalid(vec![Diagnostic {
+                        severity: warpgraph_graph::Severity::Error,
+                        problem: warpgraph_graph::Problem::BadGroup {
+                            group: String::new(),
+                            message,
+                        },
+                    }])
+                })?;
+            (flat.graph, flat.ports)
+        } else {
+            (self.graph.clone(), HashMap::new())
+        };
+        let graph = match self.proxy {
+            Some(factor) => warpgraph_graph::proxy::with_proxy(&flat, catalog, factor),
+            None => flat,
+        };
         let mut flat_request = request.clone();
         for port in flat_request.ports.iter_mut().chain(&mut flat_request.read) {
-            *port = flat.port(port);
+            let flat_port = ports.get(port).cloned().unwrap_or_else(|| port.clone());
+            *port = if request.proxy {
+                warpgraph_graph::proxy::proxy_port(&flat_port)
+            } else {
+                flat_port
+            };
         }
-        self.group_ports = flat.ports;
-        let user = std::mem::replace(&mut self.graph, flat.graph);
+        flat_request.proxy = false;
+        self.group_ports = ports;
+        let user = std::mem::replace(&mut self.graph, graph);
         let result = self.evaluate_flat(&flat_request, started);
         self.graph = user;
         let mut report = result?;
@@ -776,6 +877,64 @@ impl Engine {
             }
         }
         Ok(report)
+    }
+
+    /// The ports an evaluation keeps whatever reads them: those the request asks for, the
+    /// graph's declared outputs, and those that image-output and previous-frame nodes read
+    /// (after the evaluation).
+    fn kept_ports(&self, request: &Request) -> HashSet<PortRef> {
+        let catalog = self.library.catalog();
+        let read_after = self.graph.edges.iter().filter(|e| {
+            self.graph
+                .node(&e.to.node)
+                .and_then(|n| catalog.get(&n.kind))
+                .is_none_or(|k| k.host.is_some())
+        });
+        request
+            .ports
+            .iter()
+            .chain(&request.read)
+            .chain(self.graph.outputs.iter().map(|o| &o.port))
+            .chain(read_after.map(|e| &e.from))
+            .cloned()
+            .collect()
+    }
+
+    /// The outputs of `effective` this evaluation frees after their last use
+    /// ([`warpgraph_graph::lifetime`]): all but the `kept` ports and those a likely edit
+    /// of what the request needs would read again. Nodes the request does not need (a view
+    /// not looked at) do not count: if one is asked for later, what it reads is made again.
+    fn transient_ports(
+        &self,
+        effective: &Graph,
+        plan: &warpgraph_graph::Plan,
+        kept: &HashSet<PortRef>,
+    ) -> BTreeSet<PortRef> {
+        let catalog = self.library.catalog();
+        let needed: HashSet<&str> = plan.needed.iter().map(String::as_str).collect();
+        let mut cone = effective.clone();
+        cone.nodes.retain(|n| needed.contains(n.id.as_str()));
+        cone.edges.retain(|e| {
+            needed.contains(e.from.node.as_str()) && needed.contains(e.to.node.as_str())
+        });
+        let kind = |id: &str| cone.node(id).and_then(|n| catalog.get(&n.kind));
+        warpgraph_graph::lifetime::transient_ports(
+            &cone,
+            |port| kept.contains(port),
+            |id| {
+                kind(id).map_or_else(Vec::new, |k| {
+                    k.outputs.iter().map(|o| o.name.clone()).collect()
+                })
+            },
+            |id| kind(id).is_none_or(|k| k.host.is_some() || !k.params.is_empty()),
+        )
+    }
+
+    /// Marks in the planner's state the outputs this evaluation freed.
+    fn mark_freed(&mut self) {
+        for port in std::mem::take(&mut self.freed_now) {
+            self.state.free_output(&port.node, &port.port);
+        }
     }
 
     /// Evaluates a graph without groups (the engine's, or the one they expand to).
@@ -798,11 +957,12 @@ impl Engine {
         let mut effective =
             warpgraph_graph::delay::within_frame(&self.graph, self.library.catalog());
         for id in &unbound {
+            let input_node = warpgraph_graph::proxy::full_id(id).unwrap_or(id);
             if self
                 .graph
                 .inputs
                 .iter()
-                .any(|i| &i.node == id && i.optional)
+                .any(|i| i.node == input_node && i.optional)
             {
                 effective.remove_node(id);
             }
@@ -842,7 +1002,9 @@ impl Engine {
             .iter()
             .map(|n| {
                 let revision = self.library.kind(&n.kind).map_or(0, |k| k.revision);
-                let extra = self.images.get(&n.id).map_or(0, |s| s.revision)
+                // A proxy image input follows the image of the node it copies.
+                let image_node = warpgraph_graph::proxy::full_id(&n.id).unwrap_or(&n.id);
+                let extra = self.images.get(image_node).map_or(0, |s| s.revision)
                     ^ self.history.revision(&n.id).rotate_left(32);
                 (
                     n.id.clone(),
@@ -850,9 +1012,10 @@ impl Engine {
                 )
             })
             .collect();
+        let kept = self.kept_ports(request);
         let plan = self
             .state
-            .plan(&effective, &fingerprints, &requested)
+            .plan_reading(&effective, &fingerprints, &requested, |p| kept.contains(p))
             .map_err(|e| EngineError::Gpu(e.to_string()))?;
 
         tracing::debug!(
@@ -881,7 +1044,9 @@ impl Engine {
         let out_of_memory = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let internal = device.push_error_scope(wgpu::ErrorFilter::Internal);
         let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let recorded = self.record(&effective, &plan, request, started);
+        let transient = self.transient_ports(&effective, &plan, &kept);
+        self.freed_now.clear();
+        let recorded = self.record(&effective, &plan, request, &transient, started);
         let validation = pollster::block_on(validation.pop());
         let internal = pollster::block_on(internal.pop());
         let out_of_memory = pollster::block_on(out_of_memory.pop());
@@ -917,6 +1082,7 @@ impl Engine {
                     needed: Vec::new(),
                 };
                 self.state.commit(&effective, &finished, &fingerprints);
+                self.mark_freed();
                 for planned in &plan.run[kept..] {
                     self.state.forget(&planned.id);
                 }
@@ -930,6 +1096,7 @@ impl Engine {
             self.read_timestamps(&mut report, timestamp_count);
         }
         self.state.commit(&effective, &plan, &fingerprints);
+        self.mark_freed();
         self.pool.end_evaluation();
         self.write_sinks(&sink_files, &sinks, &mut report)?;
         // Pipelines built by this evaluation are kept for the next run.

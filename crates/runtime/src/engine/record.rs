@@ -1,7 +1,7 @@
 //! Recording: outputs and temporaries allocated, pipelines built, dispatches planned and
 //! encoded for each planned node.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::num::NonZeroU64;
 use std::sync::Arc;
 use std::time::Instant;
@@ -124,9 +124,11 @@ impl Engine {
         graph: &Graph,
         plan: &warpgraph_graph::Plan,
         request: &Request,
+        transient: &BTreeSet<PortRef>,
         started: Instant,
     ) -> Result<(Report, Vec<Readback>, u32, Vec<(String, PortRef)>), EngineError> {
         let mut report = Report::default();
+        let mut release_after = self.transient_releases(graph, plan, transient);
         let mut uniforms: Vec<u8> = Vec::new();
         let alignment = self
             .gpu
@@ -203,35 +205,43 @@ impl Engine {
                     }
                 }
                 None => {
-                    let program = self
-                        .library
-                        .program(&kind.name)
-                        .cloned()
-                        .expect("every kind in the catalog has a program");
-                    let dispatches = self.plan_node(
-                        graph,
-                        &planned.id,
-                        &kind,
-                        &program,
-                        &params,
-                        &mut uniforms,
-                        alignment,
-                    )?;
-                    report.ran.last_mut().expect("just pushed").dispatches =
-                        dispatches.len() as u32;
-                    tracing::debug!(
-                        reason = ?planned.reason,
-                        dispatches = dispatches.len(),
-                        "recorded"
-                    );
-                    steps.push((
-                        index,
-                        Step::Dispatches(NodeCommands {
-                            index_in_report: report.ran.len() - 1,
-                            dispatches,
-                        }),
-                    ));
+                    if let Some(input) = self.identity_input(graph, &planned.id, &kind, &params) {
+                        tracing::debug!(reason = ?planned.reason, "identity: input passed on");
+                        self.alias_output(&planned.id, &kind, input);
+                    } else {
+                        let program = self
+                            .library
+                            .program(&kind.name)
+                            .cloned()
+                            .expect("every kind in the catalog has a program");
+                        let dispatches = self.plan_node(
+                            graph,
+                            &planned.id,
+                            &kind,
+                            &program,
+                            &params,
+                            &mut uniforms,
+                            alignment,
+                        )?;
+                        report.ran.last_mut().expect("just pushed").dispatches =
+                            dispatches.len() as u32;
+                        tracing::debug!(
+                            reason = ?planned.reason,
+                            dispatches = dispatches.len(),
+                            "recorded"
+                        );
+                        steps.push((
+                            index,
+                            Step::Dispatches(NodeCommands {
+                                index_in_report: report.ran.len() - 1,
+                                dispatches,
+                            }),
+                        ));
+                    }
                 }
+            }
+            for port in release_after.remove(&index).unwrap_or_default() {
+                self.free_transient(&port);
             }
         }
 
@@ -442,13 +452,14 @@ impl Engine {
         port: &str,
         desc: TextureDesc,
     ) -> Result<Arc<GpuTexture>, EngineError> {
+        let key = PortRef::new(node, port);
         let outputs = self.outputs.entry(node.to_string()).or_default();
         if let Some(existing) = outputs.get(port) {
-            if existing.desc == desc {
+            if existing.desc == desc && !self.aliases.contains(&key) {
                 return Ok(existing.clone());
             }
             let old = outputs.remove(port).expect("present");
-            self.pool.release(old);
+            self.release_output(node, port, old);
         }
         let label = format!("{node}.{port}");
         let texture = self.acquire(desc, &label, node)?;
@@ -457,6 +468,121 @@ impl Engine {
             .expect("inserted above")
             .insert(port.to_string(), texture.clone());
         Ok(texture)
+    }
+
+    /// When each transient output ([`warpgraph_graph::lifetime`]) goes: after the last
+    /// planned node that writes or reads it, by index in the plan. Those held from earlier
+    /// evaluations that no planned node touches go at once.
+    fn transient_releases(
+        &mut self,
+        graph: &Graph,
+        plan: &warpgraph_graph::Plan,
+        transient: &BTreeSet<PortRef>,
+    ) -> HashMap<usize, Vec<PortRef>> {
+        let position: HashMap<&str, usize> = plan
+            .run
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.id.as_str(), i))
+            .collect();
+        let mut after: HashMap<usize, Vec<PortRef>> = HashMap::new();
+        let mut now = Vec::new();
+        for port in transient {
+            let writer = position.get(port.node.as_str()).copied();
+            let held = self
+                .outputs
+                .get(&port.node)
+                .is_some_and(|o| o.contains_key(&port.port));
+            if writer.is_none() && !held {
+                continue;
+            }
+            let last = graph
+                .edges
+                .iter()
+                .filter(|e| e.from == *port)
+                .filter_map(|e| position.get(e.to.node.as_str()).copied())
+                .chain(writer)
+                .max();
+            match last {
+                Some(i) => after.entry(i).or_default().push(port.clone()),
+                None => now.push(port.clone()),
+            }
+        }
+        for port in now {
+            self.free_transient(&port);
+        }
+        after
+    }
+
+    /// Frees a transient output after its last use in this evaluation: the texture goes
+    /// back to the pool (later nodes of the same evaluation may reuse it: the GPU runs
+    /// passes in recording order) and the planner learns that it is gone.
+    pub(super) fn free_transient(&mut self, port: &PortRef) {
+        let Some(texture) = self
+            .outputs
+            .get_mut(&port.node)
+            .and_then(|o| o.remove(&port.port))
+        else {
+            return;
+        };
+        self.release_output(&port.node, &port.port, texture);
+        self.state.free_output(&port.node, &port.port);
+        self.freed_now.push(port.clone());
+    }
+
+    /// Gives up a node's output texture: back to the pool, unless it is another node's
+    /// texture passed on by an identity node.
+    pub(super) fn release_output(&mut self, node: &str, port: &str, texture: Arc<GpuTexture>) {
+        if !self.aliases.remove(&PortRef::new(node, port)) {
+            self.pool.release(texture);
+        }
+    }
+
+    /// The input texture an identity node passes on as its output, if its parameters make
+    /// it one and the input is a plain (one-level) texture.
+    fn identity_input(
+        &self,
+        graph: &Graph,
+        id: &str,
+        kind: &NodeKind,
+        params: &BTreeMap<String, ParamValue>,
+    ) -> Option<Arc<GpuTexture>> {
+        let identity = kind.identity.as_ref()?;
+        if !identity.holds(params) {
+            return None;
+        }
+        let edge = graph
+            .edges
+            .iter()
+            .find(|e| e.to.node == id && e.to.port == identity.input)?;
+        let texture = self.outputs.get(&edge.from.node)?.get(&edge.from.port)?;
+        (texture.desc.levels == 1).then(|| texture.clone())
+    }
+
+    /// Makes `texture` (an input's) the output of identity node `id`.
+    fn alias_output(&mut self, id: &str, kind: &NodeKind, texture: Arc<GpuTexture>) {
+        let port = kind.outputs[0].name.clone();
+        let outputs = self.outputs.entry(id.to_string()).or_default();
+        let old = outputs.insert(port.clone(), texture);
+        if let Some(old) = old {
+            self.release_output(id, &port, old);
+        }
+        // Ports the kind no longer has (it changed) go too.
+        let stale: Vec<String> = self.outputs[id]
+            .keys()
+            .filter(|p| **p != port)
+            .cloned()
+            .collect();
+        for p in stale {
+            let texture = self
+                .outputs
+                .get_mut(id)
+                .expect("present")
+                .remove(&p)
+                .expect("listed");
+            self.release_output(id, &p, texture);
+        }
+        self.aliases.insert(PortRef::new(id, &port));
     }
 
     /// A texture from the pool, or the error that says the device budget has no room for it
@@ -669,16 +795,25 @@ impl Engine {
             num.value(|name| params.get(name).and_then(ParamValue::as_f64).unwrap_or(0.0))
         };
         // A node whose kind changed may hold textures for ports it no longer has.
-        if let Some(outputs) = self.outputs.get_mut(id) {
-            let stale: Vec<String> = outputs
-                .keys()
-                .filter(|port| kind.output(port).is_none())
-                .cloned()
-                .collect();
-            for port in stale {
-                let texture = outputs.remove(&port).expect("listed");
-                self.pool.release(texture);
+        let stale: Vec<(String, Arc<GpuTexture>)> = match self.outputs.get_mut(id) {
+            Some(outputs) => {
+                let ports: Vec<String> = outputs
+                    .keys()
+                    .filter(|port| kind.output(port).is_none())
+                    .cloned()
+                    .collect();
+                ports
+                    .into_iter()
+                    .map(|port| {
+                        let texture = outputs.remove(&port).expect("listed");
+                        (port, texture)
+                    })
+                    .collect()
             }
+            None => Vec::new(),
+        };
+        for (port, texture) in stale {
+            self.release_output(id, &port, texture);
         }
         let max = self.gpu.device.limits().max_texture_dimension_2d;
         let mut temporaries = Vec::new();
@@ -807,19 +942,42 @@ impl Engine {
                     } else {
                         ((tex.clone(), View::Level(level)), None)
                     };
-                    let mut views = HashMap::new();
-                    for (bi, b) in pass.bindings.iter().enumerate() {
-                        match &b.role {
-                            BindingRole::Read { texture } if texture == chain => {
-                                views.insert(bi, (tex.clone(), View::Level(read_level)));
+                    let chain_views =
+                        |read: (Arc<GpuTexture>, View), write: (Arc<GpuTexture>, View)| {
+                            let mut views = HashMap::new();
+                            for (bi, b) in pass.bindings.iter().enumerate() {
+                                match &b.role {
+                                    BindingRole::Read { texture } if texture == chain => {
+                                        views.insert(bi, read.clone());
+                                    }
+                                    BindingRole::Write { texture } if texture == chain => {
+                                        views.insert(bi, write.clone());
+                                    }
+                                    _ => {}
+                                }
                             }
-                            BindingRole::Write { texture } if texture == chain => {
-                                views.insert(bi, target.clone());
-                            }
-                            _ => {}
-                        }
+                            views
+                        };
+                    let finer = (tex.clone(), View::Level(read_level));
+                    if pass.separable {
+                        // Along x into a scratch texture of the coarse width and the fine
+                        // height, then along y from it into the level.
+                        let (width, _) = tex.desc.level_size(level);
+                        let (_, height) = tex.desc.level_size(read_level);
+                        let desc = TextureDesc {
+                            width,
+                            height,
+                            format: tex.desc.format,
+                            levels: 1,
+                        };
+                        let rows = self.acquire(desc, &format!("{id} pyramid rows {level}"), id)?;
+                        temporaries.push(rows.clone());
+                        let scratch = (rows.clone(), View::Level(0));
+                        steps.push((0, level, chain_views(finer, scratch.clone()), None));
+                        steps.push((1, level, chain_views(scratch, target), copy));
+                    } else {
+                        steps.push((0, level, chain_views(finer, target), copy));
                     }
-                    steps.push((0, level, views, copy));
                 }
             } else if let Some((read_b, write_b)) = pass.ping_pong {
                 let read_tex = match &pass.bindings[read_b].role {

@@ -161,22 +161,40 @@ impl Engine {
     }
 
     /// Decodes (if needed) an image-input node's image and stages it for its output.
-    pub(super) fn upload_image(
+    /// The size of each bound image input of the graph (groups expanded), decoding files not
+    /// read yet (kept for the evaluation). Inputs that cannot be read are left out: the
+    /// evaluation reports them.
+    pub fn input_sizes(&mut self) -> Vec<(String, (u32, u32))> {
+        let flat = self.flat().into_owned();
+        let unbound = self.unbound_inputs();
+        let mut sizes = Vec::new();
+        for node in &flat.nodes {
+            let Some(kind) = self.library.kind(&node.kind).cloned() else {
+                continue;
+            };
+            if kind.host != Some(warpgraph_graph::HostKind::ImageInput)
+                || unbound.contains(&node.id)
+            {
+                continue;
+            }
+            let params = resolve_params(&kind, node);
+            if let Ok(image) = self.input_image(&node.id, &kind, &params) {
+                sizes.push((node.id.clone(), (image.width, image.height)));
+            }
+        }
+        sizes
+    }
+
+    /// The image an image-input node outputs: the one handed over, or its file, decoded
+    /// once and kept.
+    fn input_image(
         &mut self,
         id: &str,
         kind: &NodeKind,
         params: &BTreeMap<String, ParamValue>,
-    ) -> Result<Upload, EngineError> {
-        let output = kind
-            .outputs
-            .first()
-            .expect("image-input kinds have an output");
-        let format = output
-            .ty
-            .storage_format()
-            .expect("outputs have a concrete type");
+    ) -> Result<Arc<ImageData>, EngineError> {
         let slot = self.images.entry(id.to_string()).or_default();
-        let image = match &slot.provided {
+        Ok(match &slot.provided {
             Some(image) => image.clone(),
             None => {
                 let path_text = match params.get("path") {
@@ -202,6 +220,51 @@ impl Engine {
                     }
                 }
             }
+        })
+    }
+
+    /// A proxy image-input node's image: `source` (the image of the node it copies) at the
+    /// proxy's resolution, kept while the source stays the same. Displacements are in
+    /// pixels, so they shrink with the image.
+    fn proxy_image(&mut self, id: &str, source: Arc<ImageData>, ty: PortType) -> Arc<ImageData> {
+        if let Some((from, reduced)) = self.proxy_images.get(id)
+            && Arc::ptr_eq(from, &source)
+        {
+            return reduced.clone();
+        }
+        let factor = self.proxy.unwrap_or(1.0);
+        let mut reduced = source.reduced(factor);
+        if ty == PortType::Warp {
+            for v in &mut reduced.pixels {
+                *v *= factor as f32;
+            }
+        }
+        let reduced = Arc::new(reduced);
+        self.proxy_images
+            .insert(id.to_string(), (source, reduced.clone()));
+        reduced
+    }
+
+    pub(super) fn upload_image(
+        &mut self,
+        id: &str,
+        kind: &NodeKind,
+        params: &BTreeMap<String, ParamValue>,
+    ) -> Result<Upload, EngineError> {
+        let output = kind
+            .outputs
+            .first()
+            .expect("image-input kinds have an output");
+        let format = output
+            .ty
+            .storage_format()
+            .expect("outputs have a concrete type");
+        let image = match warpgraph_graph::proxy::full_id(id) {
+            Some(full) => {
+                let source = self.input_image(full, kind, params)?;
+                self.proxy_image(id, source, output.ty)
+            }
+            None => self.input_image(id, kind, params)?,
         };
         let max = self.gpu.device.limits().max_texture_dimension_2d;
         if image.width > max || image.height > max || image.width == 0 || image.height == 0 {

@@ -92,6 +92,46 @@ impl ImageData {
         self.get(x, y)
     }
 
+    /// The image at `factor` (at most 1) of its size, each pixel the mean of the pixels under
+    /// its footprint weighted by overlap (an exact box filter, as the `resize` node
+    /// shrinks); the size rounds as `resize` rounds it.
+    pub fn reduced(&self, factor: f64) -> ImageData {
+        let width = ((self.width as f64 * factor).round() as u32).max(1);
+        let height = ((self.height as f64 * factor).round() as u32).max(1);
+        // Per output column (row): the input columns (rows) under it and their overlaps.
+        let footprints = |from: u32, to: u32| -> Vec<Vec<(u32, f32)>> {
+            let scale = from as f64 / to as f64;
+            (0..to)
+                .map(|o| {
+                    let (lo, hi) = (o as f64 * scale, (o + 1) as f64 * scale);
+                    (lo.floor() as u32..(hi.ceil() as u32).min(from))
+                        .map(|i| {
+                            let overlap = hi.min(i as f64 + 1.0) - lo.max(i as f64);
+                            (i, overlap.max(0.0) as f32)
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let columns = footprints(self.width, width);
+        let rows = footprints(self.height, height);
+        ImageData::from_fn(width, height, self.channels, |x, y| {
+            let mut sum = [0.0f32; 4];
+            let mut total = 0.0f32;
+            for &(iy, wy) in &rows[y as usize] {
+                for &(ix, wx) in &columns[x as usize] {
+                    let w = wx * wy;
+                    let v = self.get(ix, iy);
+                    for c in 0..4 {
+                        sum[c] += w * v[c];
+                    }
+                    total += w;
+                }
+            }
+            sum.map(|v| v / total.max(f32::MIN_POSITIVE))
+        })
+    }
+
     /// The same pixels with `channels` channels: extra channels are dropped or zero-filled.
     pub fn with_channels(&self, channels: usize) -> ImageData {
         ImageData::from_fn(self.width, self.height, channels, |x, y| self.get(x, y))
