@@ -880,16 +880,22 @@ impl Engine {
     }
 
     /// The ports an evaluation keeps whatever reads them: those the request asks for, the
-    /// graph's declared outputs, and those that image-output and previous-frame nodes read
-    /// (after the evaluation).
+    /// graph's declared outputs, those that image-output and previous-frame nodes read
+    /// (after the evaluation), and the outputs of host nodes (the inputs everything reads,
+    /// and the frames carried over).
     fn kept_ports(&self, request: &Request) -> HashSet<PortRef> {
         let catalog = self.library.catalog();
-        let read_after = self.graph.edges.iter().filter(|e| {
+        let is_host = |id: &str| {
             self.graph
-                .node(&e.to.node)
+                .node(id)
                 .and_then(|n| catalog.get(&n.kind))
                 .is_none_or(|k| k.host.is_some())
-        });
+        };
+        let read_after = self
+            .graph
+            .edges
+            .iter()
+            .filter(|e| is_host(&e.to.node) || is_host(&e.from.node));
         request
             .ports
             .iter()
