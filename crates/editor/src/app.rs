@@ -290,6 +290,11 @@ impl FrameClock {
         self.submitted.insert(job, std::time::Instant::now());
     }
 
+    /// Milliseconds since `job` was handed over, while it is unfinished.
+    fn since_submitted(&self, job: u64) -> Option<f64> {
+        Some(self.submitted.get(&job)?.elapsed().as_secs_f64() * 1e3)
+    }
+
     /// The evaluation of `job` ended (earlier jobs it superseded end with it).
     fn finished(&mut self, job: u64) {
         let Some(&started) = self.submitted.get(&job) else {
@@ -1264,7 +1269,13 @@ impl EditorApp {
                     wall_ms,
                 } => {
                     if job == self.evaluator.last_job() {
-                        tracing::info!(job, factor, wall_ms, "proxy shown");
+                        let edit_to_proxy_ms = self.timing.since_submitted(job).unwrap_or(wall_ms);
+                        tracing::info!(
+                            job,
+                            factor,
+                            edit_to_proxy_ms = %format!("{edit_to_proxy_ms:.0}"),
+                            "proxy shown"
+                        );
                         self.proxy_shown = Some(factor);
                         self.proxies_shown += 1;
                     }
