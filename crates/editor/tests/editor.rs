@@ -1649,7 +1649,8 @@ fn the_mask_being_painted_is_laid_over_the_preview() {
 #[test]
 fn a_new_node_kind_is_edited_in_the_code_panel_with_errors_at_their_lines() {
     let mut harness = flow_warp();
-    let folder = scratch("new_kind");
+    // A folder of its own: tests run side by side, and another one clears `new_kind`.
+    let folder = scratch("code_panel_kind");
     harness.state_mut().new_node_kind_in(&folder, "my_tint");
     harness.run();
     let app = harness.state();

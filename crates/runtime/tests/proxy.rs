@@ -173,3 +173,43 @@ fn a_proxy_request_without_a_proxy_is_refused_and_removing_it_frees_its_outputs(
     assert!(engine.proxy_texture(&port("blur.output")).is_none());
     assert!(engine.memory_stats().live_bytes < before);
 }
+
+#[test]
+fn a_proxy_evaluation_writes_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = r#"(
+        version: 1,
+        nodes: [
+            (id: "photo", kind: "image_input"),
+            (id: "blur", kind: "gaussian_blur"),
+            (id: "save", kind: "image_output", params: {"path": "out.png"}),
+        ],
+        edges: [
+            (from: "photo.image", to: "blur.input"),
+            (from: "blur.output", to: "save.image"),
+        ],
+    )"#;
+    let mut engine = project_engine();
+    engine.set_graph(
+        Graph::from_ron(text, &dir.path().join("g.ron")).unwrap(),
+        dir.path(),
+    );
+    engine.set_image("photo", photo(64, 48));
+    engine.set_proxy(Some(0.5));
+    let asked = |proxy| Request {
+        ports: vec![port("blur.output")],
+        sinks: true,
+        proxy,
+        ..Request::default()
+    };
+    engine.evaluate(&asked(true)).unwrap();
+    assert!(
+        !dir.path().join("out.png").exists(),
+        "the proxy wrote the file"
+    );
+    engine.evaluate(&asked(false)).unwrap();
+    assert!(
+        dir.path().join("out.png").exists(),
+        "the full evaluation writes it"
+    );
+}

@@ -864,6 +864,9 @@ impl Engine {
             };
         }
         flat_request.proxy = false;
+        // A proxy never writes a file (its copy has no image-output nodes, and the graph's
+        // own are not what it was asked for).
+        flat_request.sinks &= !request.proxy;
         self.group_ports = ports;
         let user = std::mem::replace(&mut self.graph, graph);
         let result = self.evaluate_flat(&flat_request, started);
