@@ -186,6 +186,7 @@ impl Evaluator {
                     wake: Box::new(wake),
                     applied: 0,
                     last_sizes: BTreeMap::new(),
+                    last_inputs: None,
                 };
                 worker.run();
             })
@@ -261,12 +262,12 @@ impl Evaluator {
     pub fn running(&self) -> Option<Running> {
         let queue = self.lock();
         let (job, progress, _) = queue.running.as_ref()?;
-        let (done, total) = progress.counts();
+        let (done, total, current) = progress.snapshot();
         Some(Running {
             job: *job,
             done,
             total,
-            current: progress.current(),
+            current,
         })
     }
 
@@ -321,6 +322,19 @@ struct Worker {
     applied: u64,
     /// The sizes the last evaluation gave its ports.
     last_sizes: BTreeMap<PortRef, (u32, u32)>,
+    /// What the last full evaluation that finished was given: its graph and painted maps
+    /// (by address). A job with the same needs no proxy: only what is shown changed.
+    last_inputs: Option<JobInputs>,
+}
+
+/// A job's graph and its painted maps (node, map address).
+type JobInputs = (Graph, Vec<(String, Option<usize>)>);
+
+/// The painted maps of a job, by node and address, to tell whether they changed.
+fn map_identities(maps: &[(String, Option<Arc<ImageData>>)]) -> Vec<(String, Option<usize>)> {
+    maps.iter()
+        .map(|(node, map)| (node.clone(), map.as_ref().map(|m| Arc::as_ptr(m) as usize)))
+        .collect()
 }
 
 impl Worker {
@@ -369,6 +383,9 @@ impl Worker {
     fn evaluate(&mut self, job: u64, content: Job, progress: Arc<Progress>) -> Outcome {
         let started = std::time::Instant::now();
         self.applied = job;
+        let inputs = (content.graph.clone(), map_identities(&content.maps));
+        let inputs_unchanged = !content.reload_inputs && self.last_inputs.as_ref() == Some(&inputs);
+        self.last_inputs = None;
         if !Arc::ptr_eq(self.engine.library(), &content.library) {
             self.engine.set_library(content.library);
         }
@@ -379,13 +396,17 @@ impl Worker {
         if content.reload_inputs {
             self.engine.reload_inputs();
         }
-        if let Err(error) = self.proxy_first(
-            job,
-            content.proxy,
-            content.show.as_ref(),
-            &progress,
-            started,
-        ) {
+        // Same graph, same maps: what is asked for is (nearly) all computed, so the full
+        // picture comes at once and a proxy would only flash (the proxy copy stays as it is).
+        if !inputs_unchanged
+            && let Err(error) = self.proxy_first(
+                job,
+                content.proxy,
+                content.show.as_ref(),
+                &progress,
+                started,
+            )
+        {
             return Outcome::Failed { job, error };
         }
         let report = match self.engine.evaluate(&Request {
@@ -413,6 +434,7 @@ impl Worker {
             self.engine.trim_pool();
         }
         self.last_sizes = sizes.clone();
+        self.last_inputs = Some(inputs);
         let shown_texture = content.show.as_ref().and_then(|show| self.show(show));
         self.update_thumbnails(&content.thumbnails);
         Outcome::Evaluated {

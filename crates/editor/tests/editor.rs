@@ -937,7 +937,10 @@ fn the_window_keeps_drawing_while_an_evaluation_runs_and_esc_cancels_it_keeping_
             Some(running) => {
                 frames_while_running += 1;
                 seen_done.push(running.done);
+                // The status names the node the GPU works on: `photo` and `s0` went in one
+                // submission, so while `s{i}` runs (i >= 1), i + 1 nodes are done.
                 if running.done >= 2 {
+                    assert_eq!(running.current, format!("s{}", running.done - 1));
                     break;
                 }
             }
@@ -1851,13 +1854,20 @@ fn a_large_image_is_previewed_first_at_a_reduced_resolution_then_in_full() {
     // The full picture replaced it, at the full size, and it shows the change.
     assert_eq!((w, h), (full_before.0, full_before.1));
     assert_ne!(after, full_before.2);
-    // Nothing to run, nothing to show twice: the same value again gives no proxy.
-    set_slider(&mut harness, "alpha", -0.5);
-    settle(&mut harness);
-    assert_eq!(harness.state().proxies_shown, 1);
     // Turned off, none.
+    let policy = harness.state().proxy;
     harness.state_mut().proxy = None;
     set_slider(&mut harness, "alpha", 0.5);
     settle(&mut harness);
     assert_eq!(harness.state().proxies_shown, 1);
+    // Turned on again while only what is shown changes (before/after turned on): the full
+    // picture is computed, so no proxy flashes first, though the proxy copy is gone.
+    harness.state_mut().proxy = policy;
+    harness.state_mut().set_split(Some(0.5));
+    settle(&mut harness);
+    assert_eq!(harness.state().proxies_shown, 1);
+    // The next edit has one again.
+    set_slider(&mut harness, "alpha", -0.25);
+    settle(&mut harness);
+    assert_eq!(harness.state().proxies_shown, 2);
 }

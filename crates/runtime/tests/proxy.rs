@@ -213,3 +213,19 @@ fn a_proxy_evaluation_writes_no_file() {
         "the full evaluation writes it"
     );
 }
+
+#[test]
+fn asking_the_proxy_for_a_port_it_holds_runs_nothing() {
+    let mut engine = flow_warp();
+    engine.set_proxy(Some(0.5));
+    read(&mut engine, &["compose.output"], true);
+    read(&mut engine, &["compose.output"], false);
+    // The editor's before/after adds the input to what it shows.
+    let again = read(&mut engine, &["compose.output", "image.image"], true);
+    let ran: Vec<String> = again
+        .ran
+        .iter()
+        .map(|r| format!("{} ({})", r.id, r.reason))
+        .collect();
+    assert!(ran.is_empty(), "{ran:?}");
+}

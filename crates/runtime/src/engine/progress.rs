@@ -47,6 +47,14 @@ impl Progress {
         self.current.lock().map(|c| c.clone()).unwrap_or_default()
     }
 
+    /// Nodes finished, nodes planned and the node being run, read together (a node
+    /// boundary changes the first and the last at once).
+    pub fn snapshot(&self) -> (usize, usize, String) {
+        let current = self.current.lock();
+        let (done, total) = self.counts();
+        (done, total, current.map(|c| c.clone()).unwrap_or_default())
+    }
+
     pub(super) fn start(&self, total: usize) {
         self.total.store(total, Ordering::Release);
         self.done.store(0, Ordering::Release);
@@ -60,5 +68,14 @@ impl Progress {
 
     pub(super) fn finished(&self, nodes: usize) {
         self.done.store(nodes, Ordering::Release);
+    }
+
+    /// `nodes` finished, and `next` (if any) is the node run now.
+    pub(super) fn advance(&self, nodes: usize, next: Option<&str>) {
+        let current = self.current.lock();
+        self.done.store(nodes, Ordering::Release);
+        if let (Ok(mut current), Some(next)) = (current, next) {
+            next.clone_into(&mut current);
+        }
     }
 }

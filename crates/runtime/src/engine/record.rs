@@ -281,6 +281,10 @@ impl Engine {
         }
         let mut i: u32 = 0;
         for (position, (planned_index, step)) in steps.iter().enumerate() {
+            // The status names the node whose work is recorded, then submitted and waited for.
+            if let Some(p) = &progress {
+                p.working_on(&plan.run[*planned_index].id);
+            }
             let node = match step {
                 Step::Upload(upload) => {
                     record_upload(&mut encoder, upload);
@@ -356,9 +360,6 @@ impl Engine {
             // so that the counts are true and a cancel stops at this boundary.
             if let Some(p) = &progress {
                 let id = label.clone();
-                if let Some(next) = steps.get(position + 1).map(|(k, _)| &plan.run[*k].id) {
-                    p.working_on(next);
-                }
                 let finished = std::mem::replace(
                     &mut encoder,
                     device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -368,7 +369,10 @@ impl Engine {
                 let submission = self.gpu.submit(finished.finish());
                 self.wait_for_gpu(Some(submission))
                     .map_err(|e| naming_nodes_in_flight(e, &report, Some(&id)))?;
-                p.finished(planned_index + 1);
+                let next = steps
+                    .get(position + 1)
+                    .map(|(k, _)| plan.run[*k].id.as_str());
+                p.advance(planned_index + 1, next);
                 if p.is_cancelled() {
                     return Err(cancelled(planned_index + 1));
                 }
