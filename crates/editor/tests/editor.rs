@@ -1871,3 +1871,21 @@ fn a_large_image_is_previewed_first_at_a_reduced_resolution_then_in_full() {
     settle(&mut harness);
     assert_eq!(harness.state().proxies_shown, 2);
 }
+
+/// Turning before/after on adds its split slider without moving the preview's buttons: the
+/// checkbox clicked again to turn it off is where it was.
+#[test]
+fn the_before_after_checkbox_stays_under_the_pointer() {
+    let mut harness = flow_warp();
+    let checkbox = |h: &Harness<'_, EditorApp>| h.get_by_label("before/after").rect();
+    let off = checkbox(&harness);
+    harness.get_by_label("before/after").click();
+    settle(&mut harness);
+    assert!(harness.state().split().is_some(), "turned on");
+    let on = checkbox(&harness);
+    assert_eq!(on, off, "the checkbox moved");
+    harness.get_by_label("before/after").click();
+    settle(&mut harness);
+    assert!(harness.state().split().is_none(), "turned off");
+    assert_eq!(checkbox(&harness), off);
+}

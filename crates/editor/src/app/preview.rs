@@ -123,14 +123,17 @@ impl EditorApp {
                 self.preview_view.split = split.then_some(0.5);
                 self.needs_eval = true;
             }
-            if let Some(s) = &mut self.preview_view.split
-                && ui
-                    .add(egui::Slider::new(s, 0.0..=1.0).text("split"))
-                    .changed()
-            {
-                self.needs_eval = true;
-            }
         });
+        // On a line of its own: beside the buttons it widened the panel (which then stayed
+        // wider, and moved the buttons from under the pointer).
+        if let Some(s) = &mut self.preview_view.split
+            && ui
+                .horizontal(|ui| ui.add(egui::Slider::new(s, 0.0..=1.0).text("split")))
+                .inner
+                .changed()
+        {
+            self.needs_eval = true;
+        }
         self.inspect_controls(ui);
         if let Some(target) = self.brush.target.clone() {
             ui.horizontal_wrapped(|ui| {
