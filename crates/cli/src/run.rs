@@ -508,7 +508,11 @@ pub fn print_stats(engine: &Engine, report: &Report) {
     );
     for r in &report.ran {
         let gpu = r.gpu_ms.map_or("-".to_string(), |ms| format!("{ms:.3}"));
-        let why = &r.reason;
+        let why = if r.passed_through {
+            format!("{}; passed its input on (an identity)", r.reason)
+        } else {
+            r.reason.to_string()
+        };
         say!(
             "  {:id_width$}  {:kind_width$}  {:>10}  {:>9}  {why}",
             r.id,

@@ -145,6 +145,14 @@ fn a_resize_by_one_passes_its_input_on_and_a_later_scale_gets_a_texture_of_its_o
     let report = read(&mut engine, &["blur.output", "photo.image"]);
     // No pass ran for the resize, and its output is the photograph's texture.
     assert_eq!(dispatches_of(&report, "size"), Some(0));
+    let passed_through = |report: &warpgraph_runtime::Report| {
+        report
+            .ran
+            .iter()
+            .find(|r| r.id == "size")
+            .map(|r| r.passed_through)
+    };
+    assert_eq!(passed_through(&report), Some(true));
     let photo = engine.texture(&port("photo.image")).unwrap().id;
     assert_eq!(engine.texture(&port("size.output")).unwrap().id, photo);
     // The blur of the passed-on photograph is the blur of the photograph.
@@ -172,6 +180,7 @@ fn a_resize_by_one_passes_its_input_on_and_a_later_scale_gets_a_texture_of_its_o
     engine.set_param_text("size.scale", "0.5").unwrap();
     let report = read(&mut engine, &["size.output", "photo.image"]);
     assert_eq!(dispatches_of(&report, "size"), Some(1));
+    assert_eq!(passed_through(&report), Some(false));
     let resized = engine.texture(&port("size.output")).unwrap();
     assert_ne!(resized.id, photo);
     assert_eq!((resized.desc.width, resized.desc.height), (32, 24));

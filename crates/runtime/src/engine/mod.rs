@@ -66,6 +66,9 @@ pub struct NodeRun {
     pub dispatches: u32,
     /// GPU time of its passes, where the adapter supports timestamp queries.
     pub gpu_ms: Option<f64>,
+    /// Its parameters made it an identity: the input's texture was passed on, no pass ran
+    /// (`warpgraph_graph::Identity`).
+    pub passed_through: bool,
 }
 
 /// What an evaluation did.

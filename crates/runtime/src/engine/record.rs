@@ -181,6 +181,7 @@ impl Engine {
                 reason: planned.reason.clone(),
                 dispatches: 0,
                 gpu_ms: None,
+                passed_through: false,
             });
             match kind.host {
                 Some(HostKind::ImageInput) => {
@@ -208,6 +209,7 @@ impl Engine {
                     if let Some(input) = self.identity_input(graph, &planned.id, &kind, &params) {
                         tracing::debug!(reason = ?planned.reason, "identity: input passed on");
                         self.alias_output(&planned.id, &kind, input);
+                        report.ran.last_mut().expect("just pushed").passed_through = true;
                     } else {
                         let program = self
                             .library
