@@ -393,26 +393,38 @@ impl Engine {
     /// Drops what the engine holds for nodes the next evaluation will not have. The nodes
     /// groups expand to are kept under their flattened ids, proxy copies under theirs.
     fn drop_nodes_not_evaluated(&mut self) {
-        let flat = match self.flat() {
-            Cow::Owned(flat) => Some(flat),
-            Cow::Borrowed(_) => None,
-        };
-        let evaluated = match self.proxy {
-            Some(factor) => Some(warpgraph_graph::proxy::with_proxy(
-                flat.as_ref().unwrap_or(&self.graph),
-                self.library.catalog(),
-                factor,
-            )),
-            None => flat,
-        };
-        match evaluated {
-            Some(graph) => {
-                let user = std::mem::replace(&mut self.graph, graph);
+        // A graph whose groups cannot be expanded is evaluated as written (and refused).
+        match self.evaluation_graph() {
+            Ok(Some(flat)) => {
+                let user = std::mem::replace(&mut self.graph, flat.graph);
                 self.drop_removed_nodes();
                 self.graph = user;
             }
-            None => self.drop_removed_nodes(),
+            Ok(None) | Err(_) => self.drop_removed_nodes(),
         }
+    }
+
+    /// What an evaluation runs when it is not the graph itself (`None`): the graph with its
+    /// groups expanded and its proxy copy beside it, with the port of that graph holding
+    /// each group output. The error is why the groups cannot be expanded.
+    fn evaluation_graph(&self) -> Result<Option<warpgraph_graph::group::Flat>, String> {
+        let catalog = self.library.catalog();
+        let grouped = warpgraph_graph::group::uses_groups(&self.graph, catalog);
+        if !grouped && self.proxy.is_none() {
+            return Ok(None);
+        }
+        let mut flat = if grouped {
+            warpgraph_graph::group::flatten(&self.graph, catalog)?
+        } else {
+            warpgraph_graph::group::Flat {
+                graph: self.graph.clone(),
+                ports: HashMap::new(),
+            }
+        };
+        if let Some(factor) = self.proxy {
+            flat.graph = warpgraph_graph::proxy::with_proxy(&flat.graph, catalog, factor);
+        }
+        Ok(Some(flat))
     }
 
     /// The graph with its group nodes expanded (`warpgraph_graph::group::flatten`), what an
@@ -823,39 +835,27 @@ impl Engine {
                     .collect(),
             ));
         }
-        let catalog = self.library.catalog();
-        let grouped = warpgraph_graph::group::uses_groups(&self.graph, catalog);
         if request.proxy && self.proxy.is_none() {
             return Err(EngineError::Gpu(
                 "a proxy evaluation was asked for, but the engine has no proxy (set_proxy)"
                     .to_string(),
             ));
         }
-        if !grouped && self.proxy.is_none() {
-            self.group_ports.clear();
-            return self.evaluate_flat(request, started);
-        }
         // Groups expand into their nodes, and the proxy copy joins them; the evaluation runs
         // that graph, and the ports asked for are those the group nodes' outputs stand for
         // (in the proxy copy, for a proxy request).
-        let (flat, ports) = if grouped {
-            let flat =
-                warpgraph_graph::group::flatten(&self.graph, catalog).map_err(|message| {
-                    EngineError::Invalid(vec![Diagnostic {
-                        severity: warpgraph_graph::Severity::Error,
-                        problem: warpgraph_graph::Problem::BadGroup {
-                            group: String::new(),
-                            message,
-                        },
-                    }])
-                })?;
-            (flat.graph, flat.ports)
-        } else {
-            (self.graph.clone(), HashMap::new())
-        };
-        let graph = match self.proxy {
-            Some(factor) => warpgraph_graph::proxy::with_proxy(&flat, catalog, factor),
-            None => flat,
+        let evaluated = self.evaluation_graph().map_err(|message| {
+            EngineError::Invalid(vec![Diagnostic {
+                severity: warpgraph_graph::Severity::Error,
+                problem: warpgraph_graph::Problem::BadGroup {
+                    group: String::new(),
+                    message,
+                },
+            }])
+        })?;
+        let Some(warpgraph_graph::group::Flat { graph, ports }) = evaluated else {
+            self.group_ports.clear();
+            return self.evaluate_flat(request, started);
         };
         let mut flat_request = request.clone();
         for port in flat_request.ports.iter_mut().chain(&mut flat_request.read) {

@@ -536,6 +536,26 @@ impl Engine {
         self.freed_now.push(port.clone());
     }
 
+    /// Gives up the textures node `id` holds for ports its kind no longer has (it changed).
+    fn drop_stale_outputs(&mut self, id: &str, kind: &NodeKind) {
+        let Some(outputs) = self.outputs.get_mut(id) else {
+            return;
+        };
+        let stale: Vec<String> = outputs
+            .keys()
+            .filter(|port| kind.output(port).is_none())
+            .cloned()
+            .collect();
+        for port in stale {
+            let texture = self
+                .outputs
+                .get_mut(id)
+                .and_then(|o| o.remove(&port))
+                .expect("listed");
+            self.release_output(id, &port, texture);
+        }
+    }
+
     /// Gives up a node's output texture: back to the pool, unless it is another node's
     /// texture passed on by an identity node.
     pub(super) fn release_output(&mut self, node: &str, port: &str, texture: Arc<GpuTexture>) {
@@ -573,21 +593,7 @@ impl Engine {
         if let Some(old) = old {
             self.release_output(id, &port, old);
         }
-        // Ports the kind no longer has (it changed) go too.
-        let stale: Vec<String> = self.outputs[id]
-            .keys()
-            .filter(|p| **p != port)
-            .cloned()
-            .collect();
-        for p in stale {
-            let texture = self
-                .outputs
-                .get_mut(id)
-                .expect("present")
-                .remove(&p)
-                .expect("listed");
-            self.release_output(id, &p, texture);
-        }
+        self.drop_stale_outputs(id, kind);
         self.aliases.insert(PortRef::new(id, &port));
     }
 
@@ -800,27 +806,7 @@ impl Engine {
         let number = |num: &Num| -> f64 {
             num.value(|name| params.get(name).and_then(ParamValue::as_f64).unwrap_or(0.0))
         };
-        // A node whose kind changed may hold textures for ports it no longer has.
-        let stale: Vec<(String, Arc<GpuTexture>)> = match self.outputs.get_mut(id) {
-            Some(outputs) => {
-                let ports: Vec<String> = outputs
-                    .keys()
-                    .filter(|port| kind.output(port).is_none())
-                    .cloned()
-                    .collect();
-                ports
-                    .into_iter()
-                    .map(|port| {
-                        let texture = outputs.remove(&port).expect("listed");
-                        (port, texture)
-                    })
-                    .collect()
-            }
-            None => Vec::new(),
-        };
-        for (port, texture) in stale {
-            self.release_output(id, &port, texture);
-        }
+        self.drop_stale_outputs(id, kind);
         let max = self.gpu.device.limits().max_texture_dimension_2d;
         let mut temporaries = Vec::new();
         for (is_output, spec) in kind

@@ -160,7 +160,6 @@ impl Engine {
         ))
     }
 
-    /// Decodes (if needed) an image-input node's image and stages it for its output.
     /// The size of each bound image input of the graph (groups expanded), decoding files not
     /// read yet (kept for the evaluation). Inputs that cannot be read are left out: the
     /// evaluation reports them.
@@ -245,6 +244,8 @@ impl Engine {
         reduced
     }
 
+    /// Decodes (if needed) an image-input node's image and stages it for its output; a
+    /// proxy copy's is the image of the node it copies, reduced.
     pub(super) fn upload_image(
         &mut self,
         id: &str,
