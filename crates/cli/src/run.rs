@@ -95,22 +95,22 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
             engine.set_param_text(name, &values[index])?;
             say!("{name} = {}", values[index]);
         }
-        let mut read: Vec<PortRef> = Vec::new();
+        let mut ports: Vec<PortRef> = Vec::new();
         for t in targets {
-            if !read.contains(&t.port) {
-                read.push(t.port.clone());
+            if !ports.contains(&t.port) {
+                ports.push(t.port.clone());
             }
         }
         let request = Request {
-            ports: Vec::new(),
-            read,
+            ports: ports.clone(),
+            read: Vec::new(),
             // The image-output nodes are among the targets, written below like the others.
             sinks: false,
             progress: None,
             proxy: false,
         };
         let report = engine.evaluate(&request)?;
-        write_targets(&engine, &report, targets)?;
+        write_targets(&mut engine, &ports, targets)?;
         if args.stats {
             print_stats(&engine, &report);
         }
@@ -300,35 +300,58 @@ fn parse_sweep(
     (problems.0.len() == before).then(|| (name.to_string(), values))
 }
 
-fn write_targets(engine: &Engine, report: &Report, targets: &[Target]) -> Result<(), CliError> {
-    for target in targets {
+/// Reads the evaluated `ports` back one at a time, writing each one's files before the next
+/// is read: one output at a time is held on the CPU, however many the graph has.
+fn write_targets(
+    engine: &mut Engine,
+    ports: &[PortRef],
+    targets: &[Target],
+) -> Result<(), CliError> {
+    for port in ports {
+        // Evaluated already: this runs nothing, it reads the port back.
+        let mut report = engine.evaluate(&Request {
+            read: vec![port.clone()],
+            ..Request::default()
+        })?;
         let image = report
             .images
-            .get(&target.port)
-            .expect("every target port was read back");
-        let ty = engine.port_type(&target.port).expect("validated port");
-        if target.in_out_dir
-            && let Some(folder) = target.path.parent()
-        {
-            std::fs::create_dir_all(folder).map_err(|e| {
-                CliError::failure(format!(
-                    "{}: cannot create the output folder {}: {e}",
-                    target.origin,
-                    folder.display()
-                ))
-            })?;
+            .remove(port)
+            .expect("the port asked for was read back");
+        let ty = engine.port_type(port).expect("validated port");
+        for target in targets.iter().filter(|t| &t.port == port) {
+            write_target(target, &image, ty)?;
         }
-        image_io::save_image(&target.path, image, ty, target.options)
-            .map_err(|e| CliError::failure(format!("{}: {e}", target.origin)))?;
-        say!(
-            "wrote {} ({}x{}, {}){}",
-            target.path.display(),
-            image.width,
-            image.height,
-            target.port,
-            value_text(image)
-        );
     }
+    Ok(())
+}
+
+/// Writes one target's file from its port's image.
+fn write_target(
+    target: &Target,
+    image: &warpgraph_runtime::ImageData,
+    ty: warpgraph_graph::PortType,
+) -> Result<(), CliError> {
+    if target.in_out_dir
+        && let Some(folder) = target.path.parent()
+    {
+        std::fs::create_dir_all(folder).map_err(|e| {
+            CliError::failure(format!(
+                "{}: cannot create the output folder {}: {e}",
+                target.origin,
+                folder.display()
+            ))
+        })?;
+    }
+    image_io::save_image(&target.path, image, ty, target.options)
+        .map_err(|e| CliError::failure(format!("{}: {e}", target.origin)))?;
+    say!(
+        "wrote {} ({}x{}, {}){}",
+        target.path.display(),
+        image.width,
+        image.height,
+        target.port,
+        value_text(image)
+    );
     Ok(())
 }
 

@@ -2,6 +2,7 @@
 //! out reference-counted textures, takes them back for reuse, and keeps what it holds
 //! within a budget.
 
+use std::collections::HashMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -294,6 +295,27 @@ impl TexturePool {
         self.evicted += (before - self.free.len()) as u64;
         // What is in use may have shrunk: the free part follows it.
         self.evict_over_budget();
+    }
+
+    /// Drops the free textures that no later acquire is expected to take: `wanted` lists
+    /// the descriptions expected, with repeats; of each description the most recently
+    /// released are kept (the ones [`TexturePool::acquire`] hands out first).
+    pub fn keep_free_for(&mut self, wanted: &[TextureDesc]) {
+        let mut wanted_count: HashMap<TextureDesc, usize> = HashMap::new();
+        for desc in wanted {
+            *wanted_count.entry(*desc).or_default() += 1;
+        }
+        let mut keep = vec![false; self.free.len()];
+        for (i, free) in self.free.iter().enumerate().rev() {
+            if let Some(n) = wanted_count.get_mut(&free.texture.desc).filter(|n| **n > 0) {
+                *n -= 1;
+                keep[i] = true;
+            }
+        }
+        let before = self.free.len();
+        let mut keep = keep.into_iter();
+        self.free.retain(|_| keep.next().unwrap_or(false));
+        self.evicted += (before - self.free.len()) as u64;
     }
 
     /// Drops every free texture.

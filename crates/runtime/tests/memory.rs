@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use warpgraph_graph::Graph;
+use warpgraph_graph::{Graph, StorageFormat};
 use warpgraph_runtime::pool::PoolBudget;
 use warpgraph_runtime::testing::project_engine;
 use warpgraph_runtime::{EngineError, ImageData, Request};
@@ -101,7 +101,7 @@ fn free_textures_beyond_the_byte_budget_are_dropped_oldest_first() {
 }
 
 #[test]
-fn a_texture_beyond_the_device_budget_is_refused_before_anything_runs() {
+fn a_texture_beyond_the_device_budget_is_refused_before_it_is_created() {
     let mut engine = engine();
     engine.set_pool_budget(PoolBudget {
         device_bytes: 1 << 20,
@@ -303,4 +303,65 @@ fn flow_warp_frees_what_only_the_next_stage_reads_and_makes_it_again_on_demand()
     );
     // They came out as before, so nothing downstream of them runs again.
     assert!(read(&mut engine, &["compose.output"]).ran.is_empty());
+}
+
+/// `photo` (64x48) `-> blur -> resize (x2) -> luminance`: every texture of a different
+/// description from those made after it, so none is reused within the evaluation.
+const CHAIN: &str = r#"(
+    version: 1,
+    nodes: [
+        (id: "photo", kind: "image_input"),
+        (id: "blur", kind: "gaussian_blur", params: {"sigma": 2.0}),
+        (id: "size", kind: "resize", params: {"scale": 2.0}),
+        (id: "grey", kind: "luminance"),
+    ],
+    edges: [
+        (from: "photo.image", to: "blur.input"),
+        (from: "blur.output", to: "size.input"),
+        (from: "size.output", to: "grey.input"),
+    ],
+    outputs: [(name: "result", port: "grey.output")],
+)"#;
+
+#[test]
+fn a_texture_no_later_node_takes_is_freed_before_the_next_node_takes_its_own() {
+    let mut engine = project_engine();
+    engine.set_graph(
+        Graph::from_ron(CHAIN, Path::new("chain.ron")).unwrap(),
+        Path::new("."),
+    );
+    engine.set_image(
+        "photo",
+        ImageData::from_fn(64, 48, 4, |x, y| {
+            [x as f32 / 64.0, y as f32 / 48.0, 0.5, 1.0]
+        }),
+    );
+    engine
+        .evaluate(&Request {
+            ports: vec!["grey.output".parse().unwrap()],
+            ..Request::default()
+        })
+        .unwrap();
+    let formats = &engine.gpu().formats;
+    let bytes = |w: u64, h: u64, format: StorageFormat| {
+        w * h * 4 * formats.stored(format).channels() as u64
+    };
+    let photo = bytes(64, 48, StorageFormat::Rgba32Float);
+    let blurred = bytes(64, 48, StorageFormat::Rgba32Float);
+    let resized = bytes(128, 96, StorageFormat::Rgba32Float);
+    let grey = bytes(128, 96, StorageFormat::R32Float);
+    // The blur: the photo, its output and its temporary. The blur's output stays (a
+    // change of the resize's scale reads it again); the resized image goes after the
+    // luminance read it, too late to lower the peak.
+    let blurring = photo + 2 * blurred;
+    // The resize and the luminance, once the blur's temporary is gone.
+    let resizing = photo + blurred + resized;
+    let greying = resizing + grey;
+    let stats = engine.pool_stats();
+    assert_eq!(stats.peak_bytes, blurring.max(greying), "{stats:?}");
+    // Had the temporary stayed until the evaluation ended, the peak would be every texture
+    // made.
+    let every_texture = blurring + resized + grey;
+    assert!(stats.peak_bytes < every_texture);
+    assert_eq!(stats.reused, 0, "{stats:?}");
 }

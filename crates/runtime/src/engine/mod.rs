@@ -20,7 +20,7 @@ use warpgraph_graph::{
 use crate::gpu::GpuContext;
 use crate::image_io::{ImageData, ImageError, LoadOptions};
 use crate::library::{LibraryError, NodeLibrary};
-use crate::pool::{GpuTexture, TexturePool};
+use crate::pool::{GpuTexture, TextureDesc, TexturePool};
 
 mod history;
 mod progress;
@@ -80,7 +80,8 @@ pub struct Report {
     pub images: BTreeMap<PortRef, ImageData>,
     /// Files written by image-output nodes.
     pub written: Vec<PathBuf>,
-    /// CPU time spent validating, planning, decoding inputs and recording commands.
+    /// CPU time spent validating, planning, decoding inputs and recording commands (the
+    /// waits for the GPU between the parts of an evaluation not counted).
     pub record_ms: f64,
     /// Wall time until the GPU finished and read-backs were mapped.
     pub total_ms: f64,
@@ -218,7 +219,7 @@ pub enum EngineError {
     #[error("the GPU ran out of memory during the evaluation ({0})")]
     OutOfMemory(String),
     /// A texture would take the engine's textures beyond the device budget of its pool; refused
-    /// before anything is created or submitted.
+    /// before it is created (nodes before it may have run; the evaluation keeps none).
     #[error(
         "the graph needs about {needed_mb} MB of GPU memory, more than this adapter's budget of {budget_mb} MB ({detail})"
     )]
@@ -308,6 +309,13 @@ pub struct Engine {
     protected: Vec<PathBuf>,
     state: EvalState,
     outputs: HashMap<String, BTreeMap<String, Arc<GpuTexture>>>,
+    /// The textures each node took from the pool the last time it ran: what it is
+    /// expected to take next time, so that the pool keeps, within an evaluation, only
+    /// free textures a node still to come will take (see `record`).
+    demand: HashMap<String, Vec<TextureDesc>>,
+    /// The same by kind, from the node of that kind that ran last: the guess for a node
+    /// that has not run yet (three blurs of one size take the same temporaries).
+    kind_demand: HashMap<String, Vec<TextureDesc>>,
     /// Outputs that are another node's texture passed on (an identity node,
     /// [`warpgraph_graph::Identity`]): never written in place, never given to the pool.
     aliases: HashSet<PortRef>,
@@ -323,7 +331,6 @@ pub struct Engine {
     pool: TexturePool,
     pipelines: HashMap<(String, u64, usize), Arc<Pipeline>>,
     defaults: HashMap<(StorageFormat, [u64; 4]), Arc<GpuTexture>>,
-    uniform_buffer: Option<(wgpu::Buffer, u64)>,
     timestamps: Vec<TimestampResources>,
     /// How long to wait for the GPU to finish an evaluation; `None` waits forever.
     gpu_timeout: Option<Duration>,
@@ -364,6 +371,8 @@ impl Engine {
             protected: Vec::new(),
             state: EvalState::new(),
             outputs: HashMap::new(),
+            demand: HashMap::new(),
+            kind_demand: HashMap::new(),
             aliases: HashSet::new(),
             freed_now: Vec::new(),
             proxy: None,
@@ -372,7 +381,6 @@ impl Engine {
             pool,
             pipelines: HashMap::new(),
             defaults: HashMap::new(),
-            uniform_buffer: None,
             timestamps: Vec::new(),
             gpu_timeout: Some(DEFAULT_GPU_TIMEOUT),
             load_options: LoadOptions::default(),
@@ -716,6 +724,11 @@ impl Engine {
             }
         }
         let graph = &self.graph;
+        self.demand.retain(|id, _| {
+            graph
+                .node(warpgraph_graph::proxy::full_id(id).unwrap_or(id))
+                .is_some()
+        });
         self.images.retain(|id, _| graph.node(id).is_some());
         self.proxy_images.retain(|id, _| graph.node(id).is_some());
         let gone: Vec<String> = self
@@ -728,30 +741,33 @@ impl Engine {
         }
     }
 
-    /// Waits for the GPU to finish `submission` (or all submitted work), at most the
-    /// engine's timeout. On a time-out the caller names the nodes in flight.
+    /// When a wait for the GPU begun now gives up: the engine's timeout from now.
+    pub(super) fn deadline_from_now(&self) -> Option<Instant> {
+        self.gpu_timeout.map(|limit| Instant::now() + limit)
+    }
+
+    /// Waits for the GPU to finish `submission` (or all submitted work), until `deadline`
+    /// (none: for ever). On a time-out the caller names the nodes in flight.
     pub(super) fn wait_for_gpu(
         &self,
         submission: Option<wgpu::SubmissionIndex>,
+        deadline: Option<Instant>,
     ) -> Result<(), EngineError> {
         // On OpenGL, waited for in short slices: there a wait holds the device's one context
         // for as long as it lasts, and any other thread using the device (the editor's
         // drawing, tests sharing it) gives up with a panic after a few seconds. Elsewhere in
         // one wait: every poll is a chance for wgpu-core's submission-index assertion to
         // trip when another thread (egui's renderer) polls the same device at that moment.
-        let slice = match self.gpu.chosen.backend {
-            wgpu::Backend::Gl => Duration::from_millis(10),
-            _ => self.gpu_timeout.unwrap_or(Duration::from_secs(3600)),
-        };
-        let started = Instant::now();
+        let left = || deadline.map(|d| d.saturating_duration_since(Instant::now()));
         loop {
+            let slice = match self.gpu.chosen.backend {
+                wgpu::Backend::Gl => Duration::from_millis(10),
+                _ => left().unwrap_or(Duration::from_secs(3600)),
+            };
             match self.gpu.wait(submission.clone(), slice) {
                 Ok(_) => return Ok(()),
                 Err(wgpu::PollError::Timeout) => {
-                    if self
-                        .gpu_timeout
-                        .is_some_and(|limit| started.elapsed() >= limit)
-                    {
+                    if left().is_some_and(|d| d.is_zero()) {
                         return Err(EngineError::GpuTimeout {
                             seconds: self.gpu_timeout.map_or(0.0, |d| d.as_secs_f64()),
                             nodes: Vec::new(),

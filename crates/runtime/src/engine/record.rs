@@ -6,11 +6,13 @@ use std::num::NonZeroU64;
 use std::sync::Arc;
 use std::time::Instant;
 
+use wgpu::util::DeviceExt;
+
 use warpgraph_graph::{
     Graph, HostKind, Levels, NodeKind, Num, ParamValue, PortRef, PortType, SizeRule, StorageFormat,
 };
 
-use super::transfer::{Readback, Upload, bytes_of, record_upload};
+use super::transfer::{Readback, bytes_of, record_upload};
 use super::uniforms::{
     PassInfoValues, params_block, pass_info_block, push_uniform, uniform_binding_size,
 };
@@ -66,17 +68,6 @@ pub(super) type PassStep = (
     Option<LevelCopy>,
 );
 
-/// What one planned node records, in order.
-pub(super) enum Step {
-    Dispatches(NodeCommands),
-    Upload(Upload),
-    /// A whole texture copied into another of its size (a previous-frame node's output).
-    Copy {
-        from: Arc<GpuTexture>,
-        to: Arc<GpuTexture>,
-    },
-}
-
 /// A time-out names the nodes whose work did not finish: `node` alone when it was submitted
 /// on its own, else every node of the evaluation with GPU work.
 fn naming_nodes_in_flight(error: EngineError, report: &Report, node: Option<&str>) -> EngineError {
@@ -110,14 +101,14 @@ pub(super) fn record_copy(encoder: &mut wgpu::CommandEncoder, from: &GpuTexture,
     );
 }
 
-pub(super) struct NodeCommands {
-    pub(super) index_in_report: usize,
-    pub(super) dispatches: Vec<Dispatch>,
-}
-
 impl Engine {
-    /// Records and submits the plan. Returns the report so far, the pending read-backs, how
-    /// many timestamps were written, and the sinks to write with their input ports.
+    /// Records and submits the plan, one node at a time: each node's commands are a
+    /// submission of their own, and the one before is waited for before the next node is
+    /// recorded. So a texture freed after its last reader (a temporary, a transient output)
+    /// leaves memory as soon as the GPU is done with it, rather than when the whole
+    /// evaluation is; with one part in flight while the next is recorded, the GPU is rarely
+    /// idle. Returns the report so far, the pending read-backs, how many timestamps were
+    /// written, and the sinks to write with their input ports.
     #[allow(clippy::type_complexity)]
     pub(super) fn record(
         &mut self,
@@ -129,15 +120,12 @@ impl Engine {
     ) -> Result<(Report, Vec<Readback>, u32, Vec<(String, PortRef)>), EngineError> {
         let mut report = Report::default();
         let mut release_after = self.transient_releases(graph, plan, transient);
-        let mut uniforms: Vec<u8> = Vec::new();
         let alignment = self
             .gpu
             .device
             .limits()
             .min_uniform_buffer_offset_alignment
             .max(16);
-        // Each step with the index of its planned node.
-        let mut steps: Vec<(usize, Step)> = Vec::new();
         let mut sinks = Vec::new();
         let mut sink_ports: Vec<PortRef> = Vec::new();
         let progress = request.progress.clone();
@@ -159,12 +147,24 @@ impl Engine {
             completed: completed.min(first_sink),
             planned: planned_count,
         };
+        // Two timestamps a node with GPU work, at most one such node per planned node.
+        let timed = self.gpu.timestamps && planned_count > 0;
+        if timed {
+            self.ensure_timestamps(planned_count as u32 * 2);
+        }
+        let mut timed_nodes: u32 = 0;
+        let deadline = self.deadline_from_now();
+        let device = self.gpu.device.clone();
+        // The node submitted last, not yet waited for.
+        let mut in_flight: Option<(wgpu::SubmissionIndex, String)> = None;
+        // Time spent waiting for the GPU between parts, which is not recording.
+        let mut waited_ms = 0.0;
 
         for (index, planned) in plan.run.iter().enumerate() {
             if let Some(p) = &progress {
                 // Decoding inputs and building pipelines take time too: stop before them.
                 if p.is_cancelled() {
-                    return Err(cancelled(0));
+                    return Err(cancelled(index));
                 }
                 p.working_on(&planned.id);
             }
@@ -175,6 +175,8 @@ impl Engine {
             let span = tracing::debug_span!("node", id = %planned.id, kind = %kind.name);
             let _in_node = span.enter();
             let params = resolve_params(&kind, node);
+            // What it takes this time replaces what it took last time.
+            self.demand.insert(planned.id.clone(), Vec::new());
             report.ran.push(NodeRun {
                 id: planned.id.clone(),
                 kind: kind.name.clone(),
@@ -183,16 +185,22 @@ impl Engine {
                 gpu_ms: None,
                 passed_through: false,
             });
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some(&planned.id),
+            });
+            let mut has_commands = false;
             match kind.host {
                 Some(HostKind::ImageInput) => {
                     tracing::debug!(reason = ?planned.reason, "image uploaded");
-                    steps.push((
-                        index,
-                        Step::Upload(self.upload_image(&planned.id, &kind, &params)?),
-                    ))
+                    let upload = self.upload_image(&planned.id, &kind, &params)?;
+                    record_upload(&mut encoder, &upload);
+                    has_commands = true;
                 }
                 Some(HostKind::Previous) => {
-                    steps.push((index, self.previous_frame_step(graph, &planned.id, &kind)?));
+                    // A whole texture copied into another of its size.
+                    let (from, to) = self.previous_frame_step(graph, &planned.id, &kind)?;
+                    record_copy(&mut encoder, &from, &to);
+                    has_commands = true;
                     tracing::debug!(
                         reason = ?planned.reason,
                         carried = self.history.held(&planned.id).is_some(),
@@ -216,6 +224,7 @@ impl Engine {
                             .program(&kind.name)
                             .cloned()
                             .expect("every kind in the catalog has a program");
+                        let mut uniforms: Vec<u8> = Vec::new();
                         let dispatches = self.plan_node(
                             graph,
                             &planned.id,
@@ -232,155 +241,61 @@ impl Engine {
                             dispatches = dispatches.len(),
                             "recorded"
                         );
-                        steps.push((
-                            index,
-                            Step::Dispatches(NodeCommands {
-                                index_in_report: report.ran.len() - 1,
-                                dispatches,
-                            }),
-                        ));
+                        let timestamps = timed.then(|| {
+                            timed_nodes += 1;
+                            2 * (timed_nodes - 1)
+                        });
+                        self.record_dispatches(
+                            &mut encoder,
+                            &planned.id,
+                            &dispatches,
+                            &uniforms,
+                            timestamps,
+                        );
+                        has_commands = true;
                     }
                 }
+            }
+            if let Some(taken) = self.demand.get(&planned.id).filter(|t| !t.is_empty()) {
+                self.kind_demand.insert(kind.name.clone(), taken.clone());
             }
             for port in release_after.remove(&index).unwrap_or_default() {
                 self.free_transient(&port);
             }
-        }
-
-        let device = self.gpu.device.clone();
-        let queue = self.gpu.queue.clone();
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("warpgraph evaluation"),
-        });
-
-        if !uniforms.is_empty() {
-            let needed = uniforms.len() as u64;
-            if self
-                .uniform_buffer
-                .as_ref()
-                .is_none_or(|(_, cap)| *cap < needed)
-            {
-                let capacity = needed.next_power_of_two().max(4096);
-                let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("warpgraph uniforms"),
-                    size: capacity,
-                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                    mapped_at_creation: false,
-                });
-                self.uniform_buffer = Some((buffer, capacity));
+            if has_commands {
+                let submission = self.gpu.submit(encoder.finish());
+                let waited = match &progress {
+                    // Watched: this node on its own, waited for, so that the counts are
+                    // true and a cancel stops at this boundary.
+                    Some(_) => Some((submission, planned.id.clone())),
+                    None => in_flight.replace((submission, planned.id.clone())),
+                };
+                if let Some((submission, id)) = waited {
+                    let waiting = Instant::now();
+                    self.wait_for_gpu(Some(submission), deadline)
+                        .map_err(|e| naming_nodes_in_flight(e, &report, Some(&id)))?;
+                    waited_ms += waiting.elapsed().as_secs_f64() * 1e3;
+                    // Free textures no node still to come will take go now: the GPU is
+                    // done with them, or will be with the part in flight. (After the last
+                    // node, the pool's budget decides what waits for the next evaluation.)
+                    if index + 1 < planned_count {
+                        let wanted = self.expected_demand(graph, &plan.run[index + 1..]);
+                        self.pool.keep_free_for(&wanted);
+                    }
+                }
             }
-            let (buffer, _) = self.uniform_buffer.as_ref().expect("just created");
-            queue.write_buffer(buffer, 0, &uniforms);
-        }
-
-        let gpu_nodes = steps
-            .iter()
-            .filter(|(_, s)| matches!(s, Step::Dispatches(_)))
-            .count() as u32;
-        let timed_nodes = if self.gpu.timestamps { gpu_nodes } else { 0 };
-        if timed_nodes > 0 {
-            self.ensure_timestamps(timed_nodes * 2);
-        }
-        let mut i: u32 = 0;
-        for (position, (planned_index, step)) in steps.iter().enumerate() {
-            // The status names the node whose work is recorded, then submitted and waited for.
             if let Some(p) = &progress {
-                p.working_on(&plan.run[*planned_index].id);
-            }
-            let node = match step {
-                Step::Upload(upload) => {
-                    record_upload(&mut encoder, upload);
-                    continue;
-                }
-                Step::Copy { from, to } => {
-                    record_copy(&mut encoder, from, to);
-                    continue;
-                }
-                Step::Dispatches(node) => node,
-            };
-            // Two timestamps a node; a set holds an even number, so both land in one set.
-            let (set, index) = super::timing::slot(2 * i);
-            let timestamp_writes = self
-                .timestamps
-                .get(set)
-                .filter(|_| timed_nodes > 0)
-                .map(|t| wgpu::ComputePassTimestampWrites {
-                    query_set: &t.query_set,
-                    beginning_of_pass_write_index: Some(index),
-                    end_of_pass_write_index: Some(index + 1),
-                });
-            let label = &report.ran[node.index_in_report].id;
-            let bind_groups: Vec<wgpu::BindGroup> =
-                node.dispatches.iter().map(|d| self.bind_group(d)).collect();
-            // One compute pass, or several where copies come between dispatches: the first
-            // one times the start of the node, the last one its end.
-            let segments: Vec<usize> = node
-                .dispatches
-                .iter()
-                .enumerate()
-                .filter(|(k, d)| d.copy_after.is_some() || *k + 1 == node.dispatches.len())
-                .map(|(k, _)| k + 1)
-                .collect();
-            let mut start = 0;
-            for (s, &end) in segments.iter().enumerate() {
-                let timestamp_writes = timestamp_writes
-                    .as_ref()
-                    .map(|t| wgpu::ComputePassTimestampWrites {
-                        query_set: t.query_set,
-                        beginning_of_pass_write_index: t
-                            .beginning_of_pass_write_index
-                            .filter(|_| s == 0),
-                        end_of_pass_write_index: t
-                            .end_of_pass_write_index
-                            .filter(|_| s + 1 == segments.len()),
-                    })
-                    .filter(|t| {
-                        t.beginning_of_pass_write_index.is_some()
-                            || t.end_of_pass_write_index.is_some()
-                    });
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some(label),
-                    timestamp_writes,
-                });
-                for (dispatch, bind_group) in node.dispatches[start..end]
-                    .iter()
-                    .zip(&bind_groups[start..end])
-                {
-                    pass.set_pipeline(&dispatch.pipeline.pipeline);
-                    pass.set_bind_group(0, bind_group, &[]);
-                    let [x, y, z] = dispatch.workgroups;
-                    pass.dispatch_workgroups(x, y, z);
-                }
-                drop(pass);
-                if let Some(copy) = &node.dispatches[end - 1].copy_after {
-                    record_level_copy(&mut encoder, copy);
-                }
-                start = end;
-            }
-            i += 1;
-            // Watched: this node's work (and the uploads before it) on its own, waited for,
-            // so that the counts are true and a cancel stops at this boundary.
-            if let Some(p) = &progress {
-                let id = label.clone();
-                let finished = std::mem::replace(
-                    &mut encoder,
-                    device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                        label: Some("warpgraph evaluation"),
-                    }),
-                );
-                let submission = self.gpu.submit(finished.finish());
-                self.wait_for_gpu(Some(submission))
-                    .map_err(|e| naming_nodes_in_flight(e, &report, Some(&id)))?;
-                let next = steps
-                    .get(position + 1)
-                    .map(|(k, _)| plan.run[*k].id.as_str());
-                p.advance(planned_index + 1, next);
+                let next = plan.run.get(index + 1).map(|n| n.id.as_str());
+                p.advance(index + 1, next);
                 if p.is_cancelled() {
-                    return Err(cancelled(planned_index + 1));
+                    return Err(cancelled(index + 1));
                 }
             }
         }
 
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("warpgraph read-back"),
+        });
         let mut readbacks = Vec::new();
         let mut read_ports: Vec<PortRef> = request.read.clone();
         for port in sink_ports {
@@ -399,22 +314,119 @@ impl Engine {
             };
             readbacks.push(self.copy_for_readback(&mut encoder, &port, &texture));
         }
-
         if timed_nodes > 0 {
             self.resolve_timestamps(&mut encoder, timed_nodes * 2);
         }
-        report.record_ms = started.elapsed().as_secs_f64() * 1e3;
+        report.record_ms = started.elapsed().as_secs_f64() * 1e3 - waited_ms;
         if report.ran.is_empty() && readbacks.is_empty() {
             // Nothing changed and nothing to read: no GPU work at all.
             return Ok((report, readbacks, 0, sinks));
         }
         let submission = self.gpu.submit(encoder.finish());
-        self.wait_for_gpu(Some(submission))
-            .map_err(|e| naming_nodes_in_flight(e, &report, None))?;
+        let last = in_flight.map(|(_, id)| id);
+        self.wait_for_gpu(Some(submission), deadline)
+            .map_err(|e| naming_nodes_in_flight(e, &report, last.as_deref()))?;
         if let Some(p) = &progress {
             p.finished(planned_count);
         }
         Ok((report, readbacks, timed_nodes * 2, sinks))
+    }
+
+    /// The textures `nodes` are expected to take from the pool: what each took the last
+    /// time it ran, or else what the last node of its kind took.
+    fn expected_demand(
+        &self,
+        graph: &Graph,
+        nodes: &[warpgraph_graph::PlannedNode],
+    ) -> Vec<TextureDesc> {
+        nodes
+            .iter()
+            .filter_map(|later| {
+                self.demand.get(&later.id).or_else(|| {
+                    let kind = &graph.node(&later.id)?.kind;
+                    self.kind_demand.get(kind)
+                })
+            })
+            .flatten()
+            .copied()
+            .collect()
+    }
+
+    /// Records one node's dispatches: one compute pass, or several where copies come
+    /// between dispatches (the first times the start of the node, the last one its end).
+    /// `timestamps`: the index of the node's first timestamp, when timed.
+    fn record_dispatches(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        label: &str,
+        dispatches: &[Dispatch],
+        uniforms: &[u8],
+        timestamps: Option<u32>,
+    ) {
+        let uniform_buffer = (!uniforms.is_empty()).then(|| {
+            self.gpu
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: uniforms,
+                    usage: wgpu::BufferUsages::UNIFORM,
+                })
+        });
+        let bind_groups: Vec<wgpu::BindGroup> = dispatches
+            .iter()
+            .map(|d| self.bind_group(d, uniform_buffer.as_ref()))
+            .collect();
+        let timestamp_writes = timestamps.and_then(|first| {
+            // Two timestamps a node; a set holds an even number, so both land in one set.
+            let (set, index) = super::timing::slot(first);
+            self.timestamps
+                .get(set)
+                .map(|t| wgpu::ComputePassTimestampWrites {
+                    query_set: &t.query_set,
+                    beginning_of_pass_write_index: Some(index),
+                    end_of_pass_write_index: Some(index + 1),
+                })
+        });
+        let segments: Vec<usize> = dispatches
+            .iter()
+            .enumerate()
+            .filter(|(k, d)| d.copy_after.is_some() || *k + 1 == dispatches.len())
+            .map(|(k, _)| k + 1)
+            .collect();
+        let mut start = 0;
+        for (s, &end) in segments.iter().enumerate() {
+            let timestamp_writes = timestamp_writes
+                .as_ref()
+                .map(|t| wgpu::ComputePassTimestampWrites {
+                    query_set: t.query_set,
+                    beginning_of_pass_write_index: t
+                        .beginning_of_pass_write_index
+                        .filter(|_| s == 0),
+                    end_of_pass_write_index: t
+                        .end_of_pass_write_index
+                        .filter(|_| s + 1 == segments.len()),
+                })
+                .filter(|t| {
+                    t.beginning_of_pass_write_index.is_some() || t.end_of_pass_write_index.is_some()
+                });
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(label),
+                timestamp_writes,
+            });
+            for (dispatch, bind_group) in
+                dispatches[start..end].iter().zip(&bind_groups[start..end])
+            {
+                pass.set_pipeline(&dispatch.pipeline.pipeline);
+                pass.set_bind_group(0, bind_group, &[]);
+                let [x, y, z] = dispatch.workgroups;
+                pass.dispatch_workgroups(x, y, z);
+            }
+            drop(pass);
+            if let Some(copy) = &dispatches[end - 1].copy_after {
+                record_level_copy(encoder, copy);
+            }
+            start = end;
+        }
     }
 
     /// The texture for a node's output, reused when its description is unchanged.
@@ -425,7 +437,7 @@ impl Engine {
         graph: &Graph,
         id: &str,
         kind: &NodeKind,
-    ) -> Result<Step, EngineError> {
+    ) -> Result<(Arc<GpuTexture>, Arc<GpuTexture>), EngineError> {
         let initial = graph
             .edges
             .iter()
@@ -449,7 +461,7 @@ impl Engine {
             .first()
             .expect("a previous-frame kind has an output");
         let to = self.output_texture(id, &output.name, from.desc)?;
-        Ok(Step::Copy { from, to })
+        Ok((from, to))
     }
 
     pub(super) fn output_texture(
@@ -598,13 +610,14 @@ impl Engine {
     }
 
     /// A texture from the pool, or the error that says the device budget has no room for it
-    /// (before anything is created or submitted).
+    /// (before the texture is created).
     pub(super) fn acquire(
         &mut self,
         desc: TextureDesc,
         label: &str,
         node: &str,
     ) -> Result<Arc<GpuTexture>, EngineError> {
+        self.demand.entry(node.to_string()).or_default().push(desc);
         self.pool
             .acquire(&self.gpu.device, desc, label)
             .map_err(|over| EngineError::TooMuchMemory {
@@ -1075,8 +1088,11 @@ impl Engine {
         Ok(dispatches)
     }
 
-    pub(super) fn bind_group(&self, dispatch: &Dispatch) -> wgpu::BindGroup {
-        let buffer = self.uniform_buffer.as_ref().map(|(b, _)| b);
+    pub(super) fn bind_group(
+        &self,
+        dispatch: &Dispatch,
+        buffer: Option<&wgpu::Buffer>,
+    ) -> wgpu::BindGroup {
         let entries: Vec<wgpu::BindGroupEntry> = dispatch
             .entries
             .iter()

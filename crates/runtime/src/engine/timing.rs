@@ -97,7 +97,7 @@ impl Engine {
             mapped.push((t, n));
             left -= n;
         }
-        if self.wait_for_gpu(None).is_err() {
+        if self.wait_for_gpu(None, self.deadline_from_now()).is_err() {
             return;
         }
         for (t, n) in mapped {

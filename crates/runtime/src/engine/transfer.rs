@@ -394,7 +394,7 @@ impl Engine {
         for rb in &readbacks {
             rb.buffer.slice(..).map_async(wgpu::MapMode::Read, |_| {});
         }
-        self.wait_for_gpu(None)?;
+        self.wait_for_gpu(None, self.deadline_from_now())?;
         for rb in readbacks {
             let stored = rb.desc.format.channels();
             let channels = rb.channels.min(stored);
