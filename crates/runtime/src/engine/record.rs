@@ -157,7 +157,8 @@ impl Engine {
         let device = self.gpu.device.clone();
         // The node submitted last, not yet waited for.
         let mut in_flight: Option<(wgpu::SubmissionIndex, String)> = None;
-        // Time spent waiting for the GPU between parts, which is not recording.
+        // Time spent submitting and waiting for the GPU between parts, which is not
+        // recording.
         let mut waited_ms = 0.0;
 
         for (index, planned) in plan.run.iter().enumerate() {
@@ -263,7 +264,10 @@ impl Engine {
                 self.free_transient(&port);
             }
             if has_commands {
+                let submitting = Instant::now();
                 let submission = self.gpu.submit(encoder.finish());
+                // Some drivers (lavapipe) run the work inside the submit call.
+                waited_ms += submitting.elapsed().as_secs_f64() * 1e3;
                 let waited = match &progress {
                     // Watched: this node on its own, waited for, so that the counts are
                     // true and a cancel stops at this boundary.
