@@ -232,6 +232,8 @@ pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'sta
         label: Some("warpgraph"),
         required_features: adapter.features() & wanted,
         required_limits: adapter.limits(),
+        // Smaller memory blocks: on a CPU adapter they are the process's own memory, and
+        // at 1600x1200 the default's large blocks held 120 MB more (flow_warp's bench).
         memory_hints: wgpu::MemoryHints::MemoryUsage,
         ..Default::default()
     }

@@ -144,6 +144,11 @@ pub struct PoolBudget {
     /// The most bytes all textures of the pool (in use and free) may hold: a texture that
     /// would go beyond it is refused before it is created. `u64::MAX`: no limit.
     pub device_bytes: u64,
+    /// Memory worth ending a part of an evaluation for: once free textures and upload
+    /// staging buffers reach it, the nodes recorded so far are submitted, and what no later
+    /// node takes goes when the GPU is done with it. Below it, nodes go on into the same
+    /// submission, since each costs a little (a few milliseconds on llvmpipe).
+    pub part_bytes: u64,
 }
 
 impl Default for PoolBudget {
@@ -152,6 +157,7 @@ impl Default for PoolBudget {
             free_bytes: 256 << 20,
             idle_evaluations: 8,
             device_bytes: u64::MAX,
+            part_bytes: 16 << 20,
         }
     }
 }

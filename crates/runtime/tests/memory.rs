@@ -323,9 +323,13 @@ const CHAIN: &str = r#"(
     outputs: [(name: "result", port: "grey.output")],
 )"#;
 
-#[test]
-fn a_texture_no_later_node_takes_is_freed_before_the_next_node_takes_its_own() {
+/// The pool's peak after evaluating `CHAIN` once with parts of at least `part_bytes`.
+fn chain_peak(part_bytes: u64) -> (u64, warpgraph_runtime::Engine) {
     let mut engine = project_engine();
+    engine.set_pool_budget(PoolBudget {
+        part_bytes,
+        ..PoolBudget::default()
+    });
     engine.set_graph(
         Graph::from_ron(CHAIN, Path::new("chain.ron")).unwrap(),
         Path::new("."),
@@ -342,6 +346,13 @@ fn a_texture_no_later_node_takes_is_freed_before_the_next_node_takes_its_own() {
             ..Request::default()
         })
         .unwrap();
+    (engine.pool_stats().peak_bytes, engine)
+}
+
+#[test]
+fn a_texture_no_later_node_takes_is_freed_before_the_next_node_takes_its_own() {
+    // Textures this small make one part by default: here every node ends one.
+    let (peak, engine) = chain_peak(0);
     let formats = &engine.gpu().formats;
     let bytes = |w: u64, h: u64, format: StorageFormat| {
         w * h * 4 * formats.stored(format).channels() as u64
@@ -358,10 +369,15 @@ fn a_texture_no_later_node_takes_is_freed_before_the_next_node_takes_its_own() {
     let resizing = photo + blurred + resized;
     let greying = resizing + grey;
     let stats = engine.pool_stats();
-    assert_eq!(stats.peak_bytes, blurring.max(greying), "{stats:?}");
+    assert_eq!(peak, blurring.max(greying), "{stats:?}");
     // Had the temporary stayed until the evaluation ended, the peak would be every texture
     // made.
     let every_texture = blurring + resized + grey;
-    assert!(stats.peak_bytes < every_texture);
+    assert!(peak < every_texture);
+    // By default these few kilobytes are one part: every texture lives to its end.
+    assert_eq!(
+        chain_peak(PoolBudget::default().part_bytes).0,
+        every_texture
+    );
     assert_eq!(stats.reused, 0, "{stats:?}");
 }

@@ -68,22 +68,25 @@ pub(super) type PassStep = (
     Option<LevelCopy>,
 );
 
-/// A time-out names the nodes whose work did not finish: `node` alone when it was submitted
-/// on its own, else every node of the evaluation with GPU work.
-fn naming_nodes_in_flight(error: EngineError, report: &Report, node: Option<&str>) -> EngineError {
+/// A time-out names the nodes whose work did not finish: those of the parts waited for that
+/// have dispatches (an upload or a copy is not what takes long), or all of them if none has.
+fn naming_nodes_in_flight(error: EngineError, report: &Report, nodes: &[String]) -> EngineError {
     match error {
-        EngineError::GpuTimeout { seconds, .. } => EngineError::GpuTimeout {
-            seconds,
-            nodes: match node {
-                Some(id) => vec![id.to_string()],
-                None => report
-                    .ran
-                    .iter()
-                    .filter(|r| r.dispatches > 0)
-                    .map(|r| r.id.clone())
-                    .collect(),
-            },
-        },
+        EngineError::GpuTimeout { seconds, .. } => {
+            let dispatching: Vec<String> = nodes
+                .iter()
+                .filter(|id| report.ran.iter().any(|r| &r.id == *id && r.dispatches > 0))
+                .cloned()
+                .collect();
+            EngineError::GpuTimeout {
+                seconds,
+                nodes: if dispatching.is_empty() {
+                    nodes.to_vec()
+                } else {
+                    dispatching
+                },
+            }
+        }
         other => other,
     }
 }
@@ -102,12 +105,14 @@ pub(super) fn record_copy(encoder: &mut wgpu::CommandEncoder, from: &GpuTexture,
 }
 
 impl Engine {
-    /// Records and submits the plan, one node at a time: each node's commands are a
-    /// submission of their own, and the one before is waited for before the next node is
-    /// recorded. So a texture freed after its last reader (a temporary, a transient output)
-    /// leaves memory as soon as the GPU is done with it, rather than when the whole
-    /// evaluation is; with one part in flight while the next is recorded, the GPU is rarely
-    /// idle. Returns the report so far, the pending read-backs, how many timestamps were
+    /// Records and submits the plan in parts: a part ends after a node that leaves at least
+    /// [`PoolBudget::part_bytes`](crate::pool::PoolBudget::part_bytes) of free textures or
+    /// staging buffers (or after every node, when a
+    /// [`Progress`](super::Progress) watches); it is submitted, and the part before it is
+    /// waited for before the next node is recorded. So a texture freed after its last reader
+    /// (a temporary, a transient output) leaves memory once the GPU is done with it, rather
+    /// than when the whole evaluation is; with one part in flight while the next is
+    /// recorded, the GPU is rarely idle. Small images make one part. Returns the report so far, the pending read-backs, how many timestamps were
     /// written, and the sinks to write with their input ports.
     #[allow(clippy::type_complexity)]
     pub(super) fn record(
@@ -155,8 +160,15 @@ impl Engine {
         let mut timed_nodes: u32 = 0;
         let deadline = self.deadline_from_now();
         let device = self.gpu.device.clone();
-        // The node submitted last, not yet waited for.
-        let mut in_flight: Option<(wgpu::SubmissionIndex, String)> = None;
+        // The nodes recorded since the last submission, and the part submitted last, not yet
+        // waited for, with its nodes.
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("warpgraph evaluation"),
+        });
+        let mut part: Vec<String> = Vec::new();
+        // Bytes of the staging buffers the part holds, freed with it.
+        let mut part_staging: u64 = 0;
+        let mut in_flight: Option<(wgpu::SubmissionIndex, Vec<String>)> = None;
         // Time spent submitting and waiting for the GPU between parts, which is not
         // recording.
         let mut waited_ms = 0.0;
@@ -186,15 +198,13 @@ impl Engine {
                 gpu_ms: None,
                 passed_through: false,
             });
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some(&planned.id),
-            });
             let mut has_commands = false;
             match kind.host {
                 Some(HostKind::ImageInput) => {
                     tracing::debug!(reason = ?planned.reason, "image uploaded");
                     let upload = self.upload_image(&planned.id, &kind, &params)?;
                     record_upload(&mut encoder, &upload);
+                    part_staging += upload.staging.size();
                     has_commands = true;
                 }
                 Some(HostKind::Previous) => {
@@ -264,20 +274,33 @@ impl Engine {
                 self.free_transient(&port);
             }
             if has_commands {
+                part.push(planned.id.clone());
+            }
+            // A part ends after each node when watched (so that the counts are true and a
+            // cancel stops at this boundary), else when ending it frees enough.
+            let part_ends = progress.is_some()
+                || self.pool.stats().free_bytes + part_staging >= self.pool.budget().part_bytes;
+            if part_ends && !part.is_empty() {
+                let finished = std::mem::replace(
+                    &mut encoder,
+                    device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                        label: Some("warpgraph evaluation"),
+                    }),
+                );
                 let submitting = Instant::now();
-                let submission = self.gpu.submit(encoder.finish());
+                let submission = self.gpu.submit(finished.finish());
                 // Some drivers (lavapipe) run the work inside the submit call.
                 waited_ms += submitting.elapsed().as_secs_f64() * 1e3;
+                let submitted = (submission, std::mem::take(&mut part));
+                part_staging = 0;
                 let waited = match &progress {
-                    // Watched: this node on its own, waited for, so that the counts are
-                    // true and a cancel stops at this boundary.
-                    Some(_) => Some((submission, planned.id.clone())),
-                    None => in_flight.replace((submission, planned.id.clone())),
+                    Some(_) => Some(submitted),
+                    None => in_flight.replace(submitted),
                 };
-                if let Some((submission, id)) = waited {
+                if let Some((submission, nodes)) = waited {
                     let waiting = Instant::now();
                     self.wait_for_gpu(Some(submission), deadline)
-                        .map_err(|e| naming_nodes_in_flight(e, &report, Some(&id)))?;
+                        .map_err(|e| naming_nodes_in_flight(e, &report, &nodes))?;
                     waited_ms += waiting.elapsed().as_secs_f64() * 1e3;
                     // Free textures no node still to come will take go now: the GPU is
                     // done with them, or will be with the part in flight. (After the last
@@ -297,9 +320,7 @@ impl Engine {
             }
         }
 
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("warpgraph read-back"),
-        });
+        // Read-backs and timestamps end the last part.
         let mut readbacks = Vec::new();
         let mut read_ports: Vec<PortRef> = request.read.clone();
         for port in sink_ports {
@@ -327,9 +348,10 @@ impl Engine {
             return Ok((report, readbacks, 0, sinks));
         }
         let submission = self.gpu.submit(encoder.finish());
-        let last = in_flight.map(|(_, id)| id);
+        let mut nodes = in_flight.map(|(_, nodes)| nodes).unwrap_or_default();
+        nodes.extend(part);
         self.wait_for_gpu(Some(submission), deadline)
-            .map_err(|e| naming_nodes_in_flight(e, &report, last.as_deref()))?;
+            .map_err(|e| naming_nodes_in_flight(e, &report, &nodes))?;
         if let Some(p) = &progress {
             p.finished(planned_count);
         }
