@@ -28,10 +28,15 @@ fn sample_bilinear(t: texture_2d<f32>, pos: vec2<f32>) -> vec4<f32> {
     let base = floor(q);
     let f = q - base;
     let i = vec2<i32>(base);
-    let a = load_clamped(t, i);
-    let b = load_clamped(t, i + vec2<i32>(1, 0));
-    let c = load_clamped(t, i + vec2<i32>(0, 1));
-    let d = load_clamped(t, i + vec2<i32>(1, 1));
+    // The four texels' columns and rows clamped once: the same texels as four
+    // `load_clamped` calls, with one size query instead of four.
+    let last = vec2<i32>(textureDimensions(t)) - vec2<i32>(1);
+    let lo = clamp(i, vec2<i32>(0), last);
+    let hi = clamp(i + vec2<i32>(1), vec2<i32>(0), last);
+    let a = textureLoad(t, lo, 0);
+    let b = textureLoad(t, vec2<i32>(hi.x, lo.y), 0);
+    let c = textureLoad(t, vec2<i32>(lo.x, hi.y), 0);
+    let d = textureLoad(t, hi, 0);
     return mix(mix(a, b, f.x), mix(c, d, f.x), f.y);
 }
 
