@@ -88,6 +88,8 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
     let mut engine = Engine::new(gpu, library);
     args.engine.apply(&mut engine);
     engine.set_graph(loaded.graph, &loaded.base_dir);
+    // Without a sweep nothing is edited after the evaluation: nothing is kept for an edit.
+    engine.set_edits_expected(sweep.is_some());
     engine.set_output_folder(&args.out_dir, args.allow_outside_out_dir);
     engine.protect(&loaded.path);
     for (index, targets) in runs.iter().enumerate() {

@@ -381,3 +381,47 @@ fn a_texture_no_later_node_takes_is_freed_before_the_next_node_takes_its_own() {
     );
     assert_eq!(stats.reused, 0, "{stats:?}");
 }
+
+#[test]
+fn without_edits_expected_flow_warp_keeps_only_its_outputs_and_inputs() {
+    let mut engine = flow_warp_engine();
+    engine.set_edits_expected(false);
+    let result = read(&mut engine, &["compose.output"]);
+    // What an edit of gamma or alpha would read again goes too.
+    for freed in ["gradients.tensor", "warp.output"] {
+        assert!(engine.texture(&port(freed)).is_none(), "{freed} was kept");
+    }
+    for kept in [
+        "image.image",
+        "scale_selection.scale",
+        "structure_tensor.output",
+        "guiding_flow.flow",
+        "warp_smoothing.output",
+        "compose.output",
+    ] {
+        assert!(engine.texture(&port(kept)).is_some(), "{kept} was freed");
+    }
+    // The picture is the one an engine expecting edits makes. An edit after all makes what
+    // it reads again (a gamma change: the gradients, freed), and gives that engine's picture.
+    let mut expecting = flow_warp_engine();
+    let expected = read(&mut expecting, &["compose.output"]);
+    assert_eq!(
+        result.images[&port("compose.output")].pixels,
+        expected.images[&port("compose.output")].pixels
+    );
+    engine.set_param_text("gamma", "0.6").unwrap();
+    expecting.set_param_text("gamma", "0.6").unwrap();
+    let after = read(&mut engine, &["compose.output"]);
+    let freed = "outputs freed after use, needed again".to_string();
+    assert!(
+        ran(&after).contains(&("gradients".to_string(), freed)),
+        "{:?}",
+        ran(&after)
+    );
+    let with_cache = read(&mut expecting, &["compose.output"]);
+    assert!(!ran(&with_cache).iter().any(|(id, _)| id == "gradients"));
+    assert_eq!(
+        after.images[&port("compose.output")].pixels,
+        with_cache.images[&port("compose.output")].pixels
+    );
+}

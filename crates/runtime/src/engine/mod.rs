@@ -334,6 +334,9 @@ pub struct Engine {
     timestamps: Vec<TimestampResources>,
     /// How long to wait for the GPU to finish an evaluation; `None` waits forever.
     gpu_timeout: Option<Duration>,
+    /// Whether parameter and input edits are expected between evaluations: then outputs
+    /// that such an edit would read again are kept ([`Engine::set_edits_expected`]).
+    edits_expected: bool,
     load_options: LoadOptions,
     history: history::History,
     /// Each output port of a group node of the graph, with the port of the flattened graph
@@ -383,6 +386,7 @@ impl Engine {
             defaults: HashMap::new(),
             timestamps: Vec::new(),
             gpu_timeout: Some(DEFAULT_GPU_TIMEOUT),
+            edits_expected: true,
             load_options: LoadOptions::default(),
             history: history::History::default(),
             group_ports: HashMap::new(),
@@ -667,6 +671,14 @@ impl Engine {
     /// What the texture pool may hold now.
     pub fn pool_budget(&self) -> crate::pool::PoolBudget {
         self.pool.budget()
+    }
+
+    /// Whether the graph's parameters and inputs may be edited before the next evaluation
+    /// (the default). When not (a one-shot run), an evaluation keeps only what its request
+    /// asks for, the graph's outputs and the image inputs: every other output goes after its
+    /// last reader, and a later edit runs the nodes that made it again.
+    pub fn set_edits_expected(&mut self, expected: bool) {
+        self.edits_expected = expected;
     }
 
     /// How long to wait for the GPU to finish an evaluation before giving up with
@@ -954,7 +966,10 @@ impl Engine {
                     k.outputs.iter().map(|o| o.name.clone()).collect()
                 })
             },
-            |id| kind(id).is_none_or(|k| k.host.is_some() || !k.params.is_empty()),
+            |id| {
+                self.edits_expected
+                    && kind(id).is_none_or(|k| k.host.is_some() || !k.params.is_empty())
+            },
         )
     }
 
