@@ -1,7 +1,8 @@
 //! The executor: evaluates the dirty part of a graph that the requested outputs need, in
-//! topological order, in one command encoder and one submit (one submit per node when a
-//! [`Progress`] watches it from another thread). Node outputs stay on the GPU between
-//! evaluations; temporaries come from and return to the texture pool.
+//! topological order, submitted in parts that end where enough memory can be freed (one
+//! part per node when a [`Progress`] watches it from another thread; see `record`). Node
+//! outputs stay on the GPU between evaluations; temporaries come from and return to the
+//! texture pool.
 
 use std::borrow::Cow;
 use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};

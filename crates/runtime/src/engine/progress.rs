@@ -3,7 +3,8 @@
 //! An evaluation given a [`Progress`] submits each node's GPU work on its own and waits for
 //! it before the next, so that a user interface sharing the device gets the queue between
 //! nodes, the counts say how far it went, and [`Progress::cancel`] takes effect at the next
-//! node boundary. Without one, an evaluation is one submission (the fastest).
+//! node boundary. Without one, an evaluation is submitted in fewer, larger parts (the
+//! fastest; see `record`).
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
