@@ -55,6 +55,22 @@ fn major_eigen(t: [f32; 4]) -> (f32, [f32; 2]) {
 /// and brightness (square root of l_max over the largest). Colour and masks are returned as
 /// they are.
 pub fn visualize(image: &ImageData, ty: PortType) -> ImageData {
+    match ty {
+        PortType::Color | PortType::Mask | PortType::Any => image.clone(),
+        _ => {
+            let shown = shown_pixel(image, ty);
+            ImageData::from_fn(image.width, image.height, 4, shown)
+        }
+    }
+}
+
+/// What [`visualize`] shows at each pixel, without making the picture (a file writer
+/// encodes it pixel by pixel: no float copy of a large output). Colour and masks give their
+/// pixels as they are (the channels they have, the rest 0).
+pub fn shown_pixel<'a>(
+    image: &'a ImageData,
+    ty: PortType,
+) -> Box<dyn Fn(u32, u32) -> [f32; 4] + 'a> {
     let (w, h) = (image.width, image.height);
     match ty {
         PortType::Scalar => {
@@ -63,7 +79,7 @@ pub fn visualize(image: &ImageData, ty: PortType) -> ImageData {
                 .filter(|v| v.is_finite())
                 .fold((f32::MAX, f32::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
             let span = (hi - lo).max(1e-30);
-            ImageData::from_fn(w, h, 4, |x, y| {
+            Box::new(move |x, y| {
                 let c = colour_map((image.get(x, y)[0] - lo) / span);
                 [c[0], c[1], c[2], 1.0]
             })
@@ -77,7 +93,7 @@ pub fn visualize(image: &ImageData, ty: PortType) -> ImageData {
                 })
                 .fold(0.0f32, f32::max)
                 .max(1e-30);
-            ImageData::from_fn(w, h, 4, |x, y| {
+            Box::new(move |x, y| {
                 let v = image.get(x, y);
                 let hue = (v[1].atan2(v[0]) / std::f32::consts::TAU + 1.0).fract();
                 let c = hsv(
@@ -94,13 +110,13 @@ pub fn visualize(image: &ImageData, ty: PortType) -> ImageData {
                 .map(|(x, y)| major_eigen(image.get(x, y)).0)
                 .fold(0.0f32, f32::max)
                 .max(1e-30);
-            ImageData::from_fn(w, h, 4, |x, y| {
+            Box::new(move |x, y| {
                 let (l, v) = major_eigen(image.get(x, y));
                 let hue = (v[1].atan2(v[0]) / std::f32::consts::PI + 1.0).fract();
                 let c = hsv(hue, 0.85, (l / largest).clamp(0.0, 1.0).sqrt());
                 [c[0], c[1], c[2], 1.0]
             })
         }
-        PortType::Color | PortType::Mask | PortType::Any => image.clone(),
+        PortType::Color | PortType::Mask | PortType::Any => Box::new(move |x, y| image.get(x, y)),
     }
 }

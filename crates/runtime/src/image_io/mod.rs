@@ -633,15 +633,19 @@ fn display_image(
     let width = image.width;
     let height = image.height;
     let bits = options.bits;
-    let shown = crate::visualize::visualize(image, ty);
-    let image = &shown;
+    // Shown pixel by pixel as it is encoded: no float picture of the whole output.
+    let shown = crate::visualize::shown_pixel(image, ty);
+    let channels = match ty {
+        PortType::Color | PortType::Mask | PortType::Any => image.channels,
+        _ => 4,
+    };
     let encode = |c: f32| match options.encoding {
         Encoding::Srgb => linear_to_srgb(c),
         Encoding::Linear => c.clamp(0.0, 1.0),
     };
     let pixel = |x: u32, y: u32| -> [f32; 4] {
-        let v = image.get(x, y);
-        match image.channels {
+        let v = shown(x, y);
+        match channels {
             1 => {
                 // Masks are data: stored linearly, so that reading them back gives the values.
                 let g = v[0].clamp(0.0, 1.0);
@@ -657,7 +661,7 @@ fn display_image(
         }
     };
     // JPEG has no alpha channel.
-    let keep_alpha = format != ImageFormat::Jpeg && image.channels == 4;
+    let keep_alpha = format != ImageFormat::Jpeg && channels == 4;
     if bits == 16 && format != ImageFormat::Jpeg {
         let q = |c: f32| (c * 65535.0).round() as u16;
         if keep_alpha {
