@@ -67,8 +67,9 @@ pub struct EngineArgs {
     #[arg(long)]
     pub accept_truncated: bool,
     /// The most GPU memory (MB) the evaluation's textures may take at once; a graph that
-    /// needs more is refused before the texture beyond it is created, and writes nothing. Default: half the system memory on a CPU adapter,
-    /// no limit of ours elsewhere (the GPU's own out-of-memory errors are reported).
+    /// needs more is refused before the texture beyond it is created, and writes nothing.
+    /// Default: half the system memory on a CPU adapter, no limit of ours elsewhere (the
+    /// GPU's own out-of-memory errors are reported).
     #[arg(long, value_name = "MB")]
     pub gpu_memory: Option<u64>,
 }

@@ -330,7 +330,8 @@ impl TexturePool {
         self.free.clear();
     }
 
-    fn free_bytes(&self) -> u64 {
+    /// Bytes of the free textures held now.
+    pub fn free_bytes(&self) -> u64 {
         self.free.iter().map(|f| f.texture.desc.bytes()).sum()
     }
 

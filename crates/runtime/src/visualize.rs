@@ -49,24 +49,12 @@ fn major_eigen(t: [f32; 4]) -> (f32, [f32; 2]) {
     }
 }
 
-/// A colour image (linear RGBA) showing a field of type `ty`: scalars through the colour
-/// map over their range, vectors and warps as hue (direction) and saturation (length over
-/// the longest), tensors as hue (orientation of the major eigenvector, modulo 180 degrees)
-/// and brightness (square root of l_max over the largest). Colour and masks are returned as
-/// they are.
-pub fn visualize(image: &ImageData, ty: PortType) -> ImageData {
-    match ty {
-        PortType::Color | PortType::Mask | PortType::Any => image.clone(),
-        _ => {
-            let shown = shown_pixel(image, ty);
-            ImageData::from_fn(image.width, image.height, 4, shown)
-        }
-    }
-}
-
-/// What [`visualize`] shows at each pixel, without making the picture (a file writer
-/// encodes it pixel by pixel: no float copy of a large output). Colour and masks give their
-/// pixels as they are (the channels they have, the rest 0).
+/// How a field of type `ty` is shown, pixel by pixel (linear RGBA): scalars through the
+/// colour map over their range, vectors and warps as hue (direction) and saturation (length
+/// over the longest), tensors as hue (orientation of the major eigenvector, modulo 180
+/// degrees) and brightness (square root of l_max over the largest). Colour and masks give
+/// their pixels as they are (the channels they have, the rest 0). A file writer encodes it
+/// pixel by pixel, so no float picture of a large output is made.
 pub fn shown_pixel<'a>(
     image: &'a ImageData,
     ty: PortType,

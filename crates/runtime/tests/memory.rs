@@ -24,9 +24,14 @@ const GRAPH: &str = r#"(
 )"#;
 
 fn engine() -> warpgraph_runtime::Engine {
+    engine_on_photo(GRAPH)
+}
+
+/// An engine on `graph`, whose `photo` input is a 64x48 gradient.
+fn engine_on_photo(graph: &str) -> warpgraph_runtime::Engine {
     let mut engine = project_engine();
     engine.set_graph(
-        Graph::from_ron(GRAPH, Path::new("memory.ron")).unwrap(),
+        Graph::from_ron(graph, Path::new("memory.ron")).unwrap(),
         Path::new("."),
     );
     engine.set_image(
@@ -325,21 +330,11 @@ const CHAIN: &str = r#"(
 
 /// The pool's peak after evaluating `CHAIN` once with parts of at least `part_bytes`.
 fn chain_peak(part_bytes: u64) -> (u64, warpgraph_runtime::Engine) {
-    let mut engine = project_engine();
+    let mut engine = engine_on_photo(CHAIN);
     engine.set_pool_budget(PoolBudget {
         part_bytes,
         ..PoolBudget::default()
     });
-    engine.set_graph(
-        Graph::from_ron(CHAIN, Path::new("chain.ron")).unwrap(),
-        Path::new("."),
-    );
-    engine.set_image(
-        "photo",
-        ImageData::from_fn(64, 48, 4, |x, y| {
-            [x as f32 / 64.0, y as f32 / 48.0, 0.5, 1.0]
-        }),
-    );
     engine
         .evaluate(&Request {
             ports: vec!["grey.output".parse().unwrap()],

@@ -332,6 +332,8 @@ pub struct Engine {
     pool: TexturePool,
     pipelines: HashMap<(String, u64, usize), Arc<Pipeline>>,
     defaults: HashMap<(StorageFormat, [u64; 4]), Arc<GpuTexture>>,
+    /// The buffer the evaluations' uniform blocks are written into, with its capacity.
+    uniform_buffer: Option<(wgpu::Buffer, u64)>,
     timestamps: Vec<TimestampResources>,
     /// How long to wait for the GPU to finish an evaluation; `None` waits forever.
     gpu_timeout: Option<Duration>,
@@ -385,6 +387,7 @@ impl Engine {
             pool,
             pipelines: HashMap::new(),
             defaults: HashMap::new(),
+            uniform_buffer: None,
             timestamps: Vec::new(),
             gpu_timeout: Some(DEFAULT_GPU_TIMEOUT),
             edits_expected: true,

@@ -6,8 +6,6 @@ use std::num::NonZeroU64;
 use std::sync::Arc;
 use std::time::Instant;
 
-use wgpu::util::DeviceExt;
-
 use warpgraph_graph::{
     Graph, HostKind, Levels, NodeKind, Num, ParamValue, PortRef, PortType, SizeRule, StorageFormat,
 };
@@ -131,6 +129,8 @@ impl Engine {
             .limits()
             .min_uniform_buffer_offset_alignment
             .max(16);
+        // This evaluation's uniform blocks, at the offsets their bind groups use.
+        let mut uniforms: Vec<u8> = Vec::new();
         let mut sinks = Vec::new();
         let mut sink_ports: Vec<PortRef> = Vec::new();
         let progress = request.progress.clone();
@@ -235,7 +235,7 @@ impl Engine {
                             .program(&kind.name)
                             .cloned()
                             .expect("every kind in the catalog has a program");
-                        let mut uniforms: Vec<u8> = Vec::new();
+                        let first_uniform = uniforms.len();
                         let dispatches = self.plan_node(
                             graph,
                             &planned.id,
@@ -256,11 +256,12 @@ impl Engine {
                             timed_nodes += 1;
                             2 * (timed_nodes - 1)
                         });
+                        let uniform_buffer = self.stage_uniforms(&mut uniforms, first_uniform);
                         self.record_dispatches(
                             &mut encoder,
                             &planned.id,
                             &dispatches,
-                            &uniforms,
+                            uniform_buffer.as_ref(),
                             timestamps,
                         );
                         has_commands = true;
@@ -279,7 +280,7 @@ impl Engine {
             // A part ends after each node when watched (so that the counts are true and a
             // cancel stops at this boundary), else when ending it frees enough.
             let part_ends = progress.is_some()
-                || self.pool.stats().free_bytes + part_staging >= self.pool.budget().part_bytes;
+                || self.pool.free_bytes() + part_staging >= self.pool.budget().part_bytes;
             if part_ends && !part.is_empty() {
                 let finished = std::mem::replace(
                     &mut encoder,
@@ -378,6 +379,39 @@ impl Engine {
             .collect()
     }
 
+    /// Writes the uniform blocks a node appended to the evaluation's `arena` (from `first`)
+    /// into the engine's uniform buffer, kept from one evaluation to the next and grown when
+    /// the arena outgrows it (bind groups made before keep the old one). The queue writes
+    /// them before the submission that runs the node. Returns the buffer its bind groups
+    /// use, if it has uniforms.
+    fn stage_uniforms(&mut self, arena: &mut Vec<u8>, first: usize) -> Option<wgpu::Buffer> {
+        if arena.len() == first {
+            return None;
+        }
+        // Queue writes go in multiples of 4 bytes; every node's blocks start on one.
+        arena.resize(arena.len().next_multiple_of(4), 0);
+        let needed = arena.len() as u64;
+        if self
+            .uniform_buffer
+            .as_ref()
+            .is_none_or(|(_, capacity)| *capacity < needed)
+        {
+            let capacity = needed.next_power_of_two().max(4096);
+            let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("warpgraph uniforms"),
+                size: capacity,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            self.uniform_buffer = Some((buffer, capacity));
+        }
+        let (buffer, _) = self.uniform_buffer.as_ref().expect("made above");
+        self.gpu
+            .queue
+            .write_buffer(buffer, first as u64, &arena[first..]);
+        Some(buffer.clone())
+    }
+
     /// Records one node's dispatches: one compute pass, or several where copies come
     /// between dispatches (the first times the start of the node, the last one its end).
     /// `timestamps`: the index of the node's first timestamp, when timed.
@@ -386,21 +420,12 @@ impl Engine {
         encoder: &mut wgpu::CommandEncoder,
         label: &str,
         dispatches: &[Dispatch],
-        uniforms: &[u8],
+        uniform_buffer: Option<&wgpu::Buffer>,
         timestamps: Option<u32>,
     ) {
-        let uniform_buffer = (!uniforms.is_empty()).then(|| {
-            self.gpu
-                .device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some(label),
-                    contents: uniforms,
-                    usage: wgpu::BufferUsages::UNIFORM,
-                })
-        });
         let bind_groups: Vec<wgpu::BindGroup> = dispatches
             .iter()
-            .map(|d| self.bind_group(d, uniform_buffer.as_ref()))
+            .map(|d| self.bind_group(d, uniform_buffer))
             .collect();
         let timestamp_writes = timestamps.and_then(|first| {
             // Two timestamps a node; a set holds an even number, so both land in one set.

@@ -570,7 +570,7 @@ pub fn is_supported_output(path: &Path) -> bool {
 /// Encodes `image` (holding a port of type `ty`) for `path`'s file type and writes it
 /// atomically. EXR keeps the raw float values. 8/16-bit files hold colour in sRGB (or
 /// linearly, by `options`), masks as linear grey, and other fields visualised
-/// ([`crate::visualize::visualize`]).
+/// ([`crate::visualize::shown_pixel`]).
 pub fn save_image(
     path: &Path,
     image: &ImageData,
