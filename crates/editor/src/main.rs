@@ -128,6 +128,9 @@ fn main() -> ExitCode {
                     )?
                 }
             };
+            if gpu.runs_on_host() {
+                warpgraph_runtime::gpu::return_freed_textures_to_the_system();
+            }
             Ok(Box::new(warpgraph_editor::EditorApp::new(
                 cc,
                 gpu,

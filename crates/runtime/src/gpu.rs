@@ -32,6 +32,21 @@ pub unsafe fn quiet_headless_wayland_probe() {
     }
 }
 
+/// On a CPU adapter every texture is a heap allocation of the driver's, and glibc's malloc
+/// raises its threshold for giving a block a mapping of its own to the largest block freed
+/// so far (up to 32 MiB): once the first texture of a size goes, later ones come from the
+/// heap, whose freed space stays with the process (a one-shot `run` at 1600x1200 held about
+/// 50 MB more at its peak). A fixed threshold keeps each block of 4 MiB or more a mapping
+/// of its own, returned to the system when freed. For programs, not libraries: it sets the
+/// whole process's allocator. Does nothing on other C libraries.
+pub fn return_freed_textures_to_the_system() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes a tunable of glibc's allocator, which it locks.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 4 << 20);
+    }
+}
+
 /// What the user asked for, beside the environment (`WGPU_BACKEND`, `WGPU_ADAPTER_NAME`).
 /// Flags win over the environment.
 #[derive(Clone, Debug, Default)]
@@ -232,9 +247,14 @@ pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'sta
         label: Some("warpgraph"),
         required_features: adapter.features() & wanted,
         required_limits: adapter.limits(),
-        // Smaller memory blocks: on a CPU adapter they are the process's own memory, and
-        // at 1600x1200 the default's large blocks held 120 MB more (flow_warp's bench).
-        memory_hints: wgpu::MemoryHints::MemoryUsage,
+        // Small memory blocks, a texture larger than a block getting one of its own: on a
+        // CPU adapter they are the process's own memory, and each large texture's goes back
+        // to the system when it is freed (see `return_freed_textures_to_the_system`). At
+        // 1600x1200 wgpu's default blocks held 120 MB more (flow_warp's bench), its
+        // `MemoryUsage` blocks, which grow to 64 MiB, 24 MB more (`run`).
+        memory_hints: wgpu::MemoryHints::Manual {
+            suballocated_device_memory_block_size: (4 << 20)..(8 << 20),
+        },
         ..Default::default()
     }
 }
@@ -405,12 +425,18 @@ fn summary(info: &wgpu::AdapterInfo, unusable: Option<String>) -> AdapterSummary
 }
 
 impl GpuContext {
+    /// Whether the adapter is the CPU itself (llvmpipe, lavapipe, WARP): its textures are
+    /// this process's memory and its work runs on the cores that record it.
+    pub fn runs_on_host(&self) -> bool {
+        self.adapter.get_info().device_type == wgpu::DeviceType::Cpu
+    }
+
     /// The GPU memory an engine on this device may use, where it can be known: a CPU
     /// adapter (llvmpipe, WARP) takes its textures from system memory, so it gets half of
     /// it. Other adapters do not say how much they have; their out-of-memory errors are
     /// caught and reported instead.
     pub fn memory_budget(&self) -> Option<u64> {
-        if self.adapter.get_info().device_type == wgpu::DeviceType::Cpu {
+        if self.runs_on_host() {
             return system_memory_bytes().map(|b| b / 2);
         }
         None

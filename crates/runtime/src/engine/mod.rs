@@ -564,6 +564,14 @@ impl Engine {
         }
     }
 
+    /// Lets go of the pixels decoded from an image-input node's file; the file is read
+    /// again if the node runs again.
+    fn forget_decoded(&mut self, node: &str) {
+        if let Some(slot) = self.images.get_mut(node) {
+            slot.decoded = None;
+        }
+    }
+
     /// Forgets decoded input files that changed on disk since they were read (their size or
     /// modification time), so that they are read again and what depends on them re-runs.
     fn forget_changed_files(&mut self) {
@@ -680,7 +688,8 @@ impl Engine {
     /// Whether the graph's parameters and inputs may be edited before the next evaluation
     /// (the default). When not (a one-shot run), an evaluation keeps only what its request
     /// asks for, the graph's outputs and the image inputs: every other output goes after its
-    /// last reader, and a later edit runs the nodes that made it again.
+    /// last reader, and a later edit runs the nodes that made it again. The pixels decoded
+    /// from input files are not kept on the CPU once uploaded either.
     pub fn set_edits_expected(&mut self, expected: bool) {
         self.edits_expected = expected;
     }

@@ -122,6 +122,7 @@ impl Engine {
         started: Instant,
     ) -> Result<(Report, Vec<Readback>, u32, Vec<(String, PortRef)>), EngineError> {
         let mut report = Report::default();
+        self.recycle_outputs_to_be_rewritten(plan);
         let mut release_after = self.transient_releases(graph, plan, transient);
         let alignment = self
             .gpu
@@ -294,9 +295,15 @@ impl Engine {
                 waited_ms += submitting.elapsed().as_secs_f64() * 1e3;
                 let submitted = (submission, std::mem::take(&mut part));
                 part_staging = 0;
-                let waited = match &progress {
-                    Some(_) => Some(submitted),
-                    None => in_flight.replace(submitted),
+                // On a CPU adapter the part is waited for at once: its work runs on the
+                // same cores (lavapipe runs it inside the submit call), and the textures
+                // it frees leave the process's memory only once it is done, rather than
+                // beside the next part's. On a GPU one part stays in flight while the
+                // next is recorded.
+                let waited = if progress.is_some() || self.gpu.runs_on_host() {
+                    Some(submitted)
+                } else {
+                    in_flight.replace(submitted)
                 };
                 if let Some((submission, nodes)) = waited {
                     let waiting = Instant::now();
@@ -321,7 +328,7 @@ impl Engine {
             }
         }
 
-        // Read-backs and timestamps end the last part.
+        // Timestamps end the last part; read-backs follow it (`finish_readbacks`).
         let mut readbacks = Vec::new();
         let mut read_ports: Vec<PortRef> = request.read.clone();
         for port in sink_ports {
@@ -338,14 +345,14 @@ impl Engine {
             let Some(texture) = texture else {
                 return Err(EngineError::UnknownPort(port));
             };
-            readbacks.push(self.copy_for_readback(&mut encoder, &port, &texture));
+            readbacks.push(self.readback_of(&port, texture));
         }
         if timed_nodes > 0 {
             self.resolve_timestamps(&mut encoder, timed_nodes * 2);
         }
         report.record_ms = started.elapsed().as_secs_f64() * 1e3 - waited_ms;
-        if report.ran.is_empty() && readbacks.is_empty() {
-            // Nothing changed and nothing to read: no GPU work at all.
+        if report.ran.is_empty() && timed_nodes == 0 {
+            // Nothing changed: no GPU work at all (read-backs have their own submissions).
             return Ok((report, readbacks, 0, sinks));
         }
         let submission = self.gpu.submit(encoder.finish());
@@ -537,6 +544,27 @@ impl Engine {
             .expect("inserted above")
             .insert(port.to_string(), texture.clone());
         Ok(texture)
+    }
+
+    /// The outputs that nodes about to run again hold from an earlier evaluation go back to
+    /// the pool before the first node runs: nothing reads them before their node writes
+    /// again (what reads them runs after it), so a node before it may take one for its own
+    /// output or temporary rather than a new texture being made while the old one waits to
+    /// be rewritten (a bench's repeated evaluations at 1600x1200 peaked 180 MB higher than
+    /// one evaluation). An output held elsewhere too (the previous-frame history, a
+    /// display, an identity node passing it on) stays and is rewritten in place.
+    fn recycle_outputs_to_be_rewritten(&mut self, plan: &warpgraph_graph::Plan) {
+        for planned in &plan.run {
+            let Some(outputs) = self.outputs.get_mut(&planned.id) else {
+                continue;
+            };
+            let recycled: Vec<(String, Arc<GpuTexture>)> = outputs
+                .extract_if(.., |_, texture| Arc::strong_count(texture) == 1)
+                .collect();
+            for (port, texture) in recycled {
+                self.release_output(&planned.id, &port, texture);
+            }
+        }
     }
 
     /// When each transient output ([`warpgraph_graph::lifetime`]) goes: after the last

@@ -21,14 +21,17 @@ pub(super) struct Upload {
     pub(super) padded_row: u32,
 }
 
+/// An output to read back once the evaluation's work is done.
 pub(super) struct Readback {
     pub(super) port: PortRef,
     /// The port type's channels, which the stored format may exceed.
     pub(super) channels: usize,
-    pub(super) buffer: wgpu::Buffer,
-    pub(super) desc: TextureDesc,
-    pub(super) padded_row: u32,
+    pub(super) texture: Arc<GpuTexture>,
 }
+
+/// The most a read-back buffer holds: an output larger than this comes back a band of rows
+/// at a time (each band one submission and wait, about a millisecond on a software adapter).
+const READBACK_BAND_BYTES: u64 = 4 << 20;
 
 /// How an image-input node turns a file into pixels: its port type, the transfer curve its
 /// `encoding` names and the engine's limits. It needs no GPU and is `Send`, so a caller can
@@ -323,6 +326,11 @@ impl Engine {
             }
         }
         staging.unmap();
+        if !self.edits_expected {
+            // Nothing will upload it again (a re-run after an unexpected edit reads the file
+            // again): its pixels need not stay on the CPU beside their texture.
+            self.forget_decoded(id);
+        }
         Ok(Upload {
             texture,
             staging,
@@ -330,99 +338,104 @@ impl Engine {
         })
     }
 
-    pub(super) fn copy_for_readback(
-        &self,
-        encoder: &mut wgpu::CommandEncoder,
-        port: &PortRef,
-        texture: &GpuTexture,
-    ) -> Readback {
-        let desc = texture.desc;
-        let row = desc.width * 4 * desc.format.channels() as u32;
-        let padded_row =
-            row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some(&format!("read back {port}")),
-            size: padded_row as u64 * desc.height as u64,
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
-        encoder.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &texture.texture,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(padded_row),
-                    rows_per_image: Some(desc.height),
-                },
-            },
-            wgpu::Extent3d {
-                width: desc.width,
-                height: desc.height,
-                depth_or_array_layers: 1,
-            },
-        );
+    /// What reading `port`'s `texture` back takes: the copies themselves are made by
+    /// [`Engine::finish_readbacks`], once the evaluation's work is done.
+    pub(super) fn readback_of(&self, port: &PortRef, texture: Arc<GpuTexture>) -> Readback {
         let channels = self
             .graph
             .node(&port.node)
             .and_then(|node| self.library.kind(&node.kind))
             .and_then(|kind| kind.output(&port.port))
             .and_then(|output| output.ty.storage_format())
-            .map_or(desc.format.channels(), StorageFormat::channels);
+            .map_or(texture.desc.format.channels(), StorageFormat::channels);
         Readback {
             channels,
             port: port.clone(),
-            buffer,
-            desc,
-            padded_row,
+            texture,
         }
     }
 
+    /// Reads the textures back into `report.images`, a band of rows at a time through one
+    /// buffer of at most [`READBACK_BAND_BYTES`]: the CPU holds each output once, as the
+    /// port's values, rather than also as a mapped copy of the whole texture.
     pub(super) fn finish_readbacks(
         &self,
         readbacks: Vec<Readback>,
         report: &mut Report,
     ) -> Result<(), EngineError> {
-        if readbacks.is_empty() {
-            return Ok(());
-        }
-        for rb in &readbacks {
-            rb.buffer.slice(..).map_async(wgpu::MapMode::Read, |_| {});
-        }
-        self.wait_for_gpu(None, self.deadline_from_now())?;
         for rb in readbacks {
-            let stored = rb.desc.format.channels();
+            let desc = rb.texture.desc;
+            let stored = desc.format.channels();
             let channels = rb.channels.min(stored);
-            let row = rb.desc.width as usize * stored * 4;
+            let row = desc.width as usize * stored * 4;
+            let padded_row = (row as u32).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+                * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+            let band_rows = (READBACK_BAND_BYTES / padded_row as u64).clamp(1, desc.height as u64)
+                as u32;
+            let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(&format!("read back {}", rb.port)),
+                size: padded_row as u64 * band_rows as u64,
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            });
             let mut pixels =
-                Vec::with_capacity(rb.desc.width as usize * rb.desc.height as usize * channels);
-            {
-                let view = rb.buffer.slice(..).get_mapped_range().map_err(|e| {
-                    EngineError::Gpu(format!("cannot map the read-back of {}: {e}", rb.port))
-                })?;
-                for y in 0..rb.desc.height as usize {
-                    let start = y * rb.padded_row as usize;
-                    // The texels' first `channels` values: a wider stored format's extra
-                    // channels are not part of the port's value.
-                    pixels.extend(
-                        view[start..start + row]
-                            .chunks_exact(4 * stored)
-                            .flat_map(|texel| texel.chunks_exact(4).take(channels))
-                            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
-                    );
+                Vec::with_capacity(desc.width as usize * desc.height as usize * channels);
+            for first in (0..desc.height).step_by(band_rows as usize) {
+                let rows = band_rows.min(desc.height - first);
+                let mut encoder = self
+                    .gpu
+                    .device
+                    .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                        label: Some("warpgraph read-back"),
+                    });
+                encoder.copy_texture_to_buffer(
+                    wgpu::TexelCopyTextureInfo {
+                        texture: &rb.texture.texture,
+                        mip_level: 0,
+                        origin: wgpu::Origin3d { x: 0, y: first, z: 0 },
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    wgpu::TexelCopyBufferInfo {
+                        buffer: &buffer,
+                        layout: wgpu::TexelCopyBufferLayout {
+                            offset: 0,
+                            bytes_per_row: Some(padded_row),
+                            rows_per_image: Some(rows),
+                        },
+                    },
+                    wgpu::Extent3d {
+                        width: desc.width,
+                        height: rows,
+                        depth_or_array_layers: 1,
+                    },
+                );
+                let submission = self.gpu.submit(encoder.finish());
+                let band = buffer.slice(..padded_row as u64 * rows as u64);
+                band.map_async(wgpu::MapMode::Read, |_| {});
+                self.wait_for_gpu(Some(submission), self.deadline_from_now())?;
+                {
+                    let view = band.get_mapped_range().map_err(|e| {
+                        EngineError::Gpu(format!("cannot map the read-back of {}: {e}", rb.port))
+                    })?;
+                    for y in 0..rows as usize {
+                        let start = y * padded_row as usize;
+                        // The texels' first `channels` values: a wider stored format's extra
+                        // channels are not part of the port's value.
+                        pixels.extend(
+                            view[start..start + row]
+                                .chunks_exact(4 * stored)
+                                .flat_map(|texel| texel.chunks_exact(4).take(channels))
+                                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+                        );
+                    }
                 }
+                buffer.unmap();
             }
-            rb.buffer.unmap();
             report.images.insert(
                 rb.port,
                 ImageData {
-                    width: rb.desc.width,
-                    height: rb.desc.height,
+                    width: desc.width,
+                    height: desc.height,
                     channels,
                     pixels,
                 },
