@@ -420,3 +420,53 @@ fn without_edits_expected_flow_warp_keeps_only_its_outputs_and_inputs() {
         with_cache.images[&port("compose.output")].pixels
     );
 }
+
+/// `photo` (64x48) `-> blur -> resize (x2) -> resize (x0.5)`: the last output has the
+/// description of the blur's, and of its temporary.
+const ROUND_TRIP: &str = r#"(
+    version: 1,
+    nodes: [
+        (id: "photo", kind: "image_input"),
+        (id: "blur", kind: "gaussian_blur", params: {"sigma": 2.0}),
+        (id: "big", kind: "resize", params: {"scale": 2.0}),
+        (id: "small", kind: "resize", params: {"scale": 0.5}),
+    ],
+    edges: [
+        (from: "photo.image", to: "blur.input"),
+        (from: "blur.output", to: "big.input"),
+        (from: "big.output", to: "small.input"),
+    ],
+    outputs: [(name: "result", port: "small.output")],
+)"#;
+
+#[test]
+fn an_evaluation_that_runs_everything_again_peaks_where_the_first_did() {
+    let mut engine = engine_on_photo(ROUND_TRIP);
+    // A part per node, as at full size.
+    engine.set_pool_budget(PoolBudget {
+        part_bytes: 0,
+        ..PoolBudget::default()
+    });
+    let first = read(&mut engine, &["small.output"]);
+    let formats = &engine.gpu().formats;
+    let small = 64 * 48 * 4 * formats.stored(StorageFormat::Rgba32Float).channels() as u64;
+    let big = 4 * small;
+    // The first time, at the last node: the photo, the blur's output, the enlarged image
+    // (the blur's temporary went before the enlargement; both resizes' inputs stay for an
+    // edit of their scale) and the result.
+    let first_peak = 3 * small + big;
+    assert_eq!(engine.pool_stats().peak_bytes, first_peak);
+
+    // Everything runs again, as for a new photograph. Were every output kept to be
+    // rewritten in place, the blur's new temporary would come on top of them: 4 small +
+    // big. The old result goes back to the pool instead, and the blur takes it.
+    engine.invalidate_all();
+    let again = read(&mut engine, &["small.output"]);
+    assert_eq!(again.ran.len(), 4);
+    let stats = engine.pool_stats();
+    assert_eq!(stats.peak_bytes, first_peak, "{stats:?}");
+    assert_eq!(
+        again.images[&port("small.output")].pixels,
+        first.images[&port("small.output")].pixels
+    );
+}

@@ -370,8 +370,8 @@ impl Engine {
             let row = desc.width as usize * stored * 4;
             let padded_row = (row as u32).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
                 * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-            let band_rows = (READBACK_BAND_BYTES / padded_row as u64).clamp(1, desc.height as u64)
-                as u32;
+            let band_rows =
+                (READBACK_BAND_BYTES / padded_row as u64).clamp(1, desc.height as u64) as u32;
             let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(&format!("read back {}", rb.port)),
                 size: padded_row as u64 * band_rows as u64,
@@ -382,17 +382,21 @@ impl Engine {
                 Vec::with_capacity(desc.width as usize * desc.height as usize * channels);
             for first in (0..desc.height).step_by(band_rows as usize) {
                 let rows = band_rows.min(desc.height - first);
-                let mut encoder = self
-                    .gpu
-                    .device
-                    .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                        label: Some("warpgraph read-back"),
-                    });
+                let mut encoder =
+                    self.gpu
+                        .device
+                        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                            label: Some("warpgraph read-back"),
+                        });
                 encoder.copy_texture_to_buffer(
                     wgpu::TexelCopyTextureInfo {
                         texture: &rb.texture.texture,
                         mip_level: 0,
-                        origin: wgpu::Origin3d { x: 0, y: first, z: 0 },
+                        origin: wgpu::Origin3d {
+                            x: 0,
+                            y: first,
+                            z: 0,
+                        },
                         aspect: wgpu::TextureAspect::All,
                     },
                     wgpu::TexelCopyBufferInfo {
