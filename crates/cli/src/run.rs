@@ -303,15 +303,18 @@ fn parse_sweep(
 }
 
 /// Reads the evaluated `ports` back one at a time, writing each one's files before the next
-/// is read: one output at a time is held on the CPU, however many the graph has.
+/// is read: one output at a time is held on the CPU, however many the graph has. Each read
+/// asks for the ports still to be written, so that (when no edit is expected) those written
+/// already leave the GPU.
 fn write_targets(
     engine: &mut Engine,
     ports: &[PortRef],
     targets: &[Target],
 ) -> Result<(), CliError> {
-    for port in ports {
+    for (index, port) in ports.iter().enumerate() {
         // Evaluated already: this runs nothing, it reads the port back.
         let mut report = engine.evaluate(&Request {
+            ports: ports[index..].to_vec(),
             read: vec![port.clone()],
             ..Request::default()
         })?;

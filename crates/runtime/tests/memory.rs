@@ -378,22 +378,23 @@ fn a_texture_no_later_node_takes_is_freed_before_the_next_node_takes_its_own() {
 }
 
 #[test]
-fn without_edits_expected_flow_warp_keeps_only_its_outputs_and_inputs() {
+fn without_edits_expected_flow_warp_keeps_only_what_is_asked_for_and_its_input() {
     let mut engine = flow_warp_engine();
     engine.set_edits_expected(false);
     let result = read(&mut engine, &["compose.output"]);
-    // What an edit of gamma or alpha would read again goes too.
-    for freed in ["gradients.tensor", "warp.output"] {
-        assert!(engine.texture(&port(freed)).is_none(), "{freed} was kept");
-    }
-    for kept in [
-        "image.image",
+    // What an edit of gamma or alpha would read again goes, and so do the graph's outputs
+    // not asked for.
+    for freed in [
+        "gradients.tensor",
+        "warp.output",
         "scale_selection.scale",
         "structure_tensor.output",
         "guiding_flow.flow",
         "warp_smoothing.output",
-        "compose.output",
     ] {
+        assert!(engine.texture(&port(freed)).is_none(), "{freed} was kept");
+    }
+    for kept in ["image.image", "compose.output"] {
         assert!(engine.texture(&port(kept)).is_some(), "{kept} was freed");
     }
     // The picture is the one an engine expecting edits makes. An edit after all makes what

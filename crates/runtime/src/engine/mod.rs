@@ -687,8 +687,8 @@ impl Engine {
 
     /// Whether the graph's parameters and inputs may be edited before the next evaluation
     /// (the default). When not (a one-shot run), an evaluation keeps only what its request
-    /// asks for, the graph's outputs and the image inputs: every other output goes after its
-    /// last reader, and a later edit runs the nodes that made it again. The pixels decoded
+    /// asks for and the image inputs, not the graph's other outputs: every other output goes
+    /// after its last reader, and a later edit or request runs the nodes that made it again. The pixels decoded
     /// from input files are not kept on the CPU once uploaded either.
     pub fn set_edits_expected(&mut self, expected: bool) {
         self.edits_expected = expected;
@@ -947,7 +947,14 @@ impl Engine {
             .ports
             .iter()
             .chain(&request.read)
-            .chain(self.graph.outputs.iter().map(|o| &o.port))
+            // A one-shot caller reads what it asked for; others may read any graph output.
+            .chain(
+                self.graph
+                    .outputs
+                    .iter()
+                    .filter(|_| self.edits_expected)
+                    .map(|o| &o.port),
+            )
             .chain(read_after.map(|e| &e.from))
             .cloned()
             .collect()
