@@ -22,7 +22,8 @@ fn installed_copy(dir: &Path) -> PathBuf {
 /// `binary ARGS` in `cwd`, with `home` as the home folder and nothing of the checkout's
 /// environment that could point back at it.
 fn run_away(binary: &Path, cwd: &Path, home: &Path, args: &[&str]) -> Output {
-    Command::new(binary)
+    let mut command = Command::new(binary);
+    command
         .args(args)
         .current_dir(cwd)
         .env("HOME", home)
@@ -32,9 +33,19 @@ fn run_away(binary: &Path, cwd: &Path, home: &Path, args: &[&str]) -> Output {
         .env_remove("WARPGRAPH_CACHE_DIR")
         .env_remove("WARPGRAPH_NODES")
         .env_remove("WARPGRAPH_BUILTIN")
-        .env_remove("RUST_LOG")
-        .output()
-        .unwrap()
+        .env_remove("RUST_LOG");
+    // A process another test thread forks while the copy is being written holds its write
+    // descriptor until that process execs, and the kernel refuses to run a file open for
+    // writing ("text file busy"): try again shortly.
+    for _ in 0..100 {
+        match command.output() {
+            Err(e) if e.kind() == std::io::ErrorKind::ExecutableFileBusy => {
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+            result => return result.unwrap(),
+        }
+    }
+    panic!("{} stayed busy for 2 s", binary.display());
 }
 
 fn assert_ok(o: &Output) {
