@@ -119,6 +119,12 @@ fn exr_round_trips_raw_float_values() {
     assert_eq!(back, data, "EXR is linear and lossless");
     let gpu = load_on_gpu(&path, "image_input", "image");
     assert_eq!(gpu, data);
+    // A scalar field is written as grey (its value in R, G and B) and read back as itself.
+    let scalar = ImageData::from_fn(5, 3, 1, |x, y| [x as f32 - 2.5 * y as f32, 0.0, 0.0, 0.0]);
+    let path = dir.join("s.exr");
+    image_io::save_image(&path, &scalar, PortType::Scalar, SaveOptions::default()).unwrap();
+    let back = image_io::load_image(&path, PortType::Scalar, Encoding::Srgb).unwrap();
+    assert_eq!(back, scalar);
 }
 
 #[test]

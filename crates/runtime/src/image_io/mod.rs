@@ -584,33 +584,38 @@ pub fn save_image(
         path: path.to_path_buf(),
         message,
     };
-    let encoded = if format == ImageFormat::OpenExr {
-        float_image(image)
+    let mut bytes = Cursor::new(Vec::new());
+    if format == ImageFormat::OpenExr {
+        write_exr(image, &mut bytes).map_err(|e| write_err(e.to_string()))?;
     } else {
         display_image(image, ty, options, format)
-    };
-    let mut bytes = Cursor::new(Vec::new());
-    encoded
-        .write_to(&mut bytes, format)
-        .map_err(|e| write_err(e.to_string()))?;
+            .write_to(&mut bytes, format)
+            .map_err(|e| write_err(e.to_string()))?;
+    }
     // A result replaces only its own name: a hard link planted where outputs go must not
     // carry the write to another file.
     warpgraph_files::write_atomic_with(path, bytes.get_ref(), warpgraph_files::HardLinks::Detach)
         .map_err(|e| write_err(without_path(&e, path)))
 }
 
-/// Raw values in an RGBA float image; single-channel data is repeated in R, G and B.
-fn float_image(image: &ImageData) -> DynamicImage {
-    let mut buf = image::Rgba32FImage::new(image.width, image.height);
-    for (x, y, px) in buf.enumerate_pixels_mut() {
-        let v = image.get(x, y);
-        px.0 = match image.channels {
-            1 => [v[0], v[0], v[0], 1.0],
-            2 => [v[0], v[1], 0.0, 1.0],
-            _ => v,
-        };
-    }
-    DynamicImage::ImageRgba32F(buf)
+/// The raw values as an RGBA float EXR, encoded pixel by pixel from `image` (no float RGBA
+/// copy of it first); single-channel data is repeated in R, G and B.
+fn write_exr(image: &ImageData, out: &mut Cursor<Vec<u8>>) -> Result<(), exr::error::Error> {
+    use exr::prelude::{Image, SpecificChannels, Vec2, WritableImage};
+    let size = (image.width as usize, image.height as usize);
+    Image::from_channels(
+        size,
+        SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
+            let v = image.get(x as u32, y as u32);
+            match image.channels {
+                1 => (v[0], v[0], v[0], 1.0),
+                2 => (v[0], v[1], 0.0, 1.0),
+                _ => (v[0], v[1], v[2], v[3]),
+            }
+        }),
+    )
+    .write()
+    .to_buffered(out)
 }
 
 /// The 8-bit RGB bytes (row-major, no padding) an 8-bit file of `image` would hold: what a
