@@ -471,3 +471,42 @@ fn an_evaluation_that_runs_everything_again_peaks_where_the_first_did() {
         first.images[&port("small.output")].pixels
     );
 }
+
+/// An image input and a mask input, read straight back.
+const INPUTS: &str = r#"(
+    version: 1,
+    nodes: [
+        (id: "photo", kind: "image_input"),
+        (id: "matte", kind: "mask_input"),
+    ],
+    edges: [],
+    outputs: [(name: "photo", port: "photo.image"), (name: "matte", port: "matte.mask")],
+)"#;
+
+#[test]
+fn outputs_larger_than_a_read_back_band_come_back_whole_and_exact() {
+    // 1000x1100: RGBA float rows of 16000 bytes, padded to 16128 for the copy, come back in
+    // bands of 260 rows (the last one 60); the mask's 4000-byte rows in bands of 1024.
+    let (w, h) = (1000, 1100);
+    let photo = ImageData::from_fn(w, h, 4, |x, y| {
+        [
+            x as f32,
+            y as f32,
+            (x * 7 + y * 13) as f32 * 1e-3,
+            1.0 - x as f32 * 1e-4,
+        ]
+    });
+    let matte = ImageData::from_fn(w, h, 1, |x, y| {
+        [((x + 3 * y) % 251) as f32 / 250.0, 0.0, 0.0, 0.0]
+    });
+    let mut engine = project_engine();
+    engine.set_graph(
+        Graph::from_ron(INPUTS, Path::new("inputs.ron")).unwrap(),
+        Path::new("."),
+    );
+    engine.set_image("photo", photo.clone());
+    engine.set_image("matte", matte.clone());
+    let report = read(&mut engine, &["photo.image", "matte.mask"]);
+    assert_eq!(report.images[&port("photo.image")], photo);
+    assert_eq!(report.images[&port("matte.mask")], matte);
+}
