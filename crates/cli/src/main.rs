@@ -143,6 +143,8 @@ enum Command {
 fn main() -> ExitCode {
     // SAFETY: first thing in main, before any other thread exists.
     unsafe { warpgraph_runtime::gpu::quiet_headless_wayland_probe() };
+    // On a CPU adapter textures are this process's memory: freed ones go back at once.
+    warpgraph_runtime::gpu::return_freed_memory_to_the_system();
     if let Err(e) = warpgraph_files::cleanup::remove_temporaries_on_signals(|_| {
         eprintln!("interrupted: no partial file is left");
     }) {

@@ -86,7 +86,7 @@ pub fn gpu(common: &CommonArgs, library: &NodeLibrary) -> Result<Arc<GpuContext>
             )));
         }
     }
-    let gpu = GpuContext::new(&AdapterRequest {
+    GpuContext::new(&AdapterRequest {
         backends: common.backend.clone(),
         name: common.adapter.clone(),
         needs: library.needs(),
@@ -94,11 +94,7 @@ pub fn gpu(common: &CommonArgs, library: &NodeLibrary) -> Result<Arc<GpuContext>
     .map_err(|e| match e {
         GpuError::NoMatchingAdapter { .. } => CliError::usage(e.to_string()),
         _ => CliError::failure(e.to_string()),
-    })?;
-    if gpu.runs_on_host() {
-        warpgraph_runtime::gpu::return_freed_textures_to_the_system();
-    }
-    Ok(gpu)
+    })
 }
 
 /// Splits `NAME=VALUE`.

@@ -36,6 +36,8 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
+    // On a CPU adapter textures are this process's memory: freed ones go back at once.
+    warpgraph_runtime::gpu::return_freed_memory_to_the_system();
     let cli = Cli::parse();
     warpgraph_runtime::logging::init(if cli.quiet {
         -1
@@ -128,9 +130,6 @@ fn main() -> ExitCode {
                     )?
                 }
             };
-            if gpu.runs_on_host() {
-                warpgraph_runtime::gpu::return_freed_textures_to_the_system();
-            }
             Ok(Box::new(warpgraph_editor::EditorApp::new(
                 cc,
                 gpu,

@@ -2,6 +2,7 @@
 //! chosen and why.
 
 use std::fmt;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 use warpgraph_graph::StorageFormat;
@@ -32,18 +33,24 @@ pub unsafe fn quiet_headless_wayland_probe() {
     }
 }
 
+/// Set once [`return_freed_memory_to_the_system`] has fixed the allocator's threshold.
+static FREED_MEMORY_RETURNED: AtomicBool = AtomicBool::new(false);
+
 /// On a CPU adapter every texture is a heap allocation of the driver's, and glibc's malloc
 /// raises its threshold for giving a block a mapping of its own to the largest block freed
 /// so far (up to 32 MiB): once the first texture of a size goes, later ones come from the
-/// heap, whose freed space stays with the process (a one-shot `run` at 1600x1200 held about
-/// 50 MB more at its peak). A fixed threshold keeps each block of 4 MiB or more a mapping
-/// of its own, returned to the system when freed. For programs, not libraries: it sets the
-/// whole process's allocator. Does nothing on other C libraries.
-pub fn return_freed_textures_to_the_system() {
+/// heap, whose freed space stays with the process. This fixes the threshold at 4 MiB, so
+/// that each larger block is a mapping of its own, returned to the system when freed, and
+/// devices created afterwards on a CPU adapter use small memory blocks
+/// ([`device_descriptor`]). `run` at 1600x1200 peaks about 50 MB lower with both. For
+/// programs, not libraries: it sets the whole process's allocator (the Python package leaves
+/// its host's alone). Does nothing on other C libraries.
+pub fn return_freed_memory_to_the_system() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only changes a tunable of glibc's allocator, which it locks.
-    unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 4 << 20);
+    {
+        // SAFETY: mallopt only changes a tunable of glibc's allocator, which it locks.
+        let set = unsafe { libc::mallopt(libc::M_MMAP_THRESHOLD, 4 << 20) };
+        FREED_MEMORY_RETURNED.store(set == 1, Ordering::Relaxed);
     }
 }
 
@@ -247,15 +254,25 @@ pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'sta
         label: Some("warpgraph"),
         required_features: adapter.features() & wanted,
         required_limits: adapter.limits(),
-        // Small memory blocks, a texture larger than a block getting one of its own: on a
-        // CPU adapter they are the process's own memory, and each large texture's goes back
-        // to the system when it is freed (see `return_freed_textures_to_the_system`). At
-        // 1600x1200 wgpu's default blocks held 120 MB more (flow_warp's bench), its
-        // `MemoryUsage` blocks, which grow to 64 MiB, 24 MB more (`run`).
-        memory_hints: wgpu::MemoryHints::Manual {
-            suballocated_device_memory_block_size: (4 << 20)..(8 << 20),
-        },
+        memory_hints: memory_hints(adapter),
         ..Default::default()
+    }
+}
+
+/// Smaller device-memory blocks than wgpu's default, which at 1600x1200 held 120 MB more
+/// (flow_warp's bench). On a CPU adapter whose process returns freed blocks to the system
+/// ([`return_freed_memory_to_the_system`]), small blocks, a texture larger than one getting
+/// a block of its own that goes back when the texture does: `run` at 1600x1200 peaked 24 MB
+/// higher with wgpu's `MemoryUsage` blocks, which grow to 64 MiB (and without the fixed
+/// threshold, small blocks peaked higher still: the heap kept what they freed).
+fn memory_hints(adapter: &wgpu::Adapter) -> wgpu::MemoryHints {
+    let on_host = adapter.get_info().device_type == wgpu::DeviceType::Cpu;
+    if on_host && FREED_MEMORY_RETURNED.load(Ordering::Relaxed) {
+        wgpu::MemoryHints::Manual {
+            suballocated_device_memory_block_size: (4 << 20)..(8 << 20),
+        }
+    } else {
+        wgpu::MemoryHints::MemoryUsage
     }
 }
 
