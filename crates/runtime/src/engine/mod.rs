@@ -688,8 +688,8 @@ impl Engine {
     /// Whether the graph's parameters and inputs may be edited before the next evaluation
     /// (the default). When not (a one-shot run), an evaluation keeps only what its request
     /// asks for and the image inputs, not the graph's other outputs: every other output goes
-    /// after its last reader, and a later edit or request runs the nodes that made it again. The pixels decoded
-    /// from input files are not kept on the CPU once uploaded either.
+    /// after its last reader, and a later edit or request runs the nodes that made it again.
+    /// The pixels decoded from input files are not kept on the CPU once uploaded either.
     pub fn set_edits_expected(&mut self, expected: bool) {
         self.edits_expected = expected;
     }

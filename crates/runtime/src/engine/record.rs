@@ -107,10 +107,10 @@ impl Engine {
     /// [`PoolBudget::part_bytes`](crate::pool::PoolBudget::part_bytes) of free textures or
     /// staging buffers (or after every node, when a [`Progress`](super::Progress) watches);
     /// it is submitted, and the part before it is waited for before the next node is
-    /// recorded. So a texture freed after its last reader (a temporary, a transient output)
-    /// leaves memory once the GPU is done with it, rather than when the whole evaluation is;
-    /// with one part in flight while the next is recorded, the GPU is rarely idle. Small
-    /// images make one part. Returns the report so far, the pending read-backs, how many
+    /// recorded (on a CPU adapter, the part itself). So a texture freed after its last
+    /// reader (a temporary, a transient output) leaves memory once the GPU is done with it,
+    /// rather than when the whole evaluation is; with one part in flight while the next is
+    /// recorded, a GPU is rarely idle. Small images make one part. Returns the report so far, the pending read-backs, how many
     /// timestamps were written, and the sinks to write with their input ports.
     #[allow(clippy::type_complexity)]
     pub(super) fn record(

@@ -30,7 +30,8 @@ pub(super) struct Readback {
 }
 
 /// The most a read-back buffer holds: an output larger than this comes back a band of rows
-/// at a time (each band one submission and wait, about a millisecond on a software adapter).
+/// at a time, each band a submission and a wait (reading a 1600x1200 colour output back on
+/// lavapipe took 48 ms in 8 bands, 46 ms in one copy).
 const READBACK_BAND_BYTES: u64 = 4 << 20;
 
 /// How an image-input node turns a file into pixels: its port type, the transfer curve its
