@@ -42,7 +42,8 @@ static FREED_MEMORY_RETURNED: AtomicBool = AtomicBool::new(false);
 /// heap, whose freed space stays with the process. This fixes the threshold at 4 MiB, so
 /// that each larger block is a mapping of its own, returned to the system when freed, and
 /// devices created afterwards on a CPU adapter use small memory blocks
-/// ([`device_descriptor`]). `run` at 1600x1200 peaks about 50 MB lower with both. For
+/// ([`device_descriptor`]). `run` at 1600x1200 peaked at 287 MB with both, 305 MB without
+/// either, and higher with the small blocks alone (their freed space stayed in the heap). For
 /// programs, not libraries: it sets the whole process's allocator (the Python package leaves
 /// its host's alone). Does nothing on other C libraries.
 pub fn return_freed_memory_to_the_system() {
@@ -262,18 +263,21 @@ pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'sta
 /// Smaller device-memory blocks than wgpu's default, which at 1600x1200 held 120 MB more
 /// (flow_warp's bench). On a CPU adapter whose process returns freed blocks to the system
 /// ([`return_freed_memory_to_the_system`]), small blocks, a texture larger than one getting
-/// a block of its own that goes back when the texture does: `run` at 1600x1200 peaked 24 MB
-/// higher with wgpu's `MemoryUsage` blocks, which grow to 64 MiB (and without the fixed
-/// threshold, small blocks peaked higher still: the heap kept what they freed).
+/// a block of its own that goes back when the texture does: `run` at 1600x1200 peaked 18 MB
+/// higher with wgpu's `MemoryUsage` blocks, which grow to 64 MiB.
 fn memory_hints(adapter: &wgpu::Adapter) -> wgpu::MemoryHints {
-    let on_host = adapter.get_info().device_type == wgpu::DeviceType::Cpu;
-    if on_host && FREED_MEMORY_RETURNED.load(Ordering::Relaxed) {
+    if is_cpu(adapter) && FREED_MEMORY_RETURNED.load(Ordering::Relaxed) {
         wgpu::MemoryHints::Manual {
             suballocated_device_memory_block_size: (4 << 20)..(8 << 20),
         }
     } else {
         wgpu::MemoryHints::MemoryUsage
     }
+}
+
+/// Whether `adapter` is the CPU itself (llvmpipe, lavapipe, WARP).
+fn is_cpu(adapter: &wgpu::Adapter) -> bool {
+    adapter.get_info().device_type == wgpu::DeviceType::Cpu
 }
 
 /// Why the library cannot run on `adapter`, if it cannot.
@@ -445,7 +449,7 @@ impl GpuContext {
     /// Whether the adapter is the CPU itself (llvmpipe, lavapipe, WARP): its textures are
     /// this process's memory and its work runs on the cores that record it.
     pub fn runs_on_host(&self) -> bool {
-        self.adapter.get_info().device_type == wgpu::DeviceType::Cpu
+        is_cpu(&self.adapter)
     }
 
     /// The GPU memory an engine on this device may use, where it can be known: a CPU

@@ -27,13 +27,19 @@ fn engine() -> warpgraph_runtime::Engine {
     engine_on_photo(GRAPH)
 }
 
-/// An engine on `graph`, whose `photo` input is a 64x48 gradient.
-fn engine_on_photo(graph: &str) -> warpgraph_runtime::Engine {
+/// An engine on `graph`.
+fn engine_on(graph: &str) -> warpgraph_runtime::Engine {
     let mut engine = project_engine();
     engine.set_graph(
         Graph::from_ron(graph, Path::new("memory.ron")).unwrap(),
         Path::new("."),
     );
+    engine
+}
+
+/// An engine on `graph`, whose `photo` input is a 64x48 gradient.
+fn engine_on_photo(graph: &str) -> warpgraph_runtime::Engine {
+    let mut engine = engine_on(graph);
     engine.set_image(
         "photo",
         ImageData::from_fn(64, 48, 4, |x, y| {
@@ -499,11 +505,7 @@ fn outputs_larger_than_a_read_back_band_come_back_whole_and_exact() {
     let matte = ImageData::from_fn(w, h, 1, |x, y| {
         [((x + 3 * y) % 251) as f32 / 250.0, 0.0, 0.0, 0.0]
     });
-    let mut engine = project_engine();
-    engine.set_graph(
-        Graph::from_ron(INPUTS, Path::new("inputs.ron")).unwrap(),
-        Path::new("."),
-    );
+    let mut engine = engine_on(INPUTS);
     engine.set_image("photo", photo.clone());
     engine.set_image("matte", matte.clone());
     let report = read(&mut engine, &["photo.image", "matte.mask"]);

@@ -110,8 +110,9 @@ impl Engine {
     /// recorded (on a CPU adapter, the part itself). So a texture freed after its last
     /// reader (a temporary, a transient output) leaves memory once the GPU is done with it,
     /// rather than when the whole evaluation is; with one part in flight while the next is
-    /// recorded, a GPU is rarely idle. Small images make one part. Returns the report so far, the pending read-backs, how many
-    /// timestamps were written, and the sinks to write with their input ports.
+    /// recorded, a GPU is rarely idle. Small images make one part. Returns the report so
+    /// far, the pending read-backs, how many timestamps were written, and the sinks to write
+    /// with their input ports.
     #[allow(clippy::type_complexity)]
     pub(super) fn record(
         &mut self,

@@ -357,28 +357,45 @@ impl Engine {
     }
 
     /// Reads the textures back into `report.images`, a band of rows at a time through one
-    /// buffer of at most [`READBACK_BAND_BYTES`]: the CPU holds each output once, as the
-    /// port's values, rather than also as a mapped copy of the whole texture.
+    /// buffer of at most [`READBACK_BAND_BYTES`] shared by all of them: the CPU holds each
+    /// output once, as the port's values, rather than also as a mapped copy of the whole
+    /// texture.
     pub(super) fn finish_readbacks(
         &self,
         readbacks: Vec<Readback>,
         report: &mut Report,
     ) -> Result<(), EngineError> {
+        // A texture's copy rows (padded as copies need) and how many of them a band takes.
+        let bands = |desc: &TextureDesc| {
+            let row = desc.width * 4 * desc.format.channels() as u32;
+            let padded_row = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+                * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+            let band_rows =
+                (READBACK_BAND_BYTES / padded_row as u64).clamp(1, desc.height as u64) as u32;
+            (padded_row, band_rows)
+        };
+        let Some(buffer_bytes) = readbacks
+            .iter()
+            .map(|rb| {
+                let (padded_row, band_rows) = bands(&rb.texture.desc);
+                padded_row as u64 * band_rows as u64
+            })
+            .max()
+        else {
+            return Ok(());
+        };
+        let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("warpgraph read-back"),
+            size: buffer_bytes,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
         for rb in readbacks {
             let desc = rb.texture.desc;
             let stored = desc.format.channels();
             let channels = rb.channels.min(stored);
             let row = desc.width as usize * stored * 4;
-            let padded_row = (row as u32).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-                * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-            let band_rows =
-                (READBACK_BAND_BYTES / padded_row as u64).clamp(1, desc.height as u64) as u32;
-            let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(&format!("read back {}", rb.port)),
-                size: padded_row as u64 * band_rows as u64,
-                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                mapped_at_creation: false,
-            });
+            let (padded_row, band_rows) = bands(&desc);
             let mut pixels =
                 Vec::with_capacity(desc.width as usize * desc.height as usize * channels);
             for first in (0..desc.height).step_by(band_rows as usize) {
