@@ -48,27 +48,11 @@ fn across(@builtin(global_invocation_id) id: vec3<u32>) {
     textureStore(dst, p, sum / total);
 }
 
-// Half a streamline from `start`, heading along `heading` first; returns the weighted sum
-// (xyzw) and the total weight (w of the second value).
-fn streamline(start: vec2<f32>, heading: vec2<f32>, radius: i32, inv_two_var: f32) -> array<vec4<f32>, 2> {
-    var pos = start;
-    var dir = heading;
-    var sum = vec4<f32>(0.0);
-    var total = 0.0;
-    for (var k = 1; k <= min(radius, MAX_STREAMLINE_STEPS); k++) {
-        pos += dir;
-        let t = sample_bilinear(src, pos);
-        let w = exp(-f32(k * k) * inv_two_var);
-        sum += w * t;
-        total += w;
-        // Eigenvectors have no sign: keep heading the way we came.
-        var next = tensor_eigen(t).v_min;
-        if dot(next, dir) < 0.0 {
-            next = -next;
-        }
-        dir = next;
-    }
-    return array<vec4<f32>, 2>(sum, vec4<f32>(total));
+// The heading after a step that sampled tensor `t`, having come along `dir`: eigenvectors
+// have no sign, so keep heading the way we came.
+fn next_heading(t: vec4<f32>, dir: vec2<f32>) -> vec2<f32> {
+    let next = tensor_eigen(t).v_min;
+    return select(next, -next, dot(next, dir) < 0.0);
 }
 
 @compute @workgroup_size(8, 8)
@@ -83,13 +67,33 @@ fn along(@builtin(global_invocation_id) id: vec3<u32>) {
         textureStore(dst, p, centre);
         return;
     }
-    let pos = vec2<f32>(p) + vec2<f32>(0.5);
+    let start = vec2<f32>(p) + vec2<f32>(0.5);
     let radius = i32(ceil(3.0 * sigma));
     let inv_two_var = 1.0 / (2.0 * sigma * sigma);
     let heading = tensor_eigen(centre).v_min;
-    let forward = streamline(pos, heading, radius, inv_two_var);
-    let backward = streamline(pos, -heading, radius, inv_two_var);
-    let sum = centre + forward[0] + backward[0];
-    let total = 1.0 + forward[1].x + backward[1].x;
+    // Both halves of the streamline, forward and backward, walked in the same loop: they
+    // take the same number of steps with the same weights, and two independent samples a
+    // step run about a tenth faster on llvmpipe than one half after the other.
+    var forward_pos = start;
+    var forward_dir = heading;
+    var backward_pos = start;
+    var backward_dir = -heading;
+    var forward_sum = vec4<f32>(0.0);
+    var backward_sum = vec4<f32>(0.0);
+    var half_total = 0.0;
+    for (var k = 1; k <= min(radius, MAX_STREAMLINE_STEPS); k++) {
+        forward_pos += forward_dir;
+        backward_pos += backward_dir;
+        let forward_t = sample_bilinear(src, forward_pos);
+        let backward_t = sample_bilinear(src, backward_pos);
+        let w = exp(-f32(k * k) * inv_two_var);
+        forward_sum += w * forward_t;
+        backward_sum += w * backward_t;
+        half_total += w;
+        forward_dir = next_heading(forward_t, forward_dir);
+        backward_dir = next_heading(backward_t, backward_dir);
+    }
+    let sum = centre + forward_sum + backward_sum;
+    let total = 1.0 + half_total + half_total;
     textureStore(dst, p, sum / total);
 }

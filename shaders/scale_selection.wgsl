@@ -27,6 +27,10 @@ struct Params {
 // Keeps flat regions defined: with no gradient energy at all, every scale weighs the same.
 const BETA_FLOOR: f32 = 1e-12;
 
+// Versions of the tensor: the unblurred one and one per pyramid level, of which a texture
+// of at most 32768 pixels a side has 16.
+const MAX_VERSIONS: i32 = 17;
+
 // The trace of version `index` of the tensor at pixel `p`: 0 the unblurred tensor, l + 1
 // level l of its scale space.
 fn version_trace(unblurred: vec4<f32>, p: vec2<i32>, index: i32) -> f32 {
@@ -50,39 +54,65 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let map_pos = (vec2<f32>(p) + vec2<f32>(0.5)) * vec2<f32>(textureDimensions(gamma_map)) / vec2<f32>(size);
     let gamma = params.gamma * sample_bilinear(gamma_map, map_pos).r;
     let unblurred = textureLoad(tensor, p, 0);
-    let levels = i32(textureNumLevels(scale_space));
+    let levels = min(i32(textureNumLevels(scale_space)), MAX_VERSIONS - 1);
     let count = max(params.scales, 2);
     let ratio = log(params.s_max / params.s_min) / f32(count - 1);
     // The trace is linear, so the trace of a mix of two versions is the mix of their traces:
     // each version is read once, however many samples fall between the same two levels
     // (12 samples from 0.5 to 8 pixels read 5 versions instead of 24). The samples' scales
-    // grow, so the versions they mix only move up: `finer` and `coarser` hold the traces of
-    // the last two read, versions `coarser_version` - 1 and `coarser_version`. The scales are the same at every pixel, so the levels read are too
-    // (uniform control flow, which OpenGL on llvmpipe needs for reads at a level).
+    // grow, so the versions they mix only move up: sample k mixes versions
+    // `coarser_version` - 1 and `coarser_version`, whose variances bracket s_k^2.
+    //
+    // The versions are read in a loop of their own before the samples are summed: llvmpipe
+    // runs texel reads inside the samples' loop (whose advance from version to version it
+    // cannot see is the same for every pixel) about three times slower. A first walk over
+    // the samples, without reads, finds the coarsest version the last sample needs. The
+    // scales are the same at every pixel, so the levels read are too (uniform control flow,
+    // which OpenGL on llvmpipe needs for reads at a level).
+    let growth = exp(ratio);
+    var last_version = 1;
+    var last_variance = 1.0;
+    var s = params.s_min;
+    for (var k = 0; k < count; k++) {
+        if k > 0 {
+            s *= growth;
+        }
+        while s * s > last_variance && last_version < levels {
+            last_version++;
+            last_variance = scale_space_level_variance(last_version - 1);
+        }
+    }
+    var traces: array<f32, MAX_VERSIONS>;
+    for (var version = 0; version <= last_version; version++) {
+        traces[version] = version_trace(unblurred, p, version);
+    }
     var coarser_version = 1;
-    var finer = version_trace(unblurred, p, 0);
-    var coarser = version_trace(unblurred, p, 1);
+    var finer = traces[0];
+    var coarser = traces[1];
+    var finer_variance = 0.0;
+    var coarser_variance = 1.0;
     var numerator = 0.0;
     var denominator = 0.0;
     // s_k and s_k^(2 gamma) by one multiplication a sample rather than a power each.
-    let growth = exp(ratio);
     let weight_growth = pow(growth, 2.0 * gamma);
-    var s = params.s_min;
+    s = params.s_min;
     var s_weight = pow(params.s_min, 2.0 * gamma);
     for (var k = 0; k < count; k++) {
         if k > 0 {
             s *= growth;
             s_weight *= weight_growth;
         }
-        let m = scale_space_mix(s * s, levels);
-        while coarser_version < m.coarser + 1 {
+        let v = s * s;
+        while v > coarser_variance && coarser_version < levels {
             coarser_version++;
             finer = coarser;
-            coarser = version_trace(unblurred, p, coarser_version);
+            finer_variance = coarser_variance;
+            coarser = traces[coarser_version];
+            coarser_variance = scale_space_level_variance(coarser_version - 1);
         }
-        // Beyond the coarsest level both ends are the coarsest.
-        let low = select(finer, coarser, m.finer == m.coarser);
-        let beta = max(mix(low, coarser, m.t), 0.0) + BETA_FLOOR;
+        // Beyond the coarsest level both ends are the coarsest (t is 1).
+        let t = clamp((v - finer_variance) / (coarser_variance - finer_variance), 0.0, 1.0);
+        let beta = max(mix(finer, coarser, t), 0.0) + BETA_FLOOR;
         // The trapezoidal rule: the two end samples weigh half. Full end weights bias sigma
         // by 7 to 12 % toward the middle of the range (measured against Eq. 6 integrated over
         // 200 scales, tests/paper_references.rs).

@@ -1,9 +1,17 @@
 // Texel access shared by node shaders.
 //
-// Every texture in warpgraph is 32-bit float, which WebGPU does not filter without an
-// optional feature, so shaders fetch with textureLoad and interpolate themselves.
+// Every texture in warpgraph is 32-bit float, which WebGPU filters only with an optional
+// feature, and most GPUs filter with 8-bit weights, too coarse for the stages: shaders fetch
+// with textureLoad and interpolate themselves. Where the device has the feature and filters
+// in floating point (measured when its context is made, crates/runtime/src/filtering.rs),
+// the runtime sets `hardware_bilinear` and a bilinear read is one filtered sample through
+// `bilinear_sampler` instead: about a third faster on llvmpipe, and the same values within
+// the rounding of the normalised coordinate (1e-7 of the texture's size, in pixels).
 // Continuous coordinates are in pixels with pixel (i, j) centred at (i + 0.5, j + 0.5).
 // Reads outside the texture clamp to the nearest edge texel.
+
+override hardware_bilinear: bool = false;
+@group(0) @binding(31) var bilinear_sampler: sampler;
 
 fn load_clamped(t: texture_2d<f32>, p: vec2<i32>) -> vec4<f32> {
     let last = vec2<i32>(textureDimensions(t)) - vec2<i32>(1);
@@ -24,6 +32,9 @@ fn load_clamped_level(t: texture_2d<f32>, p: vec2<i32>, level: i32) -> vec4<f32>
 
 // Bilinear interpolation at a continuous position `pos` (pixels, centres at +0.5).
 fn sample_bilinear(t: texture_2d<f32>, pos: vec2<f32>) -> vec4<f32> {
+    if hardware_bilinear {
+        return textureSampleLevel(t, bilinear_sampler, pos / vec2<f32>(textureDimensions(t)), 0.0);
+    }
     let q = pos - vec2<f32>(0.5);
     let base = floor(q);
     let f = q - base;

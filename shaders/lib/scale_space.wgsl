@@ -76,6 +76,10 @@ fn scale_space_level_variance(l: i32) -> f32 {
 // Level `l` of `pyramid` at full-resolution continuous position `pos` (pixel centres at
 // +0.5), bilinearly.
 fn scale_space_level(pyramid: texture_2d<f32>, pos: vec2<f32>, l: i32) -> vec4<f32> {
+    if hardware_bilinear {
+        let uv = pos / exp2(f32(l)) / vec2<f32>(level_size(pyramid, l));
+        return textureSampleLevel(pyramid, bilinear_sampler, uv, f32(l));
+    }
     let q = pos / exp2(f32(l)) - vec2<f32>(0.5);
     let base = floor(q);
     let f = q - base;

@@ -90,6 +90,7 @@ pub fn gpu(common: &CommonArgs, library: &NodeLibrary) -> Result<Arc<GpuContext>
         backends: common.backend.clone(),
         name: common.adapter.clone(),
         needs: library.needs(),
+        ..AdapterRequest::default()
     })
     .map_err(|e| match e {
         GpuError::NoMatchingAdapter { .. } => CliError::usage(e.to_string()),

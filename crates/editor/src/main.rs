@@ -91,6 +91,7 @@ fn main() -> ExitCode {
         backends: cli.backend,
         name: cli.adapter,
         needs: library.needs(),
+        ..AdapterRequest::default()
     };
     let gpu = match GpuContext::new(&request) {
         Ok(gpu) => gpu,

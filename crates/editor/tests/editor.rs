@@ -1655,7 +1655,8 @@ fn a_new_node_kind_is_edited_in_the_code_panel_with_errors_at_their_lines() {
     // A folder of its own: tests run side by side, and another one clears `new_kind`.
     let folder = scratch("code_panel_kind");
     harness.state_mut().new_node_kind_in(&folder, "my_tint");
-    harness.run();
+    // A library reload may start an evaluation, whose spinner asks for frames.
+    settle(&mut harness);
     let app = harness.state();
     assert!(app.catalog().get("my_tint").is_some(), "{:?}", app.log);
     assert!(folder.join("my_tint.ron").is_file() && folder.join("my_tint.wgsl").is_file());
@@ -1675,7 +1676,7 @@ fn a_new_node_kind_is_edited_in_the_code_panel_with_errors_at_their_lines() {
         "let inverted = vec3<f32>(1.0) - c.nope;",
     );
     harness.state_mut().save_code();
-    harness.run();
+    settle(&mut harness);
     let errors = harness.state().code_errors();
     assert_eq!(errors.len(), 1, "{errors:?}");
     assert_eq!(errors[0].0, line, "{errors:?}");
@@ -1686,7 +1687,7 @@ fn a_new_node_kind_is_edited_in_the_code_panel_with_errors_at_their_lines() {
 
     harness.state_mut().code.as_mut().unwrap().text = text;
     harness.state_mut().save_code();
-    harness.run();
+    settle(&mut harness);
     assert!(harness.state().code_errors().is_empty());
     // Never over an existing kind's files: refused (by the kind's name, or the files').
     let shader = std::fs::read(folder.join("my_tint.wgsl")).unwrap();

@@ -60,6 +60,7 @@ pub fn device(
         backends: key.0.clone(),
         name: key.1.clone(),
         needs,
+        ..AdapterRequest::default()
     })?;
     devices.push((key, gpu.clone()));
     Ok(gpu)

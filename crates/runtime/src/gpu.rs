@@ -55,6 +55,11 @@ pub fn return_freed_memory_to_the_system() {
     }
 }
 
+/// Set (to anything), the environment variable makes [`GpuContext::new`] keep the shaders'
+/// own bilinear interpolation, as [`AdapterRequest::shader_bilinear`] does: for comparing
+/// the two paths from the command line.
+pub const SHADER_BILINEAR_VARIABLE: &str = "WARPGRAPH_SHADER_BILINEAR";
+
 /// What the user asked for, beside the environment (`WGPU_BACKEND`, `WGPU_ADAPTER_NAME`).
 /// Flags win over the environment.
 #[derive(Clone, Debug, Default)]
@@ -65,6 +70,9 @@ pub struct AdapterRequest {
     pub name: Option<String>,
     /// What the node library needs of a device; adapters that cannot give it are skipped.
     pub needs: LibraryNeeds,
+    /// Interpolate in the shaders even where the device's filtering would do (to compare
+    /// the two; [`GpuContext::hardware_bilinear`]).
+    pub shader_bilinear: bool,
 }
 
 /// What the node library needs of a device beyond compute shaders and float storage
@@ -243,14 +251,16 @@ impl StoredFormats {
     }
 }
 
-/// The device warpgraph asks of `adapter`: all its limits, its timestamp queries and its
-/// pipeline cache where it has them, and its own format features where it can say them (the stored formats are
-/// chosen from those, [`StoredFormats`]; downlevel backends such as OpenGL follow them
-/// anyway).
+/// The device warpgraph asks of `adapter`: all its limits, its timestamp queries, its
+/// pipeline cache and its filtering of 32-bit floats where it has them
+/// ([`GpuContext::hardware_bilinear`]), and its own format features where it can say them
+/// (the stored formats are chosen from those, [`StoredFormats`]; downlevel backends such as
+/// OpenGL follow them anyway).
 pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'static> {
     let wanted = wgpu::Features::TIMESTAMP_QUERY
         | wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES
-        | wgpu::Features::PIPELINE_CACHE;
+        | wgpu::Features::PIPELINE_CACHE
+        | wgpu::Features::FLOAT32_FILTERABLE;
     wgpu::DeviceDescriptor {
         label: Some("warpgraph"),
         required_features: adapter.features() & wanted,
@@ -370,6 +380,15 @@ pub struct GpuContext {
     /// zeros where the level varies between neighbouring pixels. Set for OpenGL, where that
     /// was seen; the direct read is faster elsewhere.
     pub uniform_level_reads: bool,
+    /// Whether shaders read bilinearly through the device's own filtering
+    /// (`shaders/lib/sampling.wgsl`): where it filters 32-bit floats as exactly as the
+    /// shaders would (llvmpipe does, most GPUs use 8-bit weights), measured when the context
+    /// is made ([`crate::filtering`]), unless [`AdapterRequest::shader_bilinear`] asks for
+    /// the shaders' own interpolation.
+    pub hardware_bilinear: bool,
+    /// What `bilinear_sampler` is bound to: linear where `hardware_bilinear`, nearest (and
+    /// unused) elsewhere.
+    pub bilinear_sampler: wgpu::Sampler,
     /// GPU errors that escaped every error scope, and the device's loss, as they happened;
     /// [`GpuContext::take_escaped_errors`] hands them to the evaluation that raised them.
     escaped: Arc<Mutex<Vec<String>>>,
@@ -593,7 +612,15 @@ impl GpuContext {
             message: e.to_string(),
         })?;
         Ok(Self::assemble(
-            instance, adapter, device, queue, chosen, reason, candidates, formats,
+            instance,
+            adapter,
+            device,
+            queue,
+            chosen,
+            reason,
+            candidates,
+            formats,
+            request.shader_bilinear || std::env::var_os(SHADER_BILINEAR_VARIABLE).is_some(),
         ))
     }
 
@@ -625,6 +652,7 @@ impl GpuContext {
             reason,
             vec![chosen],
             formats,
+            false,
         ))
     }
 
@@ -638,8 +666,19 @@ impl GpuContext {
         reason: String,
         candidates: Vec<AdapterSummary>,
         formats: StoredFormats,
+        shader_bilinear: bool,
     ) -> Arc<GpuContext> {
         let timestamps = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let hardware_bilinear =
+            !shader_bilinear && crate::filtering::filters_floats_exactly(&device, &queue);
+        let bilinear_sampler = device.create_sampler(&if hardware_bilinear {
+            crate::filtering::linear_clamp_sampler()
+        } else {
+            wgpu::SamplerDescriptor {
+                label: Some("bilinear (unused: shaders interpolate)"),
+                ..Default::default()
+            }
+        });
         // Errors are caught by error scopes around each evaluation; anything that escapes
         // them (or the device's loss) is logged and kept, and the next check of the
         // evaluation in progress returns it as its error, instead of aborting the process.
@@ -664,6 +703,8 @@ impl GpuContext {
         Arc::new(GpuContext {
             mip_chains_by_copy,
             uniform_level_reads: mip_chains_by_copy,
+            hardware_bilinear,
+            bilinear_sampler,
             instance,
             adapter,
             device,

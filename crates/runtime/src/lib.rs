@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod engine;
+pub mod filtering;
 pub mod gpu;
 pub mod image_io;
 pub mod library;

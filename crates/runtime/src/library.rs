@@ -124,6 +124,15 @@ impl LibraryPaths {
 /// ([`crate::GpuContext::uniform_level_reads`]). `shaders/lib/scale_space.wgsl` declares it.
 pub const UNIFORM_LEVEL_READS: &str = "uniform_level_reads";
 
+/// An `override` the engine sets, not the manifest: true on devices whose bilinear filtering
+/// of 32-bit floats is exact enough to replace the shaders' own interpolation
+/// ([`crate::GpuContext::hardware_bilinear`]). `shaders/lib/sampling.wgsl` declares it.
+pub const HARDWARE_BILINEAR: &str = "hardware_bilinear";
+
+/// The one sampler a node shader may declare, `shaders/lib/sampling.wgsl`'s: the engine binds
+/// it to its bilinear sampler (a nearest one where [`HARDWARE_BILINEAR`] is off).
+pub const BILINEAR_SAMPLER: &str = "bilinear_sampler";
+
 /// The members a `pass_info` uniform may declare, all `u32`.
 pub const PASS_INFO_FIELDS: [&str; 6] = [
     "iteration",
@@ -151,6 +160,8 @@ pub enum BindingRole {
     Params(UniformLayout),
     /// The pass's iteration, level and connected-inputs mask.
     PassInfo(UniformLayout),
+    /// The engine's bilinear sampler ([`BILINEAR_SAMPLER`]).
+    Sampler,
 }
 
 /// One binding of a pass's entry point, with what it is bound to.
@@ -182,6 +193,9 @@ pub struct PassProgram {
     /// Whether the shader declares [`UNIFORM_LEVEL_READS`], which the engine sets for the
     /// device.
     pub reads_levels_uniformly: bool,
+    /// Whether the shader declares [`HARDWARE_BILINEAR`], which the engine sets for the
+    /// device.
+    pub may_filter_in_hardware: bool,
     /// How many times the pass runs, from the manifest; `None`: once.
     pub repeat: Option<Num>,
     /// Indices into `bindings` of the read and write bindings that alternate.
@@ -730,6 +744,14 @@ fn build_program(
                     written.push(texture.clone());
                     BindingRole::Write { texture }
                 }
+                GlobalKind::Sampler if global.name == BILINEAR_SAMPLER => BindingRole::Sampler,
+                GlobalKind::Sampler => {
+                    errors.push(at(format!(
+                        "sampler `{}` is not the engine's: read textures with textureLoad or `sample_bilinear` (lib/sampling.wgsl), whose `{BILINEAR_SAMPLER}` the engine binds",
+                        global.name
+                    )));
+                    continue;
+                }
                 GlobalKind::Unsupported(what_type) => {
                     errors.push(at(format!(
                         "binding `{}` has an unsupported type {what_type}; use texture_2d<f32>, texture_storage_2d<FORMAT, write> or a `params`/`pass_info` uniform",
@@ -815,6 +837,7 @@ fn build_program(
                 .map(|(k, v)| (k.clone(), *v))
                 .collect(),
             reads_levels_uniformly: overrides.iter().any(|o| o == UNIFORM_LEVEL_READS),
+            may_filter_in_hardware: overrides.iter().any(|o| o == HARDWARE_BILINEAR),
             repeat: pass.repeat.clone(),
             ping_pong,
             mip_chain: pass.mip_chain.clone(),

@@ -431,7 +431,10 @@ pub enum GlobalKind {
     },
     /// A `var<uniform>` of a struct type, with its layout.
     Uniform(UniformLayout),
-    /// Anything else (samplers, buffers, arrays...), described for the error message.
+    /// A `sampler` (not a comparison sampler).
+    Sampler,
+    /// Anything else (comparison samplers, buffers, arrays...), described for the error
+    /// message.
     Unsupported(String),
 }
 
@@ -514,6 +517,9 @@ impl ParsedShader {
                     format: *format,
                     write_only: *access == naga::StorageAccess::STORE,
                 },
+                (naga::AddressSpace::Handle, naga::TypeInner::Sampler { comparison: false }) => {
+                    GlobalKind::Sampler
+                }
                 (naga::AddressSpace::Uniform, naga::TypeInner::Struct { members, span }) => {
                     GlobalKind::Uniform(UniformLayout {
                         size: *span,

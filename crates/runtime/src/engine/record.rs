@@ -33,6 +33,8 @@ pub(super) enum View {
 
 pub(super) enum BoundResource {
     Texture(Arc<GpuTexture>, View),
+    /// The device's bilinear sampler.
+    Sampler,
     /// Offset into this evaluation's uniform arena and the binding size.
     Uniform {
         offset: u32,
@@ -793,7 +795,9 @@ impl Engine {
                 visibility: wgpu::ShaderStages::COMPUTE,
                 ty: match &b.role {
                     BindingRole::Read { .. } => wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                        sample_type: wgpu::TextureSampleType::Float {
+                            filterable: self.gpu.hardware_bilinear,
+                        },
                         view_dimension: wgpu::TextureViewDimension::D2,
                         multisampled: false,
                     },
@@ -808,6 +812,13 @@ impl Engine {
                         ),
                         view_dimension: wgpu::TextureViewDimension::D2,
                     },
+                    BindingRole::Sampler => {
+                        wgpu::BindingType::Sampler(if self.gpu.hardware_bilinear {
+                            wgpu::SamplerBindingType::Filtering
+                        } else {
+                            wgpu::SamplerBindingType::NonFiltering
+                        })
+                    }
                     BindingRole::Params(layout) | BindingRole::PassInfo(layout) => {
                         wgpu::BindingType::Buffer {
                             ty: wgpu::BufferBindingType::Uniform,
@@ -836,6 +847,9 @@ impl Engine {
         if pass.reads_levels_uniformly && self.gpu.uniform_level_reads {
             constants.push((crate::library::UNIFORM_LEVEL_READS, 1.0));
         }
+        if pass.may_filter_in_hardware && self.gpu.hardware_bilinear {
+            constants.push((crate::library::HARDWARE_BILINEAR, 1.0));
+        }
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(&pass.label),
             layout: Some(&pipeline_layout),
@@ -859,6 +873,7 @@ impl Engine {
         let mut hasher = std::collections::hash_map::DefaultHasher::new();
         std::hash::Hash::hash(&key, &mut hasher);
         std::hash::Hash::hash(&self.gpu.uniform_level_reads, &mut hasher);
+        std::hash::Hash::hash(&self.gpu.hardware_bilinear, &mut hasher);
         self.pipeline_store
             .created(std::hash::Hasher::finish(&hasher));
         self.pipelines.insert(key, p.clone());
@@ -1138,6 +1153,7 @@ impl Engine {
                             }
                             BoundResource::Texture(t, v)
                         }
+                        BindingRole::Sampler => BoundResource::Sampler,
                         BindingRole::Params(layout) => {
                             let block = params_block(layout, kind, params);
                             push_uniform(uniforms, &block, alignment)
@@ -1190,6 +1206,9 @@ impl Engine {
                     }
                     BoundResource::Texture(t, View::Level(l)) => {
                         wgpu::BindingResource::TextureView(&t.level_views[*l as usize])
+                    }
+                    BoundResource::Sampler => {
+                        wgpu::BindingResource::Sampler(&self.gpu.bilinear_sampler)
                     }
                     BoundResource::Uniform { offset, size } => {
                         wgpu::BindingResource::Buffer(wgpu::BufferBinding {
