@@ -9,9 +9,16 @@ use warpgraph_runtime::testing::{checkout, project_library};
 use warpgraph_runtime::{AdapterRequest, Engine, GpuContext, ImageData, Request};
 
 fn device(backend: &str) -> Option<Arc<GpuContext>> {
+    device_with(backend, false)
+}
+
+/// A device of `backend`; with `shader_bilinear`, one whose shaders interpolate themselves
+/// even where its filtering would do.
+fn device_with(backend: &str, shader_bilinear: bool) -> Option<Arc<GpuContext>> {
     let request = AdapterRequest {
         backends: Some(backend.into()),
         needs: project_library().needs(),
+        shader_bilinear,
         ..AdapterRequest::default()
     };
     GpuContext::new(&request)
@@ -70,12 +77,13 @@ fn outputs(gpu: &Arc<GpuContext>, graph: &str) -> Vec<(String, ImageData)> {
         .collect()
 }
 
-#[test]
-fn every_shipped_graph_gives_the_same_outputs_on_gl_and_vulkan() {
-    let (Some(gl), Some(vulkan)) = (device("gl"), device("vulkan")) else {
-        eprintln!("skipped: needs both an OpenGL and a Vulkan adapter");
-        return;
-    };
+/// Every graph output of every shipped graph on `a` and on `b`: the worst difference of each
+/// relative to its range, and the failures beyond `tolerance` (plots: 1e-2; see below).
+fn compare_shipped_graphs(
+    a_gpu: &Arc<GpuContext>,
+    b_gpu: &Arc<GpuContext>,
+    tolerance: f32,
+) -> (f32, Vec<String>) {
     let mut graphs: Vec<String> = std::fs::read_dir(checkout().join("graphs"))
         .unwrap()
         .filter_map(|e| e.ok())
@@ -84,9 +92,10 @@ fn every_shipped_graph_gives_the_same_outputs_on_gl_and_vulkan() {
         .collect();
     graphs.sort();
     let mut failures = Vec::new();
+    let mut worst_of_all = 0.0f32;
     for graph in &graphs {
         let file = Graph::load(&checkout().join("graphs").join(graph)).unwrap();
-        for ((name, a), (_, b)) in outputs(&gl, graph).iter().zip(outputs(&vulkan, graph)) {
+        for ((name, a), (_, b)) in outputs(a_gpu, graph).iter().zip(outputs(b_gpu, graph)) {
             assert_eq!(
                 (a.width, a.height, a.channels),
                 (b.width, b.height, b.channels)
@@ -100,18 +109,21 @@ fn every_shipped_graph_gives_the_same_outputs_on_gl_and_vulkan() {
                 }
             }
             eprintln!("{graph} {name}: worst relative difference {:.2e}", worst.0);
-            // Same shaders, same float formats: only the drivers' rounding may differ. A plot
-            // draws anti-aliased curves, whose edge pixels' coverage moves as much as the
-            // curve does in pixels: 1e-3 px from a difference of 1e-5 in the values plotted.
+            // A plot draws anti-aliased curves, whose edge pixels' coverage moves as much as
+            // the curve does in pixels: 1e-3 px from a difference of 1e-5 in the values
+            // plotted.
             let plotted = file
                 .output(name)
                 .and_then(|o| file.nodes.iter().find(|n| n.id == o.port.node))
                 .is_some_and(|n| n.kind == "slice_plot");
-            let tolerance = if plotted { 1e-2 } else { 1e-3 };
-            if worst.0 > tolerance {
+            if !plotted {
+                worst_of_all = worst_of_all.max(worst.0);
+            }
+            let allowed = if plotted { 1e-2 } else { tolerance };
+            if worst.0 > allowed {
                 let texel = worst.1 / a.channels;
                 failures.push(format!(
-                    "{graph} {name}: off by {:.3} of its range at ({}, {}): gl {} vulkan {}",
+                    "{graph} {name}: off by {:.3} of its range at ({}, {}): {} against {}",
                     worst.0,
                     texel % a.width as usize,
                     texel / a.width as usize,
@@ -121,5 +133,50 @@ fn every_shipped_graph_gives_the_same_outputs_on_gl_and_vulkan() {
             }
         }
     }
+    (worst_of_all, failures)
+}
+
+#[test]
+fn every_shipped_graph_gives_the_same_outputs_on_gl_and_vulkan() {
+    let (Some(gl), Some(vulkan)) = (device("gl"), device("vulkan")) else {
+        eprintln!("skipped: needs both an OpenGL and a Vulkan adapter");
+        return;
+    };
+    // Same shaders, same float formats: only the drivers' rounding may differ, and the
+    // bilinear reads where one device filters in hardware and the other in the shaders.
+    let (_, failures) = compare_shipped_graphs(&gl, &vulkan, 1e-3);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// The device's filtering, where it is used, gives what the shaders' own four texel reads
+/// give, over every output of every shipped graph.
+#[test]
+fn the_devices_filtering_gives_the_outputs_of_the_shaders_interpolation() {
+    let (Some(filtering), Some(shaders)) = (device("vulkan"), device_with("vulkan", true)) else {
+        eprintln!("skipped: needs a Vulkan adapter");
+        return;
+    };
+    assert!(!shaders.hardware_bilinear);
+    if !filtering.hardware_bilinear {
+        // llvmpipe filters in floating point: it must not lose the faster path.
+        assert!(
+            !filtering.chosen.name.contains("llvmpipe"),
+            "llvmpipe should filter 32-bit floats exactly"
+        );
+        eprintln!(
+            "skipped: {} does not filter 32-bit floats exactly",
+            filtering.chosen
+        );
+        return;
+    }
+    let (worst, failures) = compare_shipped_graphs(&filtering, &shaders, TOLERANCE);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    eprintln!("worst relative difference over every output: {worst:.2e}");
+}
+
+/// How far the device's bilinear filtering may take an output from the shaders'
+/// interpolation, relative to its range: the normalised coordinate's rounding (1e-7 of the
+/// texture's size) moves a read by a few 1e-5 px on these samples, and the streamline and
+/// warp walks compound it. Measured: 1.75e-4 at most (a guiding flow), most outputs below
+/// 5e-5.
+const TOLERANCE: f32 = 4e-4;

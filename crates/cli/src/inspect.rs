@@ -227,6 +227,14 @@ pub fn info(common: &CommonArgs) -> Result<(), CliError> {
             "no (the adapter has no timestamp queries)"
         }
     );
+    say!(
+        "  bilinear reads: {}",
+        if gpu.hardware_bilinear {
+            "the device's filtering (it interpolates 32-bit floats exactly)"
+        } else {
+            "four texel reads in the shaders (the device does not filter 32-bit floats exactly, or WARPGRAPH_SHADER_BILINEAR is set)"
+        }
+    );
     for (declared, stored) in gpu.formats.substitutions() {
         say!(
             "  {} textures are kept as {} (the adapter cannot write {} from compute shaders)",

@@ -38,16 +38,13 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
 
 // Where sample i is, in level-0 pixels (centres at +0.5): fractions of every size.
 fn position(i: u32) -> vec2<f32> {
-    return vec2<f32>(0.5 + f32(i) * 0.1171875, 0.75 + f32(i % 7u) * 0.4140625);
+    return vec2<f32>(0.5 + f32(i) * 0.1234567, 0.75 + f32(i % 7u) * 0.4321);
 }
 ";
 
 /// Where sample `i` is, in level-0 pixels: the shader's `position`.
 fn position(i: u32) -> (f64, f64) {
-    (
-        0.5 + i as f64 * 0.1171875,
-        0.75 + (i % 7) as f64 * 0.4140625,
-    )
+    (0.5 + i as f64 * 0.1234567, 0.75 + (i % 7) as f64 * 0.4321)
 }
 
 /// Texel (x, y) of level `level`: smooth enough to be interpolated, no two alike.
@@ -98,27 +95,11 @@ pub fn filters_floats_exactly(device: &wgpu::Device, queue: &wgpu::Queue) -> boo
     let error = pollster::block_on(scope.pop());
     match (measured, error) {
         (Some(samples), None) => {
-            let range = (0..2)
-                .flat_map(|l| {
-                    (0..PROBE_H >> l).flat_map(move |y| (0..PROBE_W >> l).map(move |x| (l, x, y)))
-                })
-                .flat_map(|(l, x, y)| texel(l, x, y))
-                .fold((f64::MAX, f64::MIN), |(lo, hi), v| {
-                    (lo.min(v as f64), hi.max(v as f64))
-                });
-            let worst = samples
-                .iter()
-                .enumerate()
-                .flat_map(|(i, got)| {
-                    let want = exact(i as u32 % 2, position(i as u32));
-                    (0..4).map(move |k| (got[k] as f64 - want[k]).abs())
-                })
-                .fold(0.0, f64::max);
-            let relative = worst / (range.1 - range.0);
+            let error = largest_error(&samples);
             tracing::debug!(
-                "bilinear filtering of 32-bit floats: largest error {relative:.2e} of the range"
+                "bilinear filtering of 32-bit floats: largest error {error:.2e} of the range"
             );
-            relative <= TOLERANCE
+            error <= TOLERANCE
         }
         (_, Some(error)) => {
             tracing::debug!("the filtering probe failed: {error}");
@@ -126,6 +107,28 @@ pub fn filters_floats_exactly(device: &wgpu::Device, queue: &wgpu::Queue) -> boo
         }
         (None, None) => false,
     }
+}
+
+/// The largest error of the probe's `samples` against the exact interpolation, relative to
+/// the range of the texel values.
+fn largest_error(samples: &[[f32; 4]]) -> f64 {
+    let (lo, hi) = (0..2)
+        .flat_map(|l| {
+            (0..PROBE_H >> l).flat_map(move |y| (0..PROBE_W >> l).map(move |x| (l, x, y)))
+        })
+        .flat_map(|(l, x, y)| texel(l, x, y))
+        .fold((f64::MAX, f64::MIN), |(lo, hi), v| {
+            (lo.min(v as f64), hi.max(v as f64))
+        });
+    let worst = samples
+        .iter()
+        .enumerate()
+        .flat_map(|(i, got)| {
+            let want = exact(i as u32 % 2, position(i as u32));
+            (0..4).map(move |k| (got[k] as f64 - want[k]).abs())
+        })
+        .fold(0.0, f64::max);
+    worst / (hi - lo)
 }
 
 /// Runs the probe shader; its samples, or `None` where they could not be read back.
@@ -292,5 +295,70 @@ pub fn linear_clamp_sampler() -> wgpu::SamplerDescriptor<'static> {
         min_filter: wgpu::FilterMode::Linear,
         mipmap_filter: wgpu::MipmapFilterMode::Nearest,
         ..Default::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The probe's samples as a device computes them whose weights are rounded to
+    /// `weight_bits` bits (None: exact, in f32).
+    fn filtered(weight_bits: Option<u32>) -> Vec<[f32; 4]> {
+        (0..SAMPLES)
+            .map(|i| {
+                let level = i % 2;
+                let (w, h) = ((PROBE_W >> level) as i64, (PROBE_H >> level) as i64);
+                let scale = (1u32 << level) as f32;
+                let (x, y) = position(i);
+                let (qx, qy) = (x as f32 / scale - 0.5, y as f32 / scale - 0.5);
+                let round = |f: f32| match weight_bits {
+                    Some(bits) => (f * (1 << bits) as f32).round() / (1 << bits) as f32,
+                    None => f,
+                };
+                let (fx, fy) = (round(qx - qx.floor()), round(qy - qy.floor()));
+                let (x0, y0) = (qx.floor() as i64, qy.floor() as i64);
+                let at = |x: i64, y: i64| {
+                    texel(level, x.clamp(0, w - 1) as u32, y.clamp(0, h - 1) as u32)
+                };
+                let (a, b, c, d) = (
+                    at(x0, y0),
+                    at(x0 + 1, y0),
+                    at(x0, y0 + 1),
+                    at(x0 + 1, y0 + 1),
+                );
+                std::array::from_fn(|k| {
+                    let top = a[k] + (b[k] - a[k]) * fx;
+                    let bottom = c[k] + (d[k] - c[k]) * fx;
+                    top + (bottom - top) * fy
+                })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn float_weights_pass_the_probe_and_eight_bit_weights_fail_it() {
+        let exact = largest_error(&filtered(None));
+        assert!(exact < 1e-6, "f32 interpolation off by {exact:e}");
+        // Most GPUs keep 8 bits of the fraction: off by up to half a step of 1/256.
+        let eight_bits = largest_error(&filtered(Some(8)));
+        assert!(
+            eight_bits > 10.0 * TOLERANCE,
+            "8-bit weights off by only {eight_bits:e}"
+        );
+        assert!(eight_bits < 2e-3, "8-bit weights off by {eight_bits:e}");
+    }
+
+    #[test]
+    fn a_level_read_at_the_wrong_level_fails_the_probe() {
+        // OpenGL on llvmpipe once answered reads at a level varying between invocations
+        // with zeros, or with one invocation's level for all.
+        let mut samples = filtered(None);
+        for (i, s) in samples.iter_mut().enumerate() {
+            if i % 2 == 1 {
+                *s = [0.0; 4];
+            }
+        }
+        assert!(largest_error(&samples) > TOLERANCE);
     }
 }

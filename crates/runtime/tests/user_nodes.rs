@@ -451,3 +451,30 @@ fn a_user_kind_replaces_a_project_kind_of_the_same_name() {
     );
     assert_eq!(library.overrides().len(), 1);
 }
+
+#[test]
+fn a_sampler_of_its_own_is_refused_naming_the_engines() {
+    let wgsl = ADD_ONE_WGSL
+        .replace(
+            "@group(0) @binding(1) var dst",
+            "@group(0) @binding(2) var nearest: sampler;\n@group(0) @binding(1) var dst",
+        )
+        .replace(
+            "textureLoad(src, p, 0)",
+            "textureSampleLevel(src, nearest, vec2<f32>(p) / vec2<f32>(textureDimensions(src)), 0.0)",
+        );
+    let dir = folder(
+        "sampler",
+        &[("add_one.ron", ADD_ONE_RON), ("add_one.wgsl", &wgsl)],
+    );
+    let library = library_with(&dir);
+    assert!(library.kind("add_one").is_none());
+    let errors = shader_errors(&library);
+    assert!(
+        errors.iter().any(|(_, e)| e.line == 5
+            && e.message.contains("sampler `nearest`")
+            && e.message.contains("sample_bilinear")
+            && e.message.contains("bilinear_sampler")),
+        "{errors:?}"
+    );
+}

@@ -855,6 +855,8 @@ impl Engine {
             Ok(report) => tracing::info!(
                 ran = report.ran.len(),
                 total_ms = %format!("{:.1}", report.total_ms),
+                record_ms = %format!("{:.1}", report.record_ms),
+                gpu_ms = %report.gpu_ms().map_or("-".into(), |ms| format!("{ms:.1}")),
                 "evaluated"
             ),
             Err(error) => {
