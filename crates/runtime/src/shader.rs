@@ -349,6 +349,7 @@ pub fn parse(source: ShaderSource) -> Result<ParsedShader, ShaderError> {
         }
         source.error_at(span, message)
     })?;
+    check_binding_numbers(&source, &module)?;
     let mut validator = Validator::new(ValidationFlags::all(), Capabilities::default());
     let info = validator.validate(&module).map_err(|e| {
         let span = e.spans().next().map(|(s, _)| *s).unwrap_or_default();
@@ -366,6 +367,37 @@ pub fn parse(source: ShaderSource) -> Result<ParsedShader, ShaderError> {
         module,
         info,
     })
+}
+
+/// Two globals of one shader with the same group and binding: refused with both named,
+/// since one may come from an included file (naga's own message names neither).
+fn check_binding_numbers(source: &ShaderSource, module: &naga::Module) -> Result<(), ShaderError> {
+    let mut taken: std::collections::HashMap<(u32, u32), naga::Handle<naga::GlobalVariable>> =
+        std::collections::HashMap::new();
+    for (handle, var) in module.global_variables.iter() {
+        let Some(binding) = &var.binding else {
+            continue;
+        };
+        if let Some(first) = taken.insert((binding.group, binding.binding), handle) {
+            let other = source.error_at(module.global_variables.get_span(first), "");
+            let name = |h: naga::Handle<naga::GlobalVariable>| {
+                module.global_variables[h].name.clone().unwrap_or_default()
+            };
+            return Err(source.error_at(
+                module.global_variables.get_span(handle),
+                format!(
+                    "`{}` takes @group({}) @binding({}), which `{}` already takes ({} line {}); give it another number",
+                    name(handle),
+                    binding.group,
+                    binding.binding,
+                    name(first),
+                    other.file.display(),
+                    other.line
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The scalar and vector types a uniform member may have.

@@ -478,3 +478,29 @@ fn a_sampler_of_its_own_is_refused_naming_the_engines() {
         "{errors:?}"
     );
 }
+
+#[test]
+fn a_binding_number_the_shared_sampler_takes_is_refused_at_its_line() {
+    let wgsl = ADD_ONE_WGSL
+        .replace("@binding(0) var src", "@binding(31) var src")
+        .replace(
+            "textureLoad(src, p, 0)",
+            "sample_bilinear(src, vec2<f32>(p) + vec2<f32>(0.5))",
+        );
+    let dir = folder(
+        "collision",
+        &[("add_one.ron", ADD_ONE_RON), ("add_one.wgsl", &wgsl)],
+    );
+    let library = library_with(&dir);
+    assert!(library.kind("add_one").is_none());
+    let errors = shader_errors(&library);
+    assert!(
+        errors
+            .iter()
+            .any(|(_, e)| e.file == dir.join("add_one.wgsl")
+                && e.message.contains("`src` takes @group(0) @binding(31)")
+                && e.message.contains("`bilinear_sampler`")
+                && e.message.contains("sampling.wgsl")),
+        "{errors:?}"
+    );
+}
