@@ -59,21 +59,30 @@ fn texel(level: u32, x: u32, y: u32) -> [f32; 4] {
     ]
 }
 
-/// Bilinear interpolation of level `level` at level-0 position `pos`, edges clamped, in f64.
-fn exact(level: u32, pos: (f64, f64)) -> [f64; 4] {
+/// The four texels a bilinear read of level `level` at level-0 position `pos` mixes (edges
+/// clamped), top left, top right, bottom left, bottom right, with the read's fractions
+/// across and down.
+fn corners(level: u32, pos: (f64, f64)) -> ([[f32; 4]; 4], f64, f64) {
     let (w, h) = ((PROBE_W >> level) as i64, (PROBE_H >> level) as i64);
     let scale = (1u32 << level) as f64;
     let (qx, qy) = (pos.0 / scale - 0.5, pos.1 / scale - 0.5);
-    let (bx, by) = (qx.floor(), qy.floor());
-    let (fx, fy) = (qx - bx, qy - by);
+    let (x0, y0) = (qx.floor() as i64, qy.floor() as i64);
     let at = |x: i64, y: i64| texel(level, x.clamp(0, w - 1) as u32, y.clamp(0, h - 1) as u32);
-    let (x0, y0) = (bx as i64, by as i64);
-    let (a, b, c, d) = (
-        at(x0, y0),
-        at(x0 + 1, y0),
-        at(x0, y0 + 1),
-        at(x0 + 1, y0 + 1),
-    );
+    (
+        [
+            at(x0, y0),
+            at(x0 + 1, y0),
+            at(x0, y0 + 1),
+            at(x0 + 1, y0 + 1),
+        ],
+        qx - qx.floor(),
+        qy - qy.floor(),
+    )
+}
+
+/// Bilinear interpolation of level `level` at level-0 position `pos`, edges clamped, in f64.
+fn exact(level: u32, pos: (f64, f64)) -> [f64; 4] {
+    let ([a, b, c, d], fx, fy) = corners(level, pos);
     std::array::from_fn(|k| {
         let top = a[k] as f64 * (1.0 - fx) + b[k] as f64 * fx;
         let bottom = c[k] as f64 * (1.0 - fx) + d[k] as f64 * fx;
@@ -307,26 +316,12 @@ mod tests {
     fn filtered(weight_bits: Option<u32>) -> Vec<[f32; 4]> {
         (0..SAMPLES)
             .map(|i| {
-                let level = i % 2;
-                let (w, h) = ((PROBE_W >> level) as i64, (PROBE_H >> level) as i64);
-                let scale = (1u32 << level) as f32;
-                let (x, y) = position(i);
-                let (qx, qy) = (x as f32 / scale - 0.5, y as f32 / scale - 0.5);
-                let round = |f: f32| match weight_bits {
-                    Some(bits) => (f * (1 << bits) as f32).round() / (1 << bits) as f32,
-                    None => f,
+                let ([a, b, c, d], fx, fy) = corners(i % 2, position(i));
+                let round = |f: f64| match weight_bits {
+                    Some(bits) => (f * (1 << bits) as f64).round() as f32 / (1 << bits) as f32,
+                    None => f as f32,
                 };
-                let (fx, fy) = (round(qx - qx.floor()), round(qy - qy.floor()));
-                let (x0, y0) = (qx.floor() as i64, qy.floor() as i64);
-                let at = |x: i64, y: i64| {
-                    texel(level, x.clamp(0, w - 1) as u32, y.clamp(0, h - 1) as u32)
-                };
-                let (a, b, c, d) = (
-                    at(x0, y0),
-                    at(x0 + 1, y0),
-                    at(x0, y0 + 1),
-                    at(x0 + 1, y0 + 1),
-                );
+                let (fx, fy) = (round(fx), round(fy));
                 std::array::from_fn(|k| {
                     let top = a[k] + (b[k] - a[k]) * fx;
                     let bottom = c[k] + (d[k] - c[k]) * fx;
