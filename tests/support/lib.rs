@@ -48,7 +48,20 @@ pub fn run_node_outputs(
     inputs: &[(&str, ImageData)],
     outputs: &[&str],
 ) -> Vec<ImageData> {
-    let library = warpgraph_runtime::testing::project_library();
+    let mut engine = project_engine();
+    run_single_node(&mut engine, kind, params, inputs, outputs)
+}
+
+/// Evaluates one node of `kind` (of the engine's library) on `engine` as [`run_node`] does
+/// (an input node of its type for each input) and reads the outputs named.
+pub fn run_single_node(
+    engine: &mut Engine,
+    kind: &str,
+    params: &str,
+    inputs: &[(&str, ImageData)],
+    outputs: &[&str],
+) -> Vec<ImageData> {
+    let library = engine.library().clone();
     let node_kind = library
         .kind(kind)
         .unwrap_or_else(|| panic!("no node kind `{kind}`"));
@@ -73,15 +86,11 @@ pub fn run_node_outputs(
         nodes.join(", "),
         edges.join(", ")
     );
-    let images: Vec<(String, ImageData)> = inputs
-        .iter()
-        .map(|(port, image)| (format!("in_{port}"), image.clone()))
-        .collect();
-    let images: Vec<(&str, ImageData)> = images
-        .iter()
-        .map(|(n, i)| (n.as_str(), i.clone()))
-        .collect();
-    let mut engine = engine_for(&text, Path::new("."), &images);
+    let graph = Graph::from_ron(&text, Path::new("test-graph.ron")).expect("test graph parses");
+    engine.set_graph(graph, Path::new("."));
+    for (port, image) in inputs {
+        engine.set_image(&format!("in_{port}"), image.clone());
+    }
     let ports: Vec<PortRef> = outputs
         .iter()
         .map(|o| format!("n.{o}").parse().expect("port name"))

@@ -2,7 +2,8 @@
 
 use std::path::Path;
 
-use warpgraph_graph::{NodeKind, SizeRule};
+use warpgraph_graph::{NodeKind, SizeRule, StorageFormat};
+use warpgraph_runtime::gpu::NewTextures;
 use warpgraph_runtime::{LibraryPaths, Location};
 
 use crate::CommonArgs;
@@ -235,6 +236,7 @@ pub fn info(common: &CommonArgs) -> Result<(), CliError> {
             "four texel reads in the shaders (the device does not filter 32-bit floats exactly, or WARPGRAPH_SHADER_BILINEAR is set)"
         }
     );
+    say!("  new textures: {}", new_textures_phrase(&gpu));
     for (declared, stored) in gpu.formats.substitutions() {
         say!(
             "  {} textures are kept as {} (the adapter cannot write {} from compute shaders)",
@@ -250,4 +252,36 @@ pub fn info(common: &CommonArgs) -> Result<(), CliError> {
     );
     say!("override with --backend / WGPU_BACKEND and --adapter / WGPU_ADAPTER_NAME");
     Ok(())
+}
+
+/// What textures the pool makes hold before a pass writes them, on `gpu`, as `info` says it.
+fn new_textures_phrase(gpu: &warpgraph_runtime::GpuContext) -> String {
+    let zero_filled: Vec<&str> = StorageFormat::ALL
+        .iter()
+        .filter(|f| !gpu.can_render_to(gpu.formats.stored(**f)))
+        .map(|f| f.wgsl_name())
+        .collect();
+    let setting = match gpu.new_textures {
+        NewTextures::Zero => {
+            return "zero-filled before their first use (WARPGRAPH_NEW_TEXTURES=zero)".into();
+        }
+        _ if zero_filled.len() == StorageFormat::ALL.len() => {
+            return "zero-filled before their first use (the device cannot render to float \
+                    textures, which leaving them as they are needs)"
+                .into();
+        }
+        NewTextures::Undefined => "left as their memory holds them until a pass writes them",
+        NewTextures::Nan => {
+            "filled with NaN, none handed out twice (WARPGRAPH_NEW_TEXTURES=nan: a node that \
+             reads a texel no pass wrote gives NaN)"
+        }
+    };
+    if zero_filled.is_empty() {
+        setting.to_string()
+    } else {
+        format!(
+            "{setting}; {} ones zero-filled (the device cannot render to them)",
+            zero_filled.join(", ")
+        )
+    }
 }

@@ -60,6 +60,60 @@ pub fn return_freed_memory_to_the_system() {
 /// the two paths from the command line.
 pub const SHADER_BILINEAR_VARIABLE: &str = "WARPGRAPH_SHADER_BILINEAR";
 
+/// What a texture holds when an engine's pool makes it, before a pass first writes it.
+///
+/// Nothing may rely on zeros: a texture the pool hands out again holds what its last user
+/// left, and the engine's passes write every texel they later read. So by default wgpu is
+/// told that a new texture is written (an empty render pass that loads nothing and keeps
+/// what is there) instead of filling it with zeros before its first use, which on llvmpipe
+/// is a copy on one thread: about a tenth of a full evaluation of `flow_warp` at 1600x1200.
+/// Only formats the device can render to can be told so; the others are zero-filled.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum NewTextures {
+    /// Whatever the memory held (the default).
+    #[default]
+    Undefined,
+    /// Zeros, filled in by wgpu before the first use.
+    Zero,
+    /// NaN in every channel, and no texture handed out twice: a pass that reads a texel no
+    /// pass wrote gives NaN. For tests, and for checking a node of one's own.
+    Nan,
+}
+
+impl NewTextures {
+    /// The names [`NEW_TEXTURES_VARIABLE`] takes, in the order of the variants.
+    pub const NAMES: [&str; 3] = ["undefined", "zero", "nan"];
+
+    /// The setting a name gives, if it is one of [`NewTextures::NAMES`] (any case).
+    pub fn from_name(name: &str) -> Option<NewTextures> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "undefined" => Some(NewTextures::Undefined),
+            "zero" => Some(NewTextures::Zero),
+            "nan" => Some(NewTextures::Nan),
+            _ => None,
+        }
+    }
+
+    /// The setting of [`NEW_TEXTURES_VARIABLE`], if it is set.
+    fn from_env() -> Result<Option<NewTextures>, GpuError> {
+        let Some(value) = std::env::var_os(NEW_TEXTURES_VARIABLE) else {
+            return Ok(None);
+        };
+        let text = value.to_string_lossy();
+        NewTextures::from_name(&text)
+            .map(Some)
+            .ok_or_else(|| GpuError::BadVariable {
+                variable: NEW_TEXTURES_VARIABLE,
+                value: text.into_owned(),
+                expected: NewTextures::NAMES.join(", "),
+            })
+    }
+}
+
+/// What new textures hold ([`NewTextures`]): `undefined`, `zero` or `nan`. Overridden by
+/// [`AdapterRequest::new_textures`].
+pub const NEW_TEXTURES_VARIABLE: &str = "WARPGRAPH_NEW_TEXTURES";
+
 /// What the user asked for, beside the environment (`WGPU_BACKEND`, `WGPU_ADAPTER_NAME`).
 /// Flags win over the environment.
 #[derive(Clone, Debug, Default)]
@@ -73,6 +127,9 @@ pub struct AdapterRequest {
     /// Interpolate in the shaders even where the device's filtering would do (to compare
     /// the two; [`GpuContext::hardware_bilinear`]).
     pub shader_bilinear: bool,
+    /// What new textures hold; `None`: [`NEW_TEXTURES_VARIABLE`], else
+    /// [`NewTextures::Undefined`].
+    pub new_textures: Option<NewTextures>,
 }
 
 /// What the node library needs of a device beyond compute shaders and float storage
@@ -172,6 +229,16 @@ pub enum GpuError {
         adapter: String,
         /// Why it cannot.
         reason: String,
+    },
+    /// An environment variable of ours has a value it does not take.
+    #[error("{variable}={value:?} is not a value it takes; it takes: {expected}")]
+    BadVariable {
+        /// The variable.
+        variable: &'static str,
+        /// Its value.
+        value: String,
+        /// The values it takes, separated by `, `.
+        expected: String,
     },
     /// The chosen adapter refused to create a device.
     #[error("the adapter `{adapter}` refused to create a device: {message}")]
@@ -389,6 +456,12 @@ pub struct GpuContext {
     /// What `bilinear_sampler` is bound to: linear where `hardware_bilinear`, nearest (and
     /// unused) elsewhere.
     pub bilinear_sampler: wgpu::Sampler,
+    /// What new textures hold, where the device can render to their format
+    /// ([`GpuContext::can_render_to`]); the others are zero-filled.
+    pub new_textures: NewTextures,
+    /// Whether the device can render to each stored format, in the order of
+    /// [`StorageFormat::ALL`].
+    renderable: [bool; 3],
     /// GPU errors that escaped every error scope, and the device's loss, as they happened;
     /// [`GpuContext::take_escaped_errors`] hands them to the evaluation that raised them.
     escaped: Arc<Mutex<Vec<String>>>,
@@ -465,6 +538,26 @@ fn summary(info: &wgpu::AdapterInfo, unusable: Option<String>) -> AdapterSummary
 }
 
 impl GpuContext {
+    /// Whether the device can render to textures of `format` (stored format), which lets
+    /// the pool declare a new texture's contents instead of having wgpu zero-fill it.
+    pub fn can_render_to(&self, format: StorageFormat) -> bool {
+        let index = StorageFormat::ALL
+            .iter()
+            .position(|f| *f == format)
+            .expect("ALL lists every format");
+        self.renderable[index]
+    }
+
+    /// What a new texture of `format` holds before a pass writes it: the setting, where the
+    /// device can render to the format, else zeros.
+    pub fn new_texture_contents(&self, format: StorageFormat) -> NewTextures {
+        if self.can_render_to(format) {
+            self.new_textures
+        } else {
+            NewTextures::Zero
+        }
+    }
+
     /// Whether the adapter is the CPU itself (llvmpipe, lavapipe, WARP): its textures are
     /// this process's memory and its work runs on the cores that record it.
     pub fn runs_on_host(&self) -> bool {
@@ -604,6 +697,10 @@ impl GpuContext {
         let chosen = candidates[index].clone();
         let formats = StoredFormats::for_adapter(&adapter).expect("checked as usable");
 
+        let new_textures = match request.new_textures {
+            Some(setting) => setting,
+            None => NewTextures::from_env()?.unwrap_or_default(),
+        };
         let (device, queue) = pollster::block_on(
             adapter.request_device(&device_descriptor(&adapter)),
         )
@@ -621,6 +718,7 @@ impl GpuContext {
             candidates,
             formats,
             request.shader_bilinear || std::env::var_os(SHADER_BILINEAR_VARIABLE).is_some(),
+            new_textures,
         ))
     }
 
@@ -643,6 +741,7 @@ impl GpuContext {
         }
         let formats = StoredFormats::for_adapter(&adapter).expect("checked as usable");
         let reason = "the adapter the window was created on".to_string();
+        let new_textures = NewTextures::from_env()?.unwrap_or_default();
         Ok(Self::assemble(
             instance,
             adapter,
@@ -653,6 +752,7 @@ impl GpuContext {
             vec![chosen],
             formats,
             false,
+            new_textures,
         ))
     }
 
@@ -667,6 +767,7 @@ impl GpuContext {
         candidates: Vec<AdapterSummary>,
         formats: StoredFormats,
         shader_bilinear: bool,
+        new_textures: NewTextures,
     ) -> Arc<GpuContext> {
         let timestamps = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let hardware_bilinear =
@@ -700,7 +801,15 @@ impl GpuContext {
             }
         });
         let mip_chains_by_copy = chosen.backend == wgpu::Backend::Gl;
+        let renderable = StorageFormat::ALL.map(|format| {
+            adapter
+                .get_texture_format_features(wgpu_format(format))
+                .allowed_usages
+                .contains(wgpu::TextureUsages::RENDER_ATTACHMENT)
+        });
         Arc::new(GpuContext {
+            new_textures,
+            renderable,
             mip_chains_by_copy,
             uniform_level_reads: mip_chains_by_copy,
             hardware_bilinear,

@@ -8,6 +8,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use warpgraph_graph::StorageFormat;
 
+use crate::gpu::{GpuContext, NewTextures};
+
 /// Size, format and mip levels: what makes two textures interchangeable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct TextureDesc {
@@ -77,8 +79,19 @@ pub struct GpuTexture {
 
 impl GpuTexture {
     /// A new texture of `desc` outside any pool, usable for sampling, storage writes and copies
-    /// both ways; `label` names it in GPU debuggers and errors.
-    pub fn new(device: &wgpu::Device, desc: TextureDesc, label: &str) -> GpuTexture {
+    /// both ways, and with `attachable` as a render target (for [`declare_contents`]);
+    /// `label` names it in GPU debuggers and errors.
+    pub fn new(
+        device: &wgpu::Device,
+        desc: TextureDesc,
+        label: &str,
+        attachable: bool,
+    ) -> GpuTexture {
+        let render = if attachable {
+            wgpu::TextureUsages::RENDER_ATTACHMENT
+        } else {
+            wgpu::TextureUsages::empty()
+        };
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some(label),
             size: wgpu::Extent3d {
@@ -93,7 +106,8 @@ impl GpuTexture {
             usage: wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::STORAGE_BINDING
                 | wgpu::TextureUsages::COPY_SRC
-                | wgpu::TextureUsages::COPY_DST,
+                | wgpu::TextureUsages::COPY_DST
+                | render,
             view_formats: &[],
         });
         let all_levels = texture.create_view(&wgpu::TextureViewDescriptor {
@@ -119,6 +133,56 @@ impl GpuTexture {
             accounting: None,
         }
     }
+}
+
+/// Gives a texture just made by [`GpuTexture::new`] (with `attachable`), which nothing has
+/// used yet, its first contents as `contents` says: for `Undefined` and `Nan`, one render
+/// pass per level that loads nothing or clears to NaN, and stores; for `Zero`, nothing
+/// (wgpu fills it before its first use). wgpu takes a texture a render pass stores into as
+/// written, and so does not zero-fill it. Submitted at once, ahead of any work that uses
+/// the texture.
+pub fn declare_contents(gpu: &GpuContext, texture: &GpuTexture, contents: NewTextures) {
+    let load = match contents {
+        NewTextures::Zero => return,
+        // SAFETY: the load only leaves the texels as the memory holds them; every pass that
+        // reads a texel of a pool texture reads one a pass wrote before it (a texture the pool
+        // hands out again holds what its last user left, so no pass relies on zeros), which
+        // the `nan` setting lets the tests check.
+        NewTextures::Undefined => {
+            wgpu::LoadOp::DontCare(unsafe { wgpu::LoadOpDontCare::enabled() })
+        }
+        NewTextures::Nan => wgpu::LoadOp::Clear(wgpu::Color {
+            r: f64::NAN,
+            g: f64::NAN,
+            b: f64::NAN,
+            a: f64::NAN,
+        }),
+    };
+    let mut encoder = gpu
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("first contents of new textures"),
+        });
+    for view in &texture.level_views {
+        // Begun and ended: the load and store are all it does.
+        encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("first contents"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+    }
+    gpu.submit(encoder.finish());
 }
 
 impl Drop for GpuTexture {
@@ -250,14 +314,19 @@ impl TexturePool {
     }
 
     /// A texture of `desc`: a free one if there is one, else a new one, if the device
-    /// budget has room for it (free textures are dropped first to make room).
+    /// budget has room for it (free textures are dropped first to make room). A new one
+    /// holds what [`GpuContext::new_textures`] says, and with [`NewTextures::Nan`] every
+    /// texture is a new one.
     pub fn acquire(
         &mut self,
-        device: &wgpu::Device,
+        gpu: &GpuContext,
         desc: TextureDesc,
         label: &str,
     ) -> Result<Arc<GpuTexture>, OverBudget> {
-        if let Some(i) = self.free.iter().rposition(|f| f.texture.desc == desc) {
+        let contents = gpu.new_texture_contents(desc.format);
+        if contents != NewTextures::Nan
+            && let Some(i) = self.free.iter().rposition(|f| f.texture.desc == desc)
+        {
             self.reused += 1;
             return Ok(self.free.swap_remove(i).texture);
         }
@@ -276,7 +345,8 @@ impl TexturePool {
             });
         }
         self.created += 1;
-        let mut texture = GpuTexture::new(device, desc, label);
+        let mut texture = GpuTexture::new(&gpu.device, desc, label, gpu.can_render_to(desc.format));
+        declare_contents(gpu, &texture, contents);
         let now = self.allocated.fetch_add(needed, Ordering::Relaxed) + needed;
         self.peak = self.peak.max(now);
         texture.accounting = Some(self.allocated.clone());

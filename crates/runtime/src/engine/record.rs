@@ -707,7 +707,7 @@ impl Engine {
     ) -> Result<Arc<GpuTexture>, EngineError> {
         self.demand.entry(node.to_string()).or_default().push(desc);
         self.pool
-            .acquire(&self.gpu.device, desc, label)
+            .acquire(&self.gpu, desc, label)
             .map_err(|over| EngineError::TooMuchMemory {
                 needed_mb: (over.allocated + over.needed).div_ceil(1 << 20),
                 budget_mb: over.budget >> 20,
@@ -738,7 +738,12 @@ impl Engine {
             format,
             levels: 1,
         };
-        let texture = Arc::new(GpuTexture::new(&self.gpu.device, desc, "default input"));
+        let texture = Arc::new(GpuTexture::new(
+            &self.gpu.device,
+            desc,
+            "default input",
+            false,
+        ));
         let data: Vec<f32> = value
             .iter()
             .take(format.channels())
