@@ -54,11 +54,11 @@ fn major_eigen(t: [f32; 4]) -> (f32, [f32; 2]) {
 /// over the longest), tensors as hue (orientation of the major eigenvector, modulo 180
 /// degrees) and brightness (square root of l_max over the largest). Colour and masks give
 /// their pixels as they are (the channels they have, the rest 0). A file writer encodes it
-/// pixel by pixel, so no float picture of a large output is made.
+/// pixel by pixel, so no float picture of a large output is made, on several threads.
 pub fn shown_pixel<'a>(
     image: &'a ImageData,
     ty: PortType,
-) -> Box<dyn Fn(u32, u32) -> [f32; 4] + 'a> {
+) -> Box<dyn Fn(u32, u32) -> [f32; 4] + Sync + 'a> {
     let (w, h) = (image.width, image.height);
     match ty {
         PortType::Scalar => {

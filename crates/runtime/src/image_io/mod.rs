@@ -667,29 +667,103 @@ fn display_image(
     };
     // JPEG has no alpha channel.
     let keep_alpha = format != ImageFormat::Jpeg && channels == 4;
+    fn buffer<P: image::Pixel>(
+        width: u32,
+        height: u32,
+        raw: Vec<P::Subpixel>,
+    ) -> image::ImageBuffer<P, Vec<P::Subpixel>> {
+        image::ImageBuffer::from_raw(width, height, raw).expect("sized to fit")
+    }
     if bits == 16 && format != ImageFormat::Jpeg {
         let q = |c: f32| (c * 65535.0).round() as u16;
         if keep_alpha {
-            DynamicImage::ImageRgba16(image::ImageBuffer::from_fn(width, height, |x, y| {
-                image::Rgba(pixel(x, y).map(q))
-            }))
+            DynamicImage::ImageRgba16(buffer(
+                width,
+                height,
+                fill_rows(width, height, |x, y| pixel(x, y).map(q)),
+            ))
         } else {
-            DynamicImage::ImageRgb16(image::ImageBuffer::from_fn(width, height, |x, y| {
-                let p = pixel(x, y);
-                image::Rgb([q(p[0]), q(p[1]), q(p[2])])
-            }))
+            DynamicImage::ImageRgb16(buffer(
+                width,
+                height,
+                fill_rows(width, height, |x, y| {
+                    let p = pixel(x, y);
+                    [q(p[0]), q(p[1]), q(p[2])]
+                }),
+            ))
         }
     } else {
         let q = |c: f32| (c * 255.0).round() as u8;
         if keep_alpha {
-            DynamicImage::ImageRgba8(image::ImageBuffer::from_fn(width, height, |x, y| {
-                image::Rgba(pixel(x, y).map(q))
-            }))
+            DynamicImage::ImageRgba8(buffer(
+                width,
+                height,
+                fill_rows(width, height, |x, y| pixel(x, y).map(q)),
+            ))
         } else {
-            DynamicImage::ImageRgb8(image::ImageBuffer::from_fn(width, height, |x, y| {
-                let p = pixel(x, y);
-                image::Rgb([q(p[0]), q(p[1]), q(p[2])])
-            }))
+            DynamicImage::ImageRgb8(buffer(
+                width,
+                height,
+                fill_rows(width, height, |x, y| {
+                    let p = pixel(x, y);
+                    [q(p[0]), q(p[1]), q(p[2])]
+                }),
+            ))
+        }
+    }
+}
+
+/// The `width` x `height` pixels `pixel` gives, row by row, `N` channels each, computed in
+/// bands of rows on the machine's cores: showing and sRGB-encoding a 1600x1200 output took
+/// 100 to 260 ms on one core, most of the time `run` spent writing its files.
+fn fill_rows<T, const N: usize>(
+    width: u32,
+    height: u32,
+    pixel: impl Fn(u32, u32) -> [T; N] + Sync,
+) -> Vec<T>
+where
+    T: Copy + Default + Send,
+{
+    let row = width as usize * N;
+    let mut out = vec![T::default(); row * height as usize];
+    if out.is_empty() {
+        return out;
+    }
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, 8)
+        .min(height as usize);
+    let band_rows = (height as usize).div_ceil(threads);
+    std::thread::scope(|scope| {
+        for (band, texels) in out.chunks_mut(band_rows * row).enumerate() {
+            let pixel = &pixel;
+            scope.spawn(move || {
+                for (r, line) in texels.chunks_mut(row).enumerate() {
+                    let y = (band * band_rows + r) as u32;
+                    for (x, texel) in line.chunks_mut(N).enumerate() {
+                        texel.copy_from_slice(&pixel(x as u32, y));
+                    }
+                }
+            });
+        }
+    });
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fill_rows;
+
+    /// Row by row, each pixel where it belongs, whatever the bands: sizes that do not split
+    /// evenly, a single row, a single pixel.
+    #[test]
+    fn rows_filled_in_bands_are_the_rows_filled_in_order() {
+        for (width, height) in [(1, 1), (7, 5), (3, 17), (16, 1), (1, 9)] {
+            let filled = fill_rows(width, height, |x, y| [x as u16, y as u16, 7]);
+            let expected: Vec<u16> = (0..height)
+                .flat_map(|y| (0..width).flat_map(move |x| [x as u16, y as u16, 7]))
+                .collect();
+            assert_eq!(filled, expected, "{width}x{height}");
         }
     }
 }
