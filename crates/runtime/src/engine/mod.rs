@@ -24,6 +24,7 @@ use crate::library::{LibraryError, NodeLibrary};
 use crate::pool::{GpuTexture, TextureDesc, TexturePool};
 
 mod history;
+mod pipelines;
 mod progress;
 mod record;
 mod timing;
@@ -33,7 +34,7 @@ mod uniforms;
 pub use progress::Progress;
 pub use transfer::{InputDecoder, Sink, resolve_sinks};
 
-use record::Pipeline;
+use pipelines::{Pipeline, PipelineKey};
 use timing::TimestampResources;
 
 /// What to evaluate.
@@ -330,7 +331,7 @@ pub struct Engine {
     freed_now: Vec<PortRef>,
     images: HashMap<String, ImageSlot>,
     pool: TexturePool,
-    pipelines: HashMap<(String, u64, usize), Arc<Pipeline>>,
+    pipelines: HashMap<PipelineKey, Arc<Pipeline>>,
     defaults: HashMap<(StorageFormat, [u64; 4]), Arc<GpuTexture>>,
     /// The buffer the evaluations' uniform blocks are written into, with its capacity.
     uniform_buffer: Option<(wgpu::Buffer, u64)>,

@@ -1,5 +1,5 @@
-//! Recording: outputs and temporaries allocated, pipelines built, dispatches planned and
-//! encoded for each planned node.
+//! Recording: outputs and temporaries allocated, dispatches planned and encoded for each
+//! planned node (their pipelines: `pipelines`).
 
 use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 use std::num::NonZeroU64;
@@ -7,22 +7,15 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use warpgraph_graph::{
-    Graph, HostKind, Levels, NodeKind, Num, ParamValue, PortRef, PortType, SizeRule, StorageFormat,
+    Graph, HostKind, Levels, NodeKind, Num, ParamValue, PortRef, SizeRule, StorageFormat,
 };
 
+use super::pipelines::Pipeline;
 use super::transfer::{Readback, bytes_of, record_upload};
-use super::uniforms::{
-    PassInfoValues, params_block, pass_info_block, push_uniform, uniform_binding_size,
-};
+use super::uniforms::{PassInfoValues, params_block, pass_info_block, push_uniform};
 use super::{Engine, EngineError, NodeRun, Report, Request};
 use crate::library::{BindingRole, KindProgram, PassProgram, resolve_params};
-use crate::pool::{GpuTexture, TextureDesc, full_chain_levels, wgpu_format};
-use crate::shader;
-
-pub(super) struct Pipeline {
-    pub(super) pipeline: wgpu::ComputePipeline,
-    pub(super) layout: wgpu::BindGroupLayout,
-}
+use crate::pool::{GpuTexture, TextureDesc, full_chain_levels};
 
 /// Which view of a texture a binding uses.
 #[derive(Clone, Copy)]
@@ -142,6 +135,9 @@ impl Engine {
         if let Some(p) = &progress {
             p.start(planned_count);
         }
+        // The pipelines the nodes lack, built together on every core rather than one at a
+        // time as each node is recorded.
+        self.build_pipelines_ahead(graph, &plan.run);
         // Image-output nodes write their files only once the whole evaluation finished: a
         // cancelled one keeps no node from the first of them on.
         let first_sink = plan
@@ -770,119 +766,6 @@ impl Engine {
         );
         self.defaults.insert(key, texture.clone());
         texture
-    }
-
-    pub(super) fn pipeline(
-        &mut self,
-        node: &str,
-        kind: &NodeKind,
-        index: usize,
-        pass: &PassProgram,
-    ) -> Result<Arc<Pipeline>, EngineError> {
-        let key = (kind.name.clone(), kind.revision, index);
-        if let Some(p) = self.pipelines.get(&key) {
-            return Ok(p.clone());
-        }
-        let device = &self.gpu.device;
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(&pass.label),
-            source: wgpu::ShaderSource::Wgsl(shader::with_stored_formats(
-                &pass.source.text,
-                &self.gpu.formats.substitutions(),
-            )),
-        });
-        let entries: Vec<wgpu::BindGroupLayoutEntry> = pass
-            .bindings
-            .iter()
-            .map(|b| wgpu::BindGroupLayoutEntry {
-                binding: b.binding,
-                visibility: wgpu::ShaderStages::COMPUTE,
-                ty: match &b.role {
-                    BindingRole::Read { .. } => wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float {
-                            filterable: self.gpu.hardware_bilinear,
-                        },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    BindingRole::Write { texture } => wgpu::BindingType::StorageTexture {
-                        access: wgpu::StorageTextureAccess::WriteOnly,
-                        format: wgpu_format(
-                            self.gpu.formats.stored(
-                                kind.texture_type(texture)
-                                    .and_then(PortType::storage_format)
-                                    .expect("checked by the library"),
-                            ),
-                        ),
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                    },
-                    BindingRole::Sampler => {
-                        wgpu::BindingType::Sampler(if self.gpu.hardware_bilinear {
-                            wgpu::SamplerBindingType::Filtering
-                        } else {
-                            wgpu::SamplerBindingType::NonFiltering
-                        })
-                    }
-                    BindingRole::Params(layout) | BindingRole::PassInfo(layout) => {
-                        wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Uniform,
-                            has_dynamic_offset: false,
-                            min_binding_size: NonZeroU64::new(uniform_binding_size(layout) as u64),
-                        }
-                    }
-                },
-                count: None,
-            })
-            .collect();
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some(&pass.label),
-            entries: &entries,
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some(&pass.label),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let mut constants: Vec<(&str, f64)> = pass
-            .constants
-            .iter()
-            .map(|(k, v)| (k.as_str(), *v))
-            .collect();
-        if pass.reads_levels_uniformly && self.gpu.uniform_level_reads {
-            constants.push((crate::library::UNIFORM_LEVEL_READS, 1.0));
-        }
-        if pass.may_filter_in_hardware && self.gpu.hardware_bilinear {
-            constants.push((crate::library::HARDWARE_BILINEAR, 1.0));
-        }
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(&pass.label),
-            layout: Some(&pipeline_layout),
-            module: &module,
-            entry_point: Some(&pass.entry),
-            compilation_options: wgpu::PipelineCompilationOptions {
-                constants: &constants,
-                ..Default::default()
-            },
-            cache: self.pipeline_store.cache(),
-        });
-        if let Some(error) = pollster::block_on(scope.pop()) {
-            return Err(EngineError::Pipeline {
-                node: node.to_string(),
-                kind: kind.name.clone(),
-                message: error.to_string(),
-            });
-        }
-        let p = Arc::new(Pipeline { pipeline, layout });
-        // The pipeline cache file lists what it holds by this key.
-        let mut hasher = std::collections::hash_map::DefaultHasher::new();
-        std::hash::Hash::hash(&key, &mut hasher);
-        std::hash::Hash::hash(&self.gpu.uniform_level_reads, &mut hasher);
-        std::hash::Hash::hash(&self.gpu.hardware_bilinear, &mut hasher);
-        self.pipeline_store
-            .created(std::hash::Hasher::finish(&hasher));
-        self.pipelines.insert(key, p.clone());
-        Ok(p)
     }
 
     /// Allocates a node's outputs and temporaries and plans its dispatches; uniform data is

@@ -365,63 +365,87 @@ fn port_image(
         decoded,
         DynamicImage::ImageRgb32F(_) | DynamicImage::ImageRgba32F(_)
     );
-    let decode = |c: f32| {
-        if !is_float && encoding == Encoding::Srgb {
-            srgb_to_linear(c)
-        } else {
-            c
-        }
+    // The transfer curve, for files that store colour in sRGB (never float files).
+    let srgb = !is_float && encoding == Encoding::Srgb;
+    let decode = |c: f32| if srgb { srgb_to_linear(c) } else { c };
+    // An 8- or 16-bit sample takes one of few values: each is decoded once, into a table
+    // (the values decoding each sample gives; the curve's `powf` for every sample of a
+    // 1600x1200 photograph took about 80 ms).
+    let table = |levels: u32| -> Vec<f32> {
+        (0..levels)
+            .map(|v| decode(v as f32 / (levels - 1) as f32))
+            .collect()
     };
     let mut out = ImageData::new(width, height, channels);
     {
+        // Colour already linear, alpha as stored.
         let mut put = |i: usize, [r, g, b, a]: [f32; 4]| {
-            let rgb = [decode(r), decode(g), decode(b)];
             let o = i * channels;
             match channels {
-                1 => out.pixels[o] = luminance(rgb),
-                2 => out.pixels[o..o + 2].copy_from_slice(&[rgb[0], rgb[1]]),
-                _ => out.pixels[o..o + 4].copy_from_slice(&[rgb[0], rgb[1], rgb[2], a]),
+                1 => out.pixels[o] = luminance([r, g, b]),
+                2 => out.pixels[o..o + 2].copy_from_slice(&[r, g]),
+                _ => out.pixels[o..o + 4].copy_from_slice(&[r, g, b, a]),
             }
         };
+        let linear = |[r, g, b, a]: [f32; 4]| [decode(r), decode(g), decode(b), a];
         // Float files are read in place; others through one 8/16-bit to float conversion
         // per pixel, never a whole-image float copy.
         match &decoded {
-            DynamicImage::ImageRgba32F(buf) => {
-                buf.pixels().enumerate().for_each(|(i, p)| put(i, p.0))
-            }
+            DynamicImage::ImageRgba32F(buf) => buf
+                .pixels()
+                .enumerate()
+                .for_each(|(i, p)| put(i, linear(p.0))),
             DynamicImage::ImageRgb32F(buf) => buf
                 .pixels()
                 .enumerate()
-                .for_each(|(i, p)| put(i, [p.0[0], p.0[1], p.0[2], 1.0])),
-            DynamicImage::ImageRgba8(buf) => buf
-                .pixels()
-                .enumerate()
-                .for_each(|(i, p)| put(i, p.0.map(|c| c as f32 / 255.0))),
-            DynamicImage::ImageRgb8(buf) => buf.pixels().enumerate().for_each(|(i, p)| {
-                let [r, g, b] = p.0.map(|c| c as f32 / 255.0);
-                put(i, [r, g, b, 1.0])
-            }),
-            DynamicImage::ImageLuma8(buf) => buf.pixels().enumerate().for_each(|(i, p)| {
-                let v = p.0[0] as f32 / 255.0;
-                put(i, [v, v, v, 1.0])
-            }),
-            DynamicImage::ImageLuma16(buf) => buf.pixels().enumerate().for_each(|(i, p)| {
-                let v = p.0[0] as f32 / 65535.0;
-                put(i, [v, v, v, 1.0])
-            }),
-            DynamicImage::ImageRgb16(buf) => buf.pixels().enumerate().for_each(|(i, p)| {
-                let [r, g, b] = p.0.map(|c| c as f32 / 65535.0);
-                put(i, [r, g, b, 1.0])
-            }),
-            DynamicImage::ImageRgba16(buf) => buf
-                .pixels()
-                .enumerate()
-                .for_each(|(i, p)| put(i, p.0.map(|c| c as f32 / 65535.0))),
+                .for_each(|(i, p)| put(i, linear([p.0[0], p.0[1], p.0[2], 1.0]))),
+            DynamicImage::ImageRgba8(buf) => {
+                let t = table(256);
+                buf.pixels().enumerate().for_each(|(i, p)| {
+                    let [r, g, b, a] = p.0.map(usize::from);
+                    put(i, [t[r], t[g], t[b], a as f32 / 255.0])
+                })
+            }
+            DynamicImage::ImageRgb8(buf) => {
+                let t = table(256);
+                buf.pixels().enumerate().for_each(|(i, p)| {
+                    let [r, g, b] = p.0.map(usize::from);
+                    put(i, [t[r], t[g], t[b], 1.0])
+                })
+            }
+            DynamicImage::ImageLuma8(buf) => {
+                let t = table(256);
+                buf.pixels().enumerate().for_each(|(i, p)| {
+                    let v = t[usize::from(p.0[0])];
+                    put(i, [v, v, v, 1.0])
+                })
+            }
+            DynamicImage::ImageLuma16(buf) => {
+                let t = table(65536);
+                buf.pixels().enumerate().for_each(|(i, p)| {
+                    let v = t[usize::from(p.0[0])];
+                    put(i, [v, v, v, 1.0])
+                })
+            }
+            DynamicImage::ImageRgb16(buf) => {
+                let t = table(65536);
+                buf.pixels().enumerate().for_each(|(i, p)| {
+                    let [r, g, b] = p.0.map(usize::from);
+                    put(i, [t[r], t[g], t[b], 1.0])
+                })
+            }
+            DynamicImage::ImageRgba16(buf) => {
+                let t = table(65536);
+                buf.pixels().enumerate().for_each(|(i, p)| {
+                    let [r, g, b, a] = p.0.map(usize::from);
+                    put(i, [t[r], t[g], t[b], a as f32 / 65535.0])
+                })
+            }
             other => other
                 .to_rgba32f()
                 .pixels()
                 .enumerate()
-                .for_each(|(i, p)| put(i, p.0)),
+                .for_each(|(i, p)| put(i, linear(p.0))),
         }
     }
     drop(decoded);
@@ -752,7 +776,67 @@ where
 
 #[cfg(test)]
 mod tests {
-    use super::fill_rows;
+    use super::{Encoding, LoadOptions, fill_rows, port_image, srgb_to_linear};
+    use image::DynamicImage;
+
+    /// Every 8-bit value, and 16-bit values across the range, decode to the curve applied to
+    /// the sample itself (through the tables), alpha as stored.
+    #[test]
+    fn integer_samples_decode_to_the_transfer_curve_of_each_sample() {
+        let eight = image::RgbaImage::from_fn(256, 1, |x, _| {
+            image::Rgba([x as u8, 255 - x as u8, 7, x as u8])
+        });
+        let decoded = port_image(
+            DynamicImage::ImageRgba8(eight),
+            4,
+            Encoding::Srgb,
+            &LoadOptions::default(),
+        )
+        .unwrap();
+        for x in 0..256usize {
+            let px = &decoded.pixels[x * 4..x * 4 + 4];
+            let curve = |v: usize| srgb_to_linear(v as f32 / 255.0);
+            assert_eq!(
+                px,
+                [curve(x), curve(255 - x), curve(7), x as f32 / 255.0],
+                "8-bit {x}"
+            );
+        }
+        let values = [0u16, 1, 2, 255, 1000, 32767, 32768, 65534, 65535];
+        let sixteen =
+            image::ImageBuffer::<image::Rgba<u16>, _>::from_fn(values.len() as u32, 1, |x, _| {
+                let v = values[x as usize];
+                image::Rgba([v, v, v, v])
+            });
+        let linear = port_image(
+            DynamicImage::ImageRgba16(sixteen.clone()),
+            4,
+            Encoding::Linear,
+            &LoadOptions::default(),
+        )
+        .unwrap();
+        let srgb = port_image(
+            DynamicImage::ImageRgba16(sixteen),
+            4,
+            Encoding::Srgb,
+            &LoadOptions::default(),
+        )
+        .unwrap();
+        for (x, v) in values.iter().enumerate() {
+            let c = *v as f32 / 65535.0;
+            assert_eq!(
+                linear.pixels[x * 4..x * 4 + 4],
+                [c, c, c, c],
+                "16-bit linear {v}"
+            );
+            let s = srgb_to_linear(c);
+            assert_eq!(
+                srgb.pixels[x * 4..x * 4 + 4],
+                [s, s, s, c],
+                "16-bit sRGB {v}"
+            );
+        }
+    }
 
     /// Row by row, each pixel where it belongs, whatever the bands: sizes that do not split
     /// evenly, a single row, a single pixel.
