@@ -93,7 +93,9 @@ pub fn gpu(common: &CommonArgs, library: &NodeLibrary) -> Result<Arc<GpuContext>
         ..AdapterRequest::default()
     })
     .map_err(|e| match e {
-        GpuError::NoMatchingAdapter { .. } => CliError::usage(e.to_string()),
+        GpuError::NoMatchingAdapter { .. } | GpuError::BadVariable { .. } => {
+            CliError::usage(e.to_string())
+        }
         _ => CliError::failure(e.to_string()),
     })
 }

@@ -385,6 +385,24 @@ fn info_names_the_adapter_and_why_it_was_chosen() {
 }
 
 #[test]
+fn info_says_what_new_textures_hold_and_a_wrong_setting_is_refused() {
+    let o = warpgraph().arg("info").output().unwrap();
+    assert_exit(&o, 0);
+    assert!(stdout(&o).contains("new textures: "), "{}", stdout(&o));
+    let o = warpgraph()
+        .env("WARPGRAPH_NEW_TEXTURES", "zeros")
+        .arg("info")
+        .output()
+        .unwrap();
+    assert_exit(&o, 2);
+    assert!(
+        stderr(&o).contains(r#"WARPGRAPH_NEW_TEXTURES="zeros" is not a value it takes; it takes: undefined, zero, nan"#),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
 fn a_backend_with_no_adapter_says_what_to_install() {
     let o = warpgraph()
         .args(["--backend", "metal", "info"])
