@@ -625,10 +625,18 @@ pub fn save_image(
 /// The raw values as an RGBA float EXR, encoded pixel by pixel from `image` (no float RGBA
 /// copy of it first); single-channel data is repeated in R, G and B.
 fn write_exr(image: &ImageData, out: &mut Cursor<Vec<u8>>) -> Result<(), exr::error::Error> {
-    use exr::prelude::{Image, SpecificChannels, Vec2, WritableImage};
+    use exr::prelude::{Encoding, Image, LineOrder, SpecificChannels, Vec2, WritableImage};
     let size = (image.width as usize, image.height as usize);
-    Image::from_channels(
+    // The blocks in increasing order: compressed on several threads, written in the same
+    // order every time, so that the same values make the same file (in the order they are
+    // finished, two runs' files differed).
+    let encoding = Encoding {
+        line_order: LineOrder::Increasing,
+        ..Encoding::FAST_LOSSLESS
+    };
+    Image::from_encoded_channels(
         size,
+        encoding,
         SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
             let v = image.get(x as u32, y as u32);
             match image.channels {
@@ -776,8 +784,28 @@ where
 
 #[cfg(test)]
 mod tests {
-    use super::{Encoding, LoadOptions, fill_rows, port_image, srgb_to_linear};
+    use super::{
+        Encoding, ImageData, LoadOptions, fill_rows, port_image, srgb_to_linear, write_exr,
+    };
     use image::DynamicImage;
+
+    /// The same values make the same EXR bytes: its blocks (64x64 tiles, compressed on
+    /// several threads) are written in one order.
+    #[test]
+    fn an_exr_of_the_same_values_is_the_same_file() {
+        let image = ImageData::from_fn(300, 200, 4, |x, y| {
+            [(x * y) as f32 * 1e-3, x as f32, y as f32, 0.5]
+        });
+        let write = || {
+            let mut bytes = std::io::Cursor::new(Vec::new());
+            write_exr(&image, &mut bytes).unwrap();
+            bytes.into_inner()
+        };
+        let first = write();
+        for _ in 0..4 {
+            assert!(write() == first, "two writes of the same image differ");
+        }
+    }
 
     /// Every 8-bit value, and 16-bit values across the range, decode to the curve applied to
     /// the sample itself (through the tables), alpha as stored.
