@@ -82,9 +82,33 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             last_variance = scale_space_level_variance(last_version - 1);
         }
     }
+    // Up to version 6 (scales to about 35 px; 12 samples to 8 px need 5 versions) the reads
+    // are straight-line code, each behind a test that is the same for every pixel: faster on
+    // llvmpipe than the loop that takes the rarer coarser ones (scale selection 200 against
+    // 225 ms at 1600x1200, the same values to the bit; 16 such tests were slower).
     var traces: array<f32, MAX_VERSIONS>;
-    for (var version = 0; version <= last_version; version++) {
-        traces[version] = version_trace(unblurred, p, version);
+    traces[0] = version_trace(unblurred, p, 0);
+    traces[1] = version_trace(unblurred, p, 1);
+    if last_version <= 6 {
+        if last_version >= 2 {
+            traces[2] = version_trace(unblurred, p, 2);
+        }
+        if last_version >= 3 {
+            traces[3] = version_trace(unblurred, p, 3);
+        }
+        if last_version >= 4 {
+            traces[4] = version_trace(unblurred, p, 4);
+        }
+        if last_version >= 5 {
+            traces[5] = version_trace(unblurred, p, 5);
+        }
+        if last_version >= 6 {
+            traces[6] = version_trace(unblurred, p, 6);
+        }
+    } else {
+        for (var version = 2; version <= last_version; version++) {
+            traces[version] = version_trace(unblurred, p, version);
+        }
     }
     var coarser_version = 1;
     var finer = traces[0];

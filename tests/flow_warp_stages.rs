@@ -202,6 +202,23 @@ fn scale_selection_matches_for_several_gammas() {
     }
 }
 
+/// Scales up to 64 px read every level of a 64x48 pyramid (versions beyond the sixth are
+/// read in a loop, the finer ones in straight-line code).
+#[test]
+fn scale_selection_matches_over_every_level() {
+    let tensor = tensor_of(&photo(W, H));
+    let pyr = flow::scale_space(&tensor);
+    let params = "\"gamma\": 1.2, \"s_min\": 0.5, \"s_max\": 64.0, \"scales\": 16";
+    let gpu = run_node(
+        "scale_selection",
+        params,
+        &[("tensor", tensor.clone())],
+        "scale",
+    );
+    let cpu = flow::scale_selection(&tensor, &pyr, 1.2, 0.5, 64.0, 16);
+    assert_matches(&gpu, &cpu, 2e-4, "scale selection to 64 px");
+}
+
 #[test]
 fn structure_tensor_at_varying_scales_matches() {
     let tensor = tensor_of(&photo(W, H));
