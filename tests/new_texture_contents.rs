@@ -1,8 +1,8 @@
-//! Textures the pool makes are not zero-filled ([`NewTextures`]): the engine's passes write
-//! every texel before anything reads it, as a texture the pool hands out again holds what its
-//! last user left. The `nan` setting makes every texture a node is given a new one filled
-//! with NaN, so that a texel read before any pass wrote it shows: every standard node kind
-//! gives, that way, exactly what it gives on zero-filled textures.
+//! Nothing reads a texel no pass wrote: a texture the pool hands out again holds what its
+//! last user left, and new ones need not be zero-filled ([`NewTextures`]). The `nan` setting
+//! makes every texture a node is given a new one filled with NaN, so that a texel read before
+//! any pass wrote it shows: every standard node kind gives, that way, exactly what it gives on
+//! zero-filled textures.
 
 use std::path::PathBuf;
 use std::sync::Arc;

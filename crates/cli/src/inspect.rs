@@ -263,14 +263,19 @@ fn new_textures_phrase(gpu: &warpgraph_runtime::GpuContext) -> String {
         .collect();
     let setting = match gpu.new_textures {
         NewTextures::Zero => {
-            return "zero-filled before their first use (WARPGRAPH_NEW_TEXTURES=zero)".into();
+            return "zero-filled before their first use (WARPGRAPH_NEW_TEXTURES=undefined \
+                    skips the fill)"
+                .into();
         }
         _ if zero_filled.len() == StorageFormat::ALL.len() => {
             return "zero-filled before their first use (the device cannot render to float \
                     textures, which leaving them as they are needs)"
                 .into();
         }
-        NewTextures::Undefined => "left as their memory holds them until a pass writes them",
+        NewTextures::Undefined => {
+            "left as their memory holds them until a pass writes them (WARPGRAPH_NEW_TEXTURES=\
+             undefined; lavapipe then misreports some nodes' GPU time)"
+        }
         NewTextures::Nan => {
             "filled with NaN, none handed out twice (WARPGRAPH_NEW_TEXTURES=nan: a node that \
              reads a texel no pass wrote gives NaN)"

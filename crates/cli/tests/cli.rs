@@ -396,7 +396,7 @@ fn info_says_what_new_textures_hold_and_a_wrong_setting_is_refused() {
         .unwrap();
     assert_exit(&o, 2);
     assert!(
-        stderr(&o).contains(r#"WARPGRAPH_NEW_TEXTURES="zeros" is not a value it takes; it takes: undefined, zero, nan"#),
+        stderr(&o).contains(r#"WARPGRAPH_NEW_TEXTURES="zeros" is not a value it takes; it takes: zero, undefined, nan"#),
         "{}",
         stderr(&o)
     );

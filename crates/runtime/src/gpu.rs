@@ -62,19 +62,22 @@ pub const SHADER_BILINEAR_VARIABLE: &str = "WARPGRAPH_SHADER_BILINEAR";
 
 /// What a texture holds when an engine's pool makes it, before a pass first writes it.
 ///
-/// Nothing may rely on zeros: a texture the pool hands out again holds what its last user
-/// left, and the engine's passes write every texel they later read. So by default wgpu is
-/// told that a new texture is written (an empty render pass that loads nothing and keeps
-/// what is there) instead of filling it with zeros before its first use, which on llvmpipe
-/// is a copy on one thread: about a tenth of a full evaluation of `flow_warp` at 1600x1200.
-/// Only formats the device can render to can be told so; the others are zero-filled.
+/// wgpu fills a new texture with zeros before its first use (a compute shader's write does
+/// not count as one for it), which on llvmpipe is a copy on one thread: about a tenth of a
+/// one-shot `run` of `flow_warp` at 1600x1200. Nothing relies on the zeros (a texture the
+/// pool hands out again holds what its last user left; the engine's passes read only texels
+/// a pass wrote), and `Undefined` skips the fill: wgpu is told the texture is written by an
+/// empty render pass that loads nothing and stores. It is not the default because lavapipe
+/// then misreports the GPU time of the nodes that write such textures (their passes' own
+/// timestamps read near zero after a render pass). `Undefined` and `Nan` need a device that
+/// renders to the format ([`GpuContext::can_render_to`]); others are zero-filled.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum NewTextures {
-    /// Whatever the memory held (the default).
+    /// Zeros, filled in by wgpu before the first use (the default).
     #[default]
-    Undefined,
-    /// Zeros, filled in by wgpu before the first use.
     Zero,
+    /// Whatever the memory held: faster on CPU adapters, with the timing caveat above.
+    Undefined,
     /// NaN in every channel, and no texture handed out twice: a pass that reads a texel no
     /// pass wrote gives NaN. For tests, and for checking a node of one's own.
     Nan,
@@ -82,7 +85,7 @@ pub enum NewTextures {
 
 impl NewTextures {
     /// The names [`NEW_TEXTURES_VARIABLE`] takes, in the order of the variants.
-    pub const NAMES: [&str; 3] = ["undefined", "zero", "nan"];
+    pub const NAMES: [&str; 3] = ["zero", "undefined", "nan"];
 
     /// The setting a name gives, if it is one of [`NewTextures::NAMES`] (any case).
     pub fn from_name(name: &str) -> Option<NewTextures> {
@@ -94,9 +97,9 @@ impl NewTextures {
         }
     }
 
-    /// The setting of [`NEW_TEXTURES_VARIABLE`], if it is set.
+    /// The setting of [`NEW_TEXTURES_VARIABLE`], if it is set (empty counts as unset).
     fn from_env() -> Result<Option<NewTextures>, GpuError> {
-        let Some(value) = std::env::var_os(NEW_TEXTURES_VARIABLE) else {
+        let Some(value) = std::env::var_os(NEW_TEXTURES_VARIABLE).filter(|v| !v.is_empty()) else {
             return Ok(None);
         };
         let text = value.to_string_lossy();
@@ -110,7 +113,7 @@ impl NewTextures {
     }
 }
 
-/// What new textures hold ([`NewTextures`]): `undefined`, `zero` or `nan`. Overridden by
+/// What new textures hold ([`NewTextures`]): `zero`, `undefined` or `nan`. Overridden by
 /// [`AdapterRequest::new_textures`].
 pub const NEW_TEXTURES_VARIABLE: &str = "WARPGRAPH_NEW_TEXTURES";
 
@@ -128,7 +131,7 @@ pub struct AdapterRequest {
     /// the two; [`GpuContext::hardware_bilinear`]).
     pub shader_bilinear: bool,
     /// What new textures hold; `None`: [`NEW_TEXTURES_VARIABLE`], else
-    /// [`NewTextures::Undefined`].
+    /// [`NewTextures::Zero`].
     pub new_textures: Option<NewTextures>,
 }
 

@@ -345,7 +345,10 @@ impl TexturePool {
             });
         }
         self.created += 1;
-        let mut texture = GpuTexture::new(&gpu.device, desc, label, gpu.can_render_to(desc.format));
+        // Render-attachable only to be declared: zero-filled textures keep wgpu's copy, whose
+        // timings lavapipe reports right.
+        let attachable = contents != NewTextures::Zero;
+        let mut texture = GpuTexture::new(&gpu.device, desc, label, attachable);
         declare_contents(gpu, &texture, contents);
         let now = self.allocated.fetch_add(needed, Ordering::Relaxed) + needed;
         self.peak = self.peak.max(now);
