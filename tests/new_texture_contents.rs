@@ -40,6 +40,23 @@ fn poisons_every_format(gpu: &GpuContext) -> bool {
     all
 }
 
+/// A device whose new textures are NaN-filled and one whose are zero-filled; `None`, with a
+/// note, where there is no Vulkan adapter or it cannot fill every float format with NaN.
+fn nan_and_zero_devices() -> Option<(Arc<GpuContext>, Arc<GpuContext>)> {
+    let (Some(nan), Some(zero)) = (device(NewTextures::Nan), device(NewTextures::Zero)) else {
+        eprintln!("skipped: needs a Vulkan adapter");
+        return None;
+    };
+    if !poisons_every_format(&nan) {
+        eprintln!(
+            "skipped: {} cannot render to every float format",
+            nan.chosen
+        );
+        return None;
+    }
+    Some((nan, zero))
+}
+
 /// Bit for bit, NaN matching NaN.
 fn same_values(a: &ImageData, b: &ImageData) -> bool {
     (a.width, a.height, a.channels) == (b.width, b.height, b.channels)
@@ -51,17 +68,9 @@ fn same_values(a: &ImageData, b: &ImageData) -> bool {
 
 #[test]
 fn no_standard_node_kind_reads_a_texel_no_pass_wrote() {
-    let (Some(nan), Some(zero)) = (device(NewTextures::Nan), device(NewTextures::Zero)) else {
-        eprintln!("skipped: needs a Vulkan adapter");
+    let Some((nan, zero)) = nan_and_zero_devices() else {
         return;
     };
-    if !poisons_every_format(&nan) {
-        eprintln!(
-            "skipped: {} cannot render to every float format",
-            nan.chosen
-        );
-        return;
-    }
     let library = project_library();
     let mut nan_engine = Engine::new(nan, library.clone());
     let mut zero_engine = Engine::new(zero, library.clone());
@@ -150,17 +159,9 @@ fn library_with_broken_node() -> (Arc<NodeLibrary>, PathBuf) {
 
 #[test]
 fn the_nan_setting_shows_a_node_that_leaves_texels_unwritten() {
-    let (Some(nan), Some(zero)) = (device(NewTextures::Nan), device(NewTextures::Zero)) else {
-        eprintln!("skipped: needs a Vulkan adapter");
+    let Some((nan, zero)) = nan_and_zero_devices() else {
         return;
     };
-    if !poisons_every_format(&nan) {
-        eprintln!(
-            "skipped: {} cannot render to every float format",
-            nan.chosen
-        );
-        return;
-    }
     let (library, dir) = library_with_broken_node();
     let image = test_pattern(16, 8);
     let inputs = [("input", image.clone())];

@@ -272,14 +272,18 @@ impl Default for StoredFormats {
     }
 }
 
+/// Where `format` is in [`StorageFormat::ALL`], the order of the per-format tables here.
+fn format_index(format: StorageFormat) -> usize {
+    StorageFormat::ALL
+        .iter()
+        .position(|f| *f == format)
+        .expect("ALL lists every format")
+}
+
 impl StoredFormats {
     /// What `format` is kept in.
     pub fn stored(&self, format: StorageFormat) -> StorageFormat {
-        let index = StorageFormat::ALL
-            .iter()
-            .position(|f| *f == format)
-            .expect("ALL lists every format");
-        self.stored[index]
+        self.stored[format_index(format)]
     }
 
     /// The formats kept in another one: (declared, stored).
@@ -544,11 +548,7 @@ impl GpuContext {
     /// Whether the device can render to textures of `format` (stored format), which lets
     /// the pool declare a new texture's contents instead of having wgpu zero-fill it.
     pub fn can_render_to(&self, format: StorageFormat) -> bool {
-        let index = StorageFormat::ALL
-            .iter()
-            .position(|f| *f == format)
-            .expect("ALL lists every format");
-        self.renderable[index]
+        self.renderable[format_index(format)]
     }
 
     /// What a new texture of `format` holds before a pass writes it: the setting, where the

@@ -399,48 +399,12 @@ fn port_image(
                 .pixels()
                 .enumerate()
                 .for_each(|(i, p)| put(i, linear([p.0[0], p.0[1], p.0[2], 1.0]))),
-            DynamicImage::ImageRgba8(buf) => {
-                let t = table(256);
-                buf.pixels().enumerate().for_each(|(i, p)| {
-                    let [r, g, b, a] = p.0.map(usize::from);
-                    put(i, [t[r], t[g], t[b], a as f32 / 255.0])
-                })
-            }
-            DynamicImage::ImageRgb8(buf) => {
-                let t = table(256);
-                buf.pixels().enumerate().for_each(|(i, p)| {
-                    let [r, g, b] = p.0.map(usize::from);
-                    put(i, [t[r], t[g], t[b], 1.0])
-                })
-            }
-            DynamicImage::ImageLuma8(buf) => {
-                let t = table(256);
-                buf.pixels().enumerate().for_each(|(i, p)| {
-                    let v = t[usize::from(p.0[0])];
-                    put(i, [v, v, v, 1.0])
-                })
-            }
-            DynamicImage::ImageLuma16(buf) => {
-                let t = table(65536);
-                buf.pixels().enumerate().for_each(|(i, p)| {
-                    let v = t[usize::from(p.0[0])];
-                    put(i, [v, v, v, 1.0])
-                })
-            }
-            DynamicImage::ImageRgb16(buf) => {
-                let t = table(65536);
-                buf.pixels().enumerate().for_each(|(i, p)| {
-                    let [r, g, b] = p.0.map(usize::from);
-                    put(i, [t[r], t[g], t[b], 1.0])
-                })
-            }
-            DynamicImage::ImageRgba16(buf) => {
-                let t = table(65536);
-                buf.pixels().enumerate().for_each(|(i, p)| {
-                    let [r, g, b, a] = p.0.map(usize::from);
-                    put(i, [t[r], t[g], t[b], a as f32 / 65535.0])
-                })
-            }
+            DynamicImage::ImageRgba8(buf) => through_table(buf, &table(256), &mut put),
+            DynamicImage::ImageRgb8(buf) => through_table(buf, &table(256), &mut put),
+            DynamicImage::ImageLuma8(buf) => through_table(buf, &table(256), &mut put),
+            DynamicImage::ImageLuma16(buf) => through_table(buf, &table(65536), &mut put),
+            DynamicImage::ImageRgb16(buf) => through_table(buf, &table(65536), &mut put),
+            DynamicImage::ImageRgba16(buf) => through_table(buf, &table(65536), &mut put),
             other => other
                 .to_rgba32f()
                 .pixels()
@@ -451,6 +415,37 @@ fn port_image(
     drop(decoded);
     apply_non_finite_policy(&mut out, options.non_finite)?;
     Ok(out)
+}
+
+/// Hands each pixel of an 8- or 16-bit grey, RGB or RGBA image to `put` as linear RGBA:
+/// colour samples through `table` (the decoded value of every sample value), alpha over the
+/// largest sample value, as stored.
+fn through_table<P>(
+    image: &image::ImageBuffer<P, Vec<P::Subpixel>>,
+    table: &[f32],
+    put: &mut impl FnMut(usize, [f32; 4]),
+) where
+    P: image::Pixel,
+    P::Subpixel: Into<usize>,
+{
+    let largest = (table.len() - 1) as f32;
+    for (i, p) in image.pixels().enumerate() {
+        let sample = |c: usize| p.channels()[c].into();
+        let colour = match P::CHANNEL_COUNT {
+            1 => {
+                let v = table[sample(0)];
+                [v, v, v, 1.0]
+            }
+            3 => [table[sample(0)], table[sample(1)], table[sample(2)], 1.0],
+            _ => [
+                table[sample(0)],
+                table[sample(1)],
+                table[sample(2)],
+                sample(3) as f32 / largest,
+            ],
+        };
+        put(i, colour);
+    }
 }
 
 /// A one-channel float file for a port of `channels` channels: the value itself for scalars
