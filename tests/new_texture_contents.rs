@@ -1,8 +1,8 @@
 //! Nothing reads a texel no pass wrote: a texture the pool hands out again holds what its
-//! last user left, and new ones need not be zero-filled ([`NewTextures`]). The `nan` setting
-//! makes every texture a node is given a new one filled with NaN, so that a texel read before
-//! any pass wrote it shows: every standard node kind gives, that way, exactly what it gives on
-//! zero-filled textures.
+//! last user left, and new ones are not zero-filled by default ([`NewTextures`]). The `nan`
+//! setting makes every texture a node is given a new one filled with NaN, so that a texel read
+//! before any pass wrote it shows: every standard node kind gives, that way and by default,
+//! exactly what it gives on zero-filled textures.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -36,6 +36,19 @@ fn poisons_every_format(gpu: &GpuContext) -> bool {
     assert!(
         all || !gpu.chosen.name.contains("llvmpipe"),
         "llvmpipe through Vulkan renders to every float format"
+    );
+    all
+}
+
+/// Whether `gpu` leaves new textures unfilled, as it does by default where the backend
+/// allows it; llvmpipe does, through Vulkan.
+fn leaves_them_unfilled(gpu: &GpuContext) -> bool {
+    let all = StorageFormat::ALL
+        .iter()
+        .all(|f| gpu.new_texture_contents(gpu.formats.stored(*f)) == NewTextures::Undefined);
+    assert!(
+        all || !gpu.chosen.name.contains("llvmpipe"),
+        "llvmpipe through Vulkan leaves textures of every format unfilled"
     );
     all
 }
@@ -74,6 +87,9 @@ fn no_standard_node_kind_reads_a_texel_no_pass_wrote() {
     let library = project_library();
     let mut nan_engine = Engine::new(nan, library.clone());
     let mut zero_engine = Engine::new(zero, library.clone());
+    // The default: textures as their memory holds them, where the backend allows it.
+    let unfilled = device(NewTextures::default()).filter(|gpu| leaves_them_unfilled(gpu));
+    let mut unfilled_engine = unfilled.map(|gpu| Engine::new(gpu, library.clone()));
     // Every input fed the same smooth pattern, small enough for a software renderer and
     // large enough for pyramids of several levels.
     let image = test_pattern(96, 64);
@@ -98,6 +114,17 @@ fn no_standard_node_kind_reads_a_texel_no_pass_wrote() {
                     "{}.{name}: differs on NaN-filled textures ({nans} NaN values)",
                     kind.name
                 ));
+            }
+        }
+        if let Some(engine) = unfilled_engine.as_mut() {
+            let left = run_single_node(engine, &kind.name, "", &inputs, &outputs);
+            for ((name, a), b) in outputs.iter().zip(&left).zip(&zeroed) {
+                if !same_values(a, b) {
+                    failures.push(format!(
+                        "{}.{name}: differs on unfilled textures",
+                        kind.name
+                    ));
+                }
             }
         }
         checked.push(kind.name.clone());

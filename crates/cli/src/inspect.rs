@@ -256,37 +256,38 @@ pub fn info(common: &CommonArgs) -> Result<(), CliError> {
 
 /// What textures the pool makes hold before a pass writes them, on `gpu`, as `info` says it.
 fn new_textures_phrase(gpu: &warpgraph_runtime::GpuContext) -> String {
-    let zero_filled: Vec<&str> = StorageFormat::ALL
-        .iter()
-        .filter(|f| !gpu.can_render_to(gpu.formats.stored(**f)))
-        .map(|f| f.wgsl_name())
-        .collect();
-    let setting = match gpu.new_textures {
+    match gpu.new_textures {
         NewTextures::Zero => {
-            return "zero-filled before their first use (WARPGRAPH_NEW_TEXTURES=undefined \
-                    skips the fill)"
-                .into();
+            "zero-filled before their first use (WARPGRAPH_NEW_TEXTURES=zero)".into()
         }
-        _ if zero_filled.len() == StorageFormat::ALL.len() => {
-            return "zero-filled before their first use (the device cannot render to float \
-                    textures, which leaving them as they are needs)"
-                .into();
-        }
-        NewTextures::Undefined => {
+        NewTextures::Undefined if gpu.leaves_unfilled() => {
             "left as their memory holds them until a pass writes them (WARPGRAPH_NEW_TEXTURES=\
-             undefined; lavapipe then misreports some nodes' GPU time)"
+             zero fills them with zeros, nan with NaN)"
+                .into()
         }
+        NewTextures::Undefined => "zero-filled before their first use (this backend offers no \
+                                   way to leave them unfilled)"
+            .into(),
         NewTextures::Nan => {
-            "filled with NaN, none handed out twice (WARPGRAPH_NEW_TEXTURES=nan: a node that \
-             reads a texel no pass wrote gives NaN)"
+            let zero_filled: Vec<&str> = StorageFormat::ALL
+                .iter()
+                .filter(|f| !gpu.can_render_to(gpu.formats.stored(**f)))
+                .map(|f| f.wgsl_name())
+                .collect();
+            let setting = "filled with NaN, none handed out twice (WARPGRAPH_NEW_TEXTURES=nan: a \
+                           node that reads a texel no pass wrote gives NaN)";
+            if zero_filled.len() == StorageFormat::ALL.len() {
+                "zero-filled before their first use (WARPGRAPH_NEW_TEXTURES=nan: the device \
+                 cannot render to float textures, which filling them with NaN needs)"
+                    .into()
+            } else if zero_filled.is_empty() {
+                setting.into()
+            } else {
+                format!(
+                    "{setting}; {} ones zero-filled (the device cannot render to them)",
+                    zero_filled.join(", ")
+                )
+            }
         }
-    };
-    if zero_filled.is_empty() {
-        setting.to_string()
-    } else {
-        format!(
-            "{setting}; {} ones zero-filled (the device cannot render to them)",
-            zero_filled.join(", ")
-        )
     }
 }

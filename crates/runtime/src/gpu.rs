@@ -63,23 +63,23 @@ pub const SHADER_BILINEAR_VARIABLE: &str = "WARPGRAPH_SHADER_BILINEAR";
 /// What a texture holds when an engine's pool makes it, before a pass first writes it.
 ///
 /// wgpu fills a new texture with zeros before its first use (a compute shader's write does
-/// not count as one for it), which on llvmpipe is a copy on one thread: about a tenth of a
-/// one-shot `run` of `flow_warp` at 1600x1200. Nothing relies on the zeros (a texture the
-/// pool hands out again holds what its last user left; the engine's passes read only texels
-/// a pass wrote), and `Undefined` skips the fill: wgpu is told the texture is written by an
-/// empty render pass that loads nothing and stores. It is not the default because lavapipe
-/// then misreports the GPU time of the nodes that write such textures (their passes' own
-/// timestamps read near zero after a render pass). `Undefined` and `Nan` need a device that
-/// renders to the format ([`GpuContext::can_render_to`]); others are zero-filled.
+/// not count as one for it), which on llvmpipe is a copy on one thread while the shader
+/// threads wait: 80 to 90 ms of a full `flow_warp` evaluation at 1600x1200. Nothing relies on
+/// the zeros (a texture the pool hands out again holds what its last user left; the engine's
+/// passes read only texels a pass wrote), so by default new textures are made by the
+/// device's backend and handed to wgpu, which then leaves them as they are
+/// ([`crate::unfilled`]; Vulkan and OpenGL). Elsewhere, or with `Zero`, wgpu fills them.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum NewTextures {
-    /// Zeros, filled in by wgpu before the first use (the default).
-    #[default]
+    /// Zeros, filled in by wgpu before the first use.
     Zero,
-    /// Whatever the memory held: faster on CPU adapters, with the timing caveat above.
+    /// Whatever the memory held, where the backend allows it ([`GpuContext::leaves_unfilled`];
+    /// the default), else zeros.
+    #[default]
     Undefined,
     /// NaN in every channel, and no texture handed out twice: a pass that reads a texel no
-    /// pass wrote gives NaN. For tests, and for checking a node of one's own.
+    /// pass wrote gives NaN. For tests, and for checking a node of one's own. Needs a device
+    /// that renders to the format ([`GpuContext::can_render_to`]); others are zero-filled.
     Nan,
 }
 
@@ -131,7 +131,7 @@ pub struct AdapterRequest {
     /// the two; [`GpuContext::hardware_bilinear`]).
     pub shader_bilinear: bool,
     /// What new textures hold; `None`: [`NEW_TEXTURES_VARIABLE`], else
-    /// [`NewTextures::Zero`].
+    /// [`NewTextures::Undefined`].
     pub new_textures: Option<NewTextures>,
 }
 
@@ -463,9 +463,11 @@ pub struct GpuContext {
     /// What `bilinear_sampler` is bound to: linear where `hardware_bilinear`, nearest (and
     /// unused) elsewhere.
     pub bilinear_sampler: wgpu::Sampler,
-    /// What new textures hold, where the device can render to their format
-    /// ([`GpuContext::can_render_to`]); the others are zero-filled.
+    /// What new textures hold, as asked: [`GpuContext::new_texture_contents`] says what they
+    /// do hold on this device.
     pub new_textures: NewTextures,
+    /// Whether the backend makes textures that wgpu does not zero-fill ([`crate::unfilled`]).
+    leaves_unfilled: bool,
     /// Whether the device can render to each stored format, in the order of
     /// [`StorageFormat::ALL`].
     renderable: [bool; 3],
@@ -546,18 +548,24 @@ fn summary(info: &wgpu::AdapterInfo, unusable: Option<String>) -> AdapterSummary
 
 impl GpuContext {
     /// Whether the device can render to textures of `format` (stored format), which lets
-    /// the pool declare a new texture's contents instead of having wgpu zero-fill it.
+    /// the pool fill a new texture with NaN ([`NewTextures::Nan`]).
     pub fn can_render_to(&self, format: StorageFormat) -> bool {
         self.renderable[format_index(format)]
     }
 
+    /// Whether new textures can be left as their memory holds them
+    /// ([`NewTextures::Undefined`]): made by the backend, which wgpu does not zero-fill.
+    pub fn leaves_unfilled(&self) -> bool {
+        self.leaves_unfilled
+    }
+
     /// What a new texture of `format` holds before a pass writes it: the setting, where the
-    /// device can render to the format, else zeros.
+    /// device allows it, else zeros.
     pub fn new_texture_contents(&self, format: StorageFormat) -> NewTextures {
-        if self.can_render_to(format) {
-            self.new_textures
-        } else {
-            NewTextures::Zero
+        match self.new_textures {
+            NewTextures::Undefined if self.leaves_unfilled => NewTextures::Undefined,
+            NewTextures::Nan if self.can_render_to(format) => NewTextures::Nan,
+            _ => NewTextures::Zero,
         }
     }
 
@@ -810,8 +818,24 @@ impl GpuContext {
                 .allowed_usages
                 .contains(wgpu::TextureUsages::RENDER_ATTACHMENT)
         });
+        let leaves_unfilled = crate::unfilled::create(
+            &adapter,
+            &device,
+            &crate::pool::texture_descriptor(
+                &crate::pool::TextureDesc {
+                    width: 1,
+                    height: 1,
+                    format: StorageFormat::R32Float,
+                    levels: 1,
+                },
+                "probe: a texture wgpu does not fill",
+                false,
+            ),
+        )
+        .is_some();
         Arc::new(GpuContext {
             new_textures,
+            leaves_unfilled,
             renderable,
             mip_chains_by_copy,
             uniform_level_reads: mip_chains_by_copy,

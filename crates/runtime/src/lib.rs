@@ -16,6 +16,7 @@ pub mod pool;
 pub mod shader;
 pub mod standard;
 pub mod testing;
+pub mod unfilled;
 pub mod visualize;
 
 pub use engine::{Engine, EngineError, NodeRun, Report, Request};

@@ -77,39 +77,58 @@ pub struct GpuTexture {
     accounting: Option<Arc<AtomicU64>>,
 }
 
+/// The wgpu description of a texture of `desc`: usable for sampling, storage writes and
+/// copies both ways, and with `attachable` as a render target (for [`fill_with_nan`]);
+/// `label` names it in GPU debuggers and errors.
+pub fn texture_descriptor<'a>(
+    desc: &TextureDesc,
+    label: &'a str,
+    attachable: bool,
+) -> wgpu::TextureDescriptor<'a> {
+    let render = if attachable {
+        wgpu::TextureUsages::RENDER_ATTACHMENT
+    } else {
+        wgpu::TextureUsages::empty()
+    };
+    wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: desc.width,
+            height: desc.height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: desc.levels,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu_format(desc.format),
+        usage: wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::STORAGE_BINDING
+            | wgpu::TextureUsages::COPY_SRC
+            | wgpu::TextureUsages::COPY_DST
+            | render,
+        view_formats: &[],
+    }
+}
+
 impl GpuTexture {
-    /// A new texture of `desc` outside any pool, usable for sampling, storage writes and copies
-    /// both ways, and with `attachable` as a render target (for [`declare_contents`]);
-    /// `label` names it in GPU debuggers and errors.
+    /// A new texture of `desc` outside any pool (see [`texture_descriptor`]), holding
+    /// `contents` until a pass writes it: as [`GpuContext::new_texture_contents`] says,
+    /// which this does not check (`Undefined` falls back to zeros where the backend refuses
+    /// it). `label` names it in GPU debuggers and errors.
     pub fn new(
-        device: &wgpu::Device,
+        gpu: &GpuContext,
         desc: TextureDesc,
         label: &str,
-        attachable: bool,
+        contents: NewTextures,
     ) -> GpuTexture {
-        let render = if attachable {
-            wgpu::TextureUsages::RENDER_ATTACHMENT
-        } else {
-            wgpu::TextureUsages::empty()
+        let descriptor = texture_descriptor(&desc, label, contents == NewTextures::Nan);
+        let unfilled = match contents {
+            NewTextures::Undefined => {
+                crate::unfilled::create(&gpu.adapter, &gpu.device, &descriptor)
+            }
+            _ => None,
         };
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(label),
-            size: wgpu::Extent3d {
-                width: desc.width,
-                height: desc.height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: desc.levels,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu_format(desc.format),
-            usage: wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::STORAGE_BINDING
-                | wgpu::TextureUsages::COPY_SRC
-                | wgpu::TextureUsages::COPY_DST
-                | render,
-            view_formats: &[],
-        });
+        let texture = unfilled.unwrap_or_else(|| gpu.device.create_texture(&descriptor));
         let all_levels = texture.create_view(&wgpu::TextureViewDescriptor {
             label: Some(label),
             ..Default::default()
@@ -124,55 +143,46 @@ impl GpuTexture {
                 })
             })
             .collect();
-        GpuTexture {
+        let texture = GpuTexture {
             id: NEXT_TEXTURE_ID.fetch_add(1, Ordering::Relaxed),
             desc,
             texture,
             all_levels,
             level_views,
             accounting: None,
+        };
+        if contents == NewTextures::Nan {
+            fill_with_nan(gpu, &texture);
         }
+        texture
     }
 }
 
-/// Gives a texture just made by [`GpuTexture::new`] (with `attachable`), which nothing has
-/// used yet, its first contents as `contents` says: for `Undefined` and `Nan`, one render
-/// pass per level that loads nothing or clears to NaN, and stores; for `Zero`, nothing
-/// (wgpu fills it before its first use). wgpu takes a texture a render pass stores into as
-/// written, and so does not zero-fill it. Submitted at once, ahead of any work that uses
-/// the texture.
-pub fn declare_contents(gpu: &GpuContext, texture: &GpuTexture, contents: NewTextures) {
-    let load = match contents {
-        NewTextures::Zero => return,
-        // SAFETY: the load only leaves the texels as the memory holds them; every pass that
-        // reads a texel of a pool texture reads one a pass wrote before it (a texture the pool
-        // hands out again holds what its last user left, so no pass relies on zeros), which
-        // the `nan` setting lets the tests check.
-        NewTextures::Undefined => {
-            wgpu::LoadOp::DontCare(unsafe { wgpu::LoadOpDontCare::enabled() })
-        }
-        NewTextures::Nan => wgpu::LoadOp::Clear(wgpu::Color {
-            r: f64::NAN,
-            g: f64::NAN,
-            b: f64::NAN,
-            a: f64::NAN,
-        }),
-    };
+/// Fills a texture just made (render-attachable), which nothing has used yet, with NaN: one
+/// render pass per level that clears and stores, submitted at once, ahead of any work that
+/// uses the texture. wgpu takes a texture a render pass stores into as written, and so does
+/// not zero-fill it.
+fn fill_with_nan(gpu: &GpuContext, texture: &GpuTexture) {
     let mut encoder = gpu
         .device
         .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("first contents of new textures"),
+            label: Some("NaN in new textures"),
         });
     for view in &texture.level_views {
-        // Begun and ended: the load and store are all it does.
+        // Begun and ended: the clear and store are all it does.
         encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("first contents"),
+            label: Some("NaN"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
                 view,
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
-                    load,
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: f64::NAN,
+                        g: f64::NAN,
+                        b: f64::NAN,
+                        a: f64::NAN,
+                    }),
                     store: wgpu::StoreOp::Store,
                 },
             })],
@@ -345,11 +355,7 @@ impl TexturePool {
             });
         }
         self.created += 1;
-        // Render-attachable only to be declared: zero-filled textures keep wgpu's copy, whose
-        // timings lavapipe reports right.
-        let attachable = contents != NewTextures::Zero;
-        let mut texture = GpuTexture::new(&gpu.device, desc, label, attachable);
-        declare_contents(gpu, &texture, contents);
+        let mut texture = GpuTexture::new(gpu, desc, label, contents);
         let now = self.allocated.fetch_add(needed, Ordering::Relaxed) + needed;
         self.peak = self.peak.max(now);
         texture.accounting = Some(self.allocated.clone());

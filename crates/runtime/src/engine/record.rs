@@ -14,6 +14,7 @@ use super::pipelines::Pipeline;
 use super::transfer::{Readback, bytes_of, record_upload};
 use super::uniforms::{PassInfoValues, params_block, pass_info_block, push_uniform};
 use super::{Engine, EngineError, NodeRun, Report, Request};
+use crate::gpu::NewTextures;
 use crate::library::{BindingRole, KindProgram, PassProgram, resolve_params};
 use crate::pool::{GpuTexture, TextureDesc, full_chain_levels};
 
@@ -734,11 +735,12 @@ impl Engine {
             format,
             levels: 1,
         };
+        // Written whole at once below, which wgpu takes as its first contents.
         let texture = Arc::new(GpuTexture::new(
-            &self.gpu.device,
+            &self.gpu,
             desc,
             "default input",
-            false,
+            NewTextures::Zero,
         ));
         let data: Vec<f32> = value
             .iter()
