@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use warpgraph_graph::HostKind;
-use warpgraph_runtime::bench::{resample, time_full, time_update};
+use warpgraph_runtime::bench::{resample, time_full, time_full_and_update};
 use warpgraph_runtime::image_io::{self, Encoding};
 use warpgraph_runtime::{Engine, Request};
 
@@ -149,16 +149,18 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
         progress: None,
         proxy: false,
     };
-    let (full, full_nodes) = time_full(&mut engine, &request, args.repeat as usize)?;
-    let update = match &vary {
-        Some((name, values)) => Some(time_update(
-            &mut engine,
-            &request,
-            name,
-            values,
-            args.repeat as usize,
-        )?),
-        None => None,
+    // With a parameter to vary, full evaluations and updates alternate, so that the
+    // machine's drift moves both alike.
+    let (full, full_nodes, update) = match &vary {
+        Some((name, values)) => {
+            let timed =
+                time_full_and_update(&mut engine, &request, name, values, args.repeat as usize)?;
+            (timed.full, timed.full_nodes, Some(timed))
+        }
+        None => {
+            let (full, nodes) = time_full(&mut engine, &request, args.repeat as usize)?;
+            (full, nodes, None)
+        }
     };
     let (width, height) = dims
         .or_else(|| {
@@ -183,11 +185,13 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
             "gpu_pool_free_bytes": memory.pool.free_bytes,
             "gpu_peak_bytes": memory.pool.peak_bytes,
         });
-        if let Some(((timing, nodes), (name, values))) = update.zip(vary.as_ref()) {
+        if let Some((timed, (name, values))) = update.zip(vary.as_ref()) {
             object["vary"] = serde_json::json!({ "name": name, "values": values });
-            object["update_ms"] = serde_json::json!(timing.median_ms);
-            object["update_min_ms"] = serde_json::json!(timing.min_ms);
-            object["update_nodes"] = serde_json::json!(nodes);
+            object["update_ms"] = serde_json::json!(timed.update.median_ms);
+            object["update_min_ms"] = serde_json::json!(timed.update.min_ms);
+            object["update_nodes"] = serde_json::json!(timed.update_nodes);
+            object["update_ratio"] = serde_json::json!(timed.update_ratio_median);
+            object["update_ratio_max"] = serde_json::json!(timed.update_ratio_max);
         }
         say!("{object}");
     } else {
@@ -201,11 +205,14 @@ pub fn bench(common: &CommonArgs, args: &BenchArgs) -> Result<(), CliError> {
             full.median_ms,
             full.min_ms
         );
-        if let Some(((timing, nodes), (name, _))) = update.zip(vary.as_ref()) {
+        if let Some((timed, (name, _))) = update.zip(vary.as_ref()) {
             say!(
-                "  after changing {name}: median {:.2} ms (min {:.2}), {nodes} nodes",
-                timing.median_ms,
-                timing.min_ms
+                "  after changing {name}: median {:.2} ms (min {:.2}), {} nodes; {:.3} of the full evaluation before it (median; at most {:.3})",
+                timed.update.median_ms,
+                timed.update.min_ms,
+                timed.update_nodes,
+                timed.update_ratio_median,
+                timed.update_ratio_max
             );
         }
         say!(

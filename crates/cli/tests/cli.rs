@@ -444,6 +444,13 @@ fn bench_prints_one_json_object_with_the_figures() {
     assert_eq!(v["height"], 48);
     assert!(v["full_ms"].as_f64().unwrap() > 0.0);
     assert!(v["update_ms"].as_f64().unwrap() > 0.0);
+    // Each update over the full evaluation before it: positive, the median at most the
+    // largest.
+    let (ratio, ratio_max) = (
+        v["update_ratio"].as_f64().unwrap(),
+        v["update_ratio_max"].as_f64().unwrap(),
+    );
+    assert!(ratio > 0.0 && ratio <= ratio_max, "{ratio} {ratio_max}");
     assert_eq!(
         v["update_nodes"], 2,
         "changing sigma re-runs the blur and the luminance"

@@ -60,26 +60,64 @@ pub fn time_full(
     Ok((Timing::from_samples(&samples), nodes))
 }
 
-/// Re-evaluation after a parameter changes, alternating between `values`: what dragging a
-/// slider costs. Returns the timing and the number of nodes each re-evaluation ran.
-pub fn time_update(
+/// Full evaluations and re-evaluations after a parameter change (what dragging a slider
+/// costs), taken in turn: on a machine whose speed drifts (a shared or software adapter moves
+/// by a third within minutes), each re-evaluation runs beside the full evaluation it is
+/// compared with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interleaved {
+    /// The full evaluations.
+    pub full: Timing,
+    /// Nodes one full evaluation ran.
+    pub full_nodes: usize,
+    /// The re-evaluations after a change of the parameter.
+    pub update: Timing,
+    /// Nodes one re-evaluation ran.
+    pub update_nodes: usize,
+    /// The median, over the rounds, of a re-evaluation's time over the full evaluation's
+    /// just before it.
+    pub update_ratio_median: f64,
+    /// The largest of those ratios.
+    pub update_ratio_max: f64,
+}
+
+/// `repeat` rounds of a full evaluation (every cached output forgotten) followed by a
+/// re-evaluation after the parameter `name` moves to the next of `values`. One untimed round
+/// first builds pipelines and fills the texture pool.
+pub fn time_full_and_update(
     engine: &mut Engine,
     request: &Request,
     name: &str,
     values: &[String],
     repeat: usize,
-) -> Result<(Timing, usize), EngineError> {
+) -> Result<Interleaved, EngineError> {
     engine.set_param_text(name, &values[0])?;
+    engine.invalidate_all();
     engine.evaluate(request)?;
-    let mut samples = Vec::with_capacity(repeat);
-    let mut nodes = 0;
+    engine.set_param_text(name, &values[1 % values.len()])?;
+    engine.evaluate(request)?;
+    let (mut full, mut update, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut full_nodes, mut update_nodes) = (0, 0);
     for i in 0..repeat.max(1) {
-        engine.set_param_text(name, &values[(i + 1) % values.len()])?;
+        engine.invalidate_all();
         let report = engine.evaluate(request)?;
-        nodes = report.ran.len();
-        samples.push(report.total_ms);
+        full_nodes = report.ran.len();
+        full.push(report.total_ms);
+        engine.set_param_text(name, &values[i % values.len()])?;
+        let report = engine.evaluate(request)?;
+        update_nodes = report.ran.len();
+        update.push(report.total_ms);
+        ratio.push(report.total_ms / full[i]);
     }
-    Ok((Timing::from_samples(&samples), nodes))
+    let ratio = Timing::from_samples(&ratio);
+    Ok(Interleaved {
+        full: Timing::from_samples(&full),
+        full_nodes,
+        update: Timing::from_samples(&update),
+        update_nodes,
+        update_ratio_median: ratio.median_ms,
+        update_ratio_max: ratio.max_ms,
+    })
 }
 
 /// Resamples an image to `width` x `height` on the CPU with a box filter (shrinking) or
