@@ -53,6 +53,10 @@ pub struct RunArgs {
     /// Print which nodes ran, why, and how long they took, and the GPU memory held.
     #[arg(long)]
     pub stats: bool,
+    /// With --stats, time each pass of a node's manifest too (each pass then runs as a
+    /// compute pass of its own).
+    #[arg(long, requires = "stats")]
+    pub passes: bool,
     #[command(flatten)]
     pub engine: EngineArgs,
 }
@@ -90,6 +94,7 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
     engine.set_graph(loaded.graph, &loaded.base_dir);
     // Without a sweep nothing is edited after the evaluation: nothing is kept for an edit.
     engine.set_edits_expected(sweep.is_some());
+    engine.set_pass_timings(args.passes);
     engine.set_output_folder(&args.out_dir, args.allow_outside_out_dir);
     engine.protect(&loaded.path);
     for (index, targets) in runs.iter().enumerate() {
@@ -523,7 +528,10 @@ pub fn print_stats(engine: &Engine, report: &Report) {
     let kind_width = report
         .ran
         .iter()
-        .map(|r| r.kind.len())
+        .flat_map(|r| {
+            let passes = r.passes.iter().map(|p| "  pass ".len() + p.pass.len());
+            std::iter::once(r.kind.len()).chain(passes)
+        })
         .max()
         .unwrap_or(4)
         .max(4);
@@ -534,8 +542,8 @@ pub fn print_stats(engine: &Engine, report: &Report) {
         "dispatches",
         "GPU ms"
     );
+    let ms = |gpu_ms: Option<f64>| gpu_ms.map_or("-".to_string(), |ms| format!("{ms:.3}"));
     for r in &report.ran {
-        let gpu = r.gpu_ms.map_or("-".to_string(), |ms| format!("{ms:.3}"));
         let why = if r.passed_through {
             format!("{}; passed its input on (an identity)", r.reason)
         } else {
@@ -546,7 +554,17 @@ pub fn print_stats(engine: &Engine, report: &Report) {
             r.id,
             r.kind,
             r.dispatches,
-            gpu
+            ms(r.gpu_ms)
         );
+        // Under its node, each pass: its position in the manifest and entry point.
+        for pass in &r.passes {
+            say!(
+                "  {:id_width$}  {:kind_width$}  {:>10}  {:>9}",
+                "",
+                format!("  pass {}", pass.pass),
+                pass.dispatches,
+                ms(pass.gpu_ms)
+            );
+        }
     }
 }

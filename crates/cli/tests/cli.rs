@@ -147,6 +147,35 @@ fn run_writes_requested_outputs_and_intermediate_ports() {
 }
 
 #[test]
+fn stats_with_passes_list_each_pass_under_its_node() {
+    let dir = scratch("passes");
+    let graph = blur_graph(&dir);
+    let o = warpgraph()
+        .arg("run")
+        .arg(&graph)
+        .args(["--stats", "--passes", "--out-dir"])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    assert_exit(&o, 0);
+    let out = stdout(&o);
+    // The blur's two passes (along x, then y), one dispatch each, under its row.
+    let blur_row = out.find("gaussian_blur").expect("the blur's row");
+    let first = out.find("pass 1:blur").expect("the blur's first pass");
+    let second = out.find("pass 2:blur").expect("the blur's second pass");
+    assert!(blur_row < first && first < second, "{out}");
+
+    let o = warpgraph()
+        .arg("run")
+        .arg(&graph)
+        .arg("--passes")
+        .output()
+        .unwrap();
+    assert_exit(&o, 2);
+    assert!(stderr(&o).contains("--stats"), "{}", stderr(&o));
+}
+
+#[test]
 fn run_without_outputs_writes_every_graph_output_to_the_output_folder() {
     let dir = scratch("default-out");
     let graph = blur_graph(&dir);

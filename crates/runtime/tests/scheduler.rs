@@ -206,6 +206,81 @@ fn gpu_times_are_reported_where_the_adapter_has_timestamps() {
 }
 
 #[test]
+fn each_pass_is_timed_on_its_own_when_asked() {
+    let mut engine = project_engine();
+    let graph = Graph::from_ron(
+        r#"(
+            version: 1,
+            nodes: [
+                (id: "photo", kind: "image_input"),
+                (id: "blur", kind: "gaussian_blur", params: {"sigma": 1.5}),
+                (id: "tensor", kind: "gradient_tensor"),
+                (id: "pyramid", kind: "scale_space"),
+            ],
+            edges: [
+                (from: "photo.image", to: "blur.input"),
+                (from: "blur.output", to: "tensor.image"),
+                (from: "tensor.tensor", to: "pyramid.tensor"),
+            ],
+        )"#,
+        Path::new("passes.ron"),
+    )
+    .unwrap();
+    engine.set_graph(graph, Path::new("."));
+    // 48x32: a pyramid of 6 levels, 5 made by two dispatches each.
+    engine.set_image("photo", pattern(48, 32, 0.0));
+    let passes = |report: &warpgraph_runtime::Report, id: &str| -> Vec<(String, u32)> {
+        let run = report.ran.iter().find(|r| r.id == id).unwrap();
+        run.passes
+            .iter()
+            .map(|p| (p.pass.clone(), p.dispatches))
+            .collect()
+    };
+    let request = read(&["pyramid.scale_space"]);
+    let report = engine.evaluate(&request).unwrap();
+    assert!(
+        report.ran.iter().all(|r| r.passes.is_empty()),
+        "off by default"
+    );
+
+    engine.set_pass_timings(true);
+    engine.invalidate_all();
+    let report = engine.evaluate(&request).unwrap();
+    let own = |name: &str, n: u32| (name.to_string(), n);
+    assert_eq!(
+        passes(&report, "blur"),
+        vec![own("1:blur", 1), own("2:blur", 1)]
+    );
+    assert_eq!(passes(&report, "tensor"), vec![own("1:main", 1)]);
+    assert_eq!(
+        passes(&report, "pyramid"),
+        vec![
+            own("1:pyramid_base_x", 1),
+            own("2:pyramid_base_y", 1),
+            own("3:pyramid_reduce", 10)
+        ]
+    );
+    assert!(
+        passes(&report, "photo").is_empty(),
+        "an upload has no passes"
+    );
+    for run in report.ran.iter().filter(|r| r.dispatches > 0) {
+        let dispatches: u32 = run.passes.iter().map(|p| p.dispatches).sum();
+        assert_eq!(dispatches, run.dispatches, "{run:?}");
+        if engine.gpu().timestamps {
+            // Every pass and its node have a time, each a real duration.
+            let times = run.passes.iter().map(|p| p.gpu_ms).chain([run.gpu_ms]);
+            assert!(
+                times
+                    .into_iter()
+                    .all(|ms| ms.is_some_and(|ms| ms.is_finite() && ms > 0.0)),
+                "{run:?}"
+            );
+        }
+    }
+}
+
+#[test]
 fn an_invalid_graph_is_refused_before_any_gpu_work() {
     let mut engine = engine();
     engine

@@ -71,6 +71,20 @@ pub struct NodeRun {
     /// Its parameters made it an identity: the input's texture was passed on, no pass ran
     /// (`warpgraph_graph::Identity`).
     pub passed_through: bool,
+    /// Each pass of its manifest that dispatched, in order, timed on its own: only when
+    /// [`Engine::set_pass_timings`] asks for it, else empty.
+    pub passes: Vec<PassRun>,
+}
+
+/// One pass of a node's manifest, as it ran.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PassRun {
+    /// Its position in the manifest (from 1) and its entry point, as `3:pyramid_reduce`.
+    pub pass: String,
+    /// Compute dispatches it took (a pyramid's `mip_chain` or a `repeat` takes several).
+    pub dispatches: u32,
+    /// Its GPU time, where the adapter supports timestamp queries.
+    pub gpu_ms: Option<f64>,
 }
 
 /// What an evaluation did.
@@ -341,6 +355,8 @@ pub struct Engine {
     /// Whether parameter and input edits are expected between evaluations: then outputs
     /// that such an edit would read again are kept ([`Engine::set_edits_expected`]).
     edits_expected: bool,
+    /// Whether each pass of a node is timed on its own ([`Engine::set_pass_timings`]).
+    pass_timings: bool,
     load_options: LoadOptions,
     history: history::History,
     /// Each output port of a group node of the graph, with the port of the flattened graph
@@ -392,6 +408,7 @@ impl Engine {
             timestamps: Vec::new(),
             gpu_timeout: Some(DEFAULT_GPU_TIMEOUT),
             edits_expected: true,
+            pass_timings: false,
             load_options: LoadOptions::default(),
             history: history::History::default(),
             group_ports: HashMap::new(),
@@ -693,6 +710,13 @@ impl Engine {
     /// The pixels decoded from input files are not kept on the CPU once uploaded either.
     pub fn set_edits_expected(&mut self, expected: bool) {
         self.edits_expected = expected;
+    }
+
+    /// Whether the next evaluations time each pass of a node on its own
+    /// ([`NodeRun::passes`]), not only the node: each pass then is a compute pass of its own
+    /// with two timestamps (off by default).
+    pub fn set_pass_timings(&mut self, on: bool) {
+        self.pass_timings = on;
     }
 
     /// How long to wait for the GPU to finish an evaluation before giving up with

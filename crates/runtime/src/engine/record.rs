@@ -13,7 +13,7 @@ use warpgraph_graph::{
 use super::pipelines::Pipeline;
 use super::transfer::{Readback, bytes_of, record_upload};
 use super::uniforms::{PassInfoValues, params_block, pass_info_block, push_uniform};
-use super::{Engine, EngineError, NodeRun, Report, Request};
+use super::{Engine, EngineError, NodeRun, PassRun, Report, Request};
 use crate::gpu::NewTextures;
 use crate::library::{BindingRole, KindProgram, PassProgram, resolve_params};
 use crate::pool::{GpuTexture, TextureDesc, full_chain_levels};
@@ -153,12 +153,24 @@ impl Engine {
             completed: completed.min(first_sink),
             planned: planned_count,
         };
-        // Two timestamps a node with GPU work, at most one such node per planned node.
+        // Two timestamps a node with GPU work, at most one such node per planned node, or
+        // with pass timings two a pass of its manifest.
         let timed = self.gpu.timestamps && planned_count > 0;
         if timed {
-            self.ensure_timestamps(planned_count as u32 * 2);
+            let spans: usize = plan
+                .run
+                .iter()
+                .map(|planned| match self.kind_of(&planned.id) {
+                    Some(kind) if self.pass_timings => self
+                        .library
+                        .program(&kind.name)
+                        .map_or(1, |program| program.passes.len().max(1)),
+                    _ => 1,
+                })
+                .sum();
+            self.ensure_timestamps(spans as u32 * 2);
         }
-        let mut timed_nodes: u32 = 0;
+        let mut timestamps_used: u32 = 0;
         let deadline = self.deadline_from_now();
         let device = self.gpu.device.clone();
         // The nodes recorded since the last submission, and the part submitted last, not yet
@@ -198,6 +210,7 @@ impl Engine {
                 dispatches: 0,
                 gpu_ms: None,
                 passed_through: false,
+                passes: Vec::new(),
             });
             let mut has_commands = false;
             match kind.host {
@@ -253,18 +266,20 @@ impl Engine {
                             dispatches = dispatches.len(),
                             "recorded"
                         );
-                        let timestamps = timed.then(|| {
-                            timed_nodes += 1;
-                            2 * (timed_nodes - 1)
-                        });
                         let uniform_buffer = self.stage_uniforms(&mut uniforms, first_uniform);
-                        self.record_dispatches(
+                        let spans = self.record_dispatches(
                             &mut encoder,
                             &planned.id,
                             &dispatches,
                             uniform_buffer.as_ref(),
-                            timestamps,
+                            timed.then_some(timestamps_used),
                         );
+                        if timed {
+                            timestamps_used += 2 * spans.len() as u32;
+                        }
+                        if self.pass_timings {
+                            report.ran.last_mut().expect("just pushed").passes = spans;
+                        }
                         has_commands = true;
                     }
                 }
@@ -347,11 +362,11 @@ impl Engine {
             };
             readbacks.push(self.readback_of(&port, texture));
         }
-        if timed_nodes > 0 {
-            self.resolve_timestamps(&mut encoder, timed_nodes * 2);
+        if timestamps_used > 0 {
+            self.resolve_timestamps(&mut encoder, timestamps_used);
         }
         report.record_ms = started.elapsed().as_secs_f64() * 1e3 - waited_ms;
-        if report.ran.is_empty() && timed_nodes == 0 {
+        if report.ran.is_empty() && timestamps_used == 0 {
             // Nothing changed: no GPU work at all (read-backs have their own submissions).
             return Ok((report, readbacks, 0, sinks));
         }
@@ -363,7 +378,7 @@ impl Engine {
         if let Some(p) = &progress {
             p.finished(planned_count);
         }
-        Ok((report, readbacks, timed_nodes * 2, sinks))
+        Ok((report, readbacks, timestamps_used, sinks))
     }
 
     /// The textures `nodes` are expected to take from the pool: what each took the last
@@ -419,9 +434,12 @@ impl Engine {
         Some(buffer.clone())
     }
 
-    /// Records one node's dispatches: one compute pass, or several where copies come
-    /// between dispatches (the first times the start of the node, the last one its end).
-    /// `timestamps`: the index of the node's first timestamp, when timed.
+    /// Records one node's dispatches in compute passes timed from timestamp `timestamps`
+    /// on (when timed): one span for the whole node, or with pass timings one for each pass
+    /// of its manifest (its consecutive dispatches, which share a label), each span timed by
+    /// a pair of timestamps. A span takes several compute passes where copies come between
+    /// its dispatches, the first timing its start and the last its end. Returns the spans,
+    /// in order, each with its dispatch count.
     fn record_dispatches(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -429,62 +447,76 @@ impl Engine {
         dispatches: &[Dispatch],
         uniform_buffer: Option<&wgpu::Buffer>,
         timestamps: Option<u32>,
-    ) {
+    ) -> Vec<PassRun> {
         let bind_groups: Vec<wgpu::BindGroup> = dispatches
             .iter()
             .map(|d| self.bind_group(d, uniform_buffer))
             .collect();
-        let timestamp_writes = timestamps.and_then(|first| {
-            // Two timestamps a node; a set holds an even number, so both land in one set.
-            let (set, index) = super::timing::slot(first);
-            self.timestamps
-                .get(set)
-                .map(|t| wgpu::ComputePassTimestampWrites {
-                    query_set: &t.query_set,
-                    beginning_of_pass_write_index: Some(index),
-                    end_of_pass_write_index: Some(index + 1),
-                })
-        });
-        let segments: Vec<usize> = dispatches
-            .iter()
-            .enumerate()
-            .filter(|(k, d)| d.copy_after.is_some() || *k + 1 == dispatches.len())
-            .map(|(k, _)| k + 1)
+        // Where each span ends; none without dispatches (such a node is not timed).
+        let span_ends: Vec<usize> = (1..=dispatches.len())
+            .filter(|&k| {
+                k == dispatches.len()
+                    || (self.pass_timings && dispatches[k].label != dispatches[k - 1].label)
+            })
             .collect();
+        let mut spans = Vec::with_capacity(span_ends.len());
         let mut start = 0;
-        for (s, &end) in segments.iter().enumerate() {
-            let timestamp_writes = timestamp_writes
-                .as_ref()
-                .map(|t| wgpu::ComputePassTimestampWrites {
-                    query_set: t.query_set,
-                    beginning_of_pass_write_index: t
-                        .beginning_of_pass_write_index
-                        .filter(|_| s == 0),
-                    end_of_pass_write_index: t
-                        .end_of_pass_write_index
-                        .filter(|_| s + 1 == segments.len()),
-                })
-                .filter(|t| {
+        for (span, &span_end) in span_ends.iter().enumerate() {
+            let first_timestamp = timestamps.map(|first| first + 2 * span as u32);
+            // Two timestamps a span at an even index; a set holds an even number, so both
+            // land in one set.
+            let query = first_timestamp.and_then(|first| {
+                let (set, index) = super::timing::slot(first);
+                self.timestamps.get(set).map(|t| (&t.query_set, index))
+            });
+            let segment_ends: Vec<usize> = (start..span_end)
+                .filter(|&k| dispatches[k].copy_after.is_some() || k + 1 == span_end)
+                .map(|k| k + 1)
+                .collect();
+            let mut segment_start = start;
+            for (s, &segment_end) in segment_ends.iter().enumerate() {
+                let timestamp_writes =
+                    query.map(|(query_set, index)| wgpu::ComputePassTimestampWrites {
+                        query_set,
+                        beginning_of_pass_write_index: (s == 0).then_some(index),
+                        end_of_pass_write_index: (s + 1 == segment_ends.len()).then_some(index + 1),
+                    });
+                let timestamp_writes = timestamp_writes.filter(|t| {
                     t.beginning_of_pass_write_index.is_some() || t.end_of_pass_write_index.is_some()
                 });
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some(label),
-                timestamp_writes,
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some(label),
+                    timestamp_writes,
+                });
+                for (dispatch, bind_group) in dispatches[segment_start..segment_end]
+                    .iter()
+                    .zip(&bind_groups[segment_start..segment_end])
+                {
+                    pass.set_pipeline(&dispatch.pipeline.pipeline);
+                    pass.set_bind_group(0, bind_group, &[]);
+                    let [x, y, z] = dispatch.workgroups;
+                    pass.dispatch_workgroups(x, y, z);
+                }
+                drop(pass);
+                if let Some(copy) = &dispatches[segment_end - 1].copy_after {
+                    record_level_copy(encoder, copy);
+                }
+                segment_start = segment_end;
+            }
+            // Labels read `kind/N:entry`: the pass is `N:entry`.
+            let pass = dispatches.get(start).map_or("", |d| {
+                d.label
+                    .split_once('/')
+                    .map_or(d.label.as_str(), |(_, pass)| pass)
             });
-            for (dispatch, bind_group) in
-                dispatches[start..end].iter().zip(&bind_groups[start..end])
-            {
-                pass.set_pipeline(&dispatch.pipeline.pipeline);
-                pass.set_bind_group(0, bind_group, &[]);
-                let [x, y, z] = dispatch.workgroups;
-                pass.dispatch_workgroups(x, y, z);
-            }
-            drop(pass);
-            if let Some(copy) = &dispatches[end - 1].copy_after {
-                record_level_copy(encoder, copy);
-            }
-            start = end;
+            spans.push(PassRun {
+                pass: pass.to_string(),
+                dispatches: (span_end - start) as u32,
+                gpu_ms: None,
+            });
+            start = span_end;
         }
+        spans
     }
 
     /// The texture for a node's output, reused when its description is unchanged.

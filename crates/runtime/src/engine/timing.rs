@@ -1,6 +1,7 @@
-//! Per-node GPU time from timestamp queries written at each node's compute pass. A query
-//! set holds at most [`wgpu::QUERY_SET_MAX_QUERIES`] timestamps, two per node, so graphs
-//! of more nodes use several sets.
+//! Per-node GPU time from timestamp queries written at each node's compute passes, and with
+//! [`Engine::set_pass_timings`] per pass of its manifest. A query set holds at most
+//! [`wgpu::QUERY_SET_MAX_QUERIES`] timestamps, two per node (or pass), so graphs of more
+//! use several sets.
 
 use super::{Engine, Report};
 
@@ -113,9 +114,25 @@ impl Engine {
             return;
         }
         let period_ns = self.gpu.queue.get_timestamp_period() as f64;
-        let gpu_runs = report.ran.iter_mut().filter(|r| r.dispatches > 0);
-        for (i, run) in gpu_runs.enumerate() {
-            let (begin, end) = (ticks[2 * i], ticks[2 * i + 1]);
+        let span_ms = |span: usize| {
+            let (begin, end) = (ticks[2 * span], ticks[2 * span + 1]);
+            (end >= begin && begin > 0).then(|| (end - begin) as f64 * period_ns / 1e6)
+        };
+        // Each node with dispatches has a pair of timestamps, or one a pass when its passes
+        // were timed, in recording order.
+        let mut span = 0;
+        for run in report.ran.iter_mut().filter(|r| r.dispatches > 0) {
+            if run.passes.is_empty() {
+                run.gpu_ms = span_ms(span);
+                span += 1;
+                continue;
+            }
+            for pass in &mut run.passes {
+                pass.gpu_ms = span_ms(span);
+                span += 1;
+            }
+            // From the start of the first pass to the end of the last.
+            let (begin, end) = (ticks[2 * (span - run.passes.len())], ticks[2 * span - 1]);
             if end >= begin && begin > 0 {
                 run.gpu_ms = Some((end - begin) as f64 * period_ns / 1e6);
             }
