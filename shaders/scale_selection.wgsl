@@ -43,6 +43,62 @@ fn version_trace(unblurred: vec4<f32>, p: vec2<i32>, index: i32) -> f32 {
     return t.x + t.z;
 }
 
+// The variance of version `index` of the tensor: 0 unblurred, then the pyramid's levels.
+fn version_variance(index: i32) -> f32 {
+    if index == 0 {
+        return 0.0;
+    }
+    return scale_space_level_variance(index - 1);
+}
+
+// The samples' scales: `count` of them, each `growth` times the one before; their weights
+// s^(2 gamma) grow by `weight_growth`.
+struct Walk {
+    count: i32,
+    growth: f32,
+    weight_growth: f32,
+}
+
+// The sums of Eq. 6 so far, and the next sample: its index, scale and weight.
+struct Sums {
+    k: i32,
+    s: f32,
+    s_weight: f32,
+    numerator: f32,
+    denominator: f32,
+}
+
+// Adds the samples from `sums.k` on whose variance s^2 is at most `coarser_variance` (every
+// one left when `last`), each reading the trace at its scale as the mix of two versions'
+// traces, `finer` and `coarser`, whose variances bracket s^2. The trace is linear, so the
+// trace of a mix of two versions is the mix of their traces; beyond the coarsest version t
+// is 1.
+fn add_samples(sums: Sums, walk: Walk, finer: f32, coarser: f32, finer_variance: f32, coarser_variance: f32, last: bool) -> Sums {
+    var r = sums;
+    loop {
+        if r.k >= walk.count {
+            break;
+        }
+        let v = r.s * r.s;
+        if v > coarser_variance && !last {
+            break;
+        }
+        let t = clamp((v - finer_variance) / (coarser_variance - finer_variance), 0.0, 1.0);
+        let beta = max(mix(finer, coarser, t), 0.0) + BETA_FLOOR;
+        // The trapezoidal rule: the two end samples weigh half. Full end weights bias sigma
+        // by 7 to 12 % toward the middle of the range (measured against Eq. 6 integrated over
+        // 200 scales, tests/paper_references.rs).
+        let end = select(1.0, 0.5, r.k == 0 || r.k == walk.count - 1);
+        let w = end * r.s_weight * beta;
+        r.numerator += r.s * w;
+        r.denominator += w;
+        r.k++;
+        r.s *= walk.growth;
+        r.s_weight *= walk.weight_growth;
+    }
+    return r;
+}
+
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let size = textureDimensions(scale);
@@ -60,15 +116,15 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     // The trace is linear, so the trace of a mix of two versions is the mix of their traces:
     // each version is read once, however many samples fall between the same two levels
     // (12 samples from 0.5 to 8 pixels read 5 versions instead of 24). The samples' scales
-    // grow, so the versions they mix only move up: sample k mixes versions
-    // `coarser_version` - 1 and `coarser_version`, whose variances bracket s_k^2.
+    // grow, so the versions they mix only move up: the samples are summed stretch by
+    // stretch, each stretch between two consecutive versions.
     //
-    // The versions are read in a loop of their own before the samples are summed: llvmpipe
-    // runs texel reads inside the samples' loop (whose advance from version to version it
-    // cannot see is the same for every pixel) about three times slower. A first walk over
-    // the samples, without reads, finds the coarsest version the last sample needs. The
-    // scales are the same at every pixel, so the levels read are too (uniform control flow,
-    // which OpenGL on llvmpipe needs for reads at a level).
+    // No version is read inside a loop over the samples: llvmpipe runs texel reads inside
+    // such a loop (whose advance from version to version it cannot see is the same for every
+    // pixel) about three times slower. A first walk over the samples, without reads, finds
+    // the coarsest version the last sample needs. The scales are the same at every pixel, so
+    // the levels read are too (uniform control flow, which OpenGL on llvmpipe needs for
+    // reads at a level).
     let growth = exp(ratio);
     var last_version = 1;
     var last_variance = 1.0;
@@ -82,68 +138,49 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             last_variance = scale_space_level_variance(last_version - 1);
         }
     }
-    // Up to version 6 (scales to about 35 px; 12 samples to 8 px need 5 versions) the reads
-    // are straight-line code, each behind a test that is the same for every pixel: faster on
-    // llvmpipe than the loop that takes the rarer coarser ones (scale selection 200 against
-    // 225 ms at 1600x1200, the same values to the bit; 16 such tests were slower).
-    var traces: array<f32, MAX_VERSIONS>;
-    traces[0] = version_trace(unblurred, p, 0);
-    traces[1] = version_trace(unblurred, p, 1);
-    if last_version <= 6 {
-        if last_version >= 2 {
-            traces[2] = version_trace(unblurred, p, 2);
-        }
-        if last_version >= 3 {
-            traces[3] = version_trace(unblurred, p, 3);
-        }
-        if last_version >= 4 {
-            traces[4] = version_trace(unblurred, p, 4);
-        }
-        if last_version >= 5 {
-            traces[5] = version_trace(unblurred, p, 5);
-        }
-        if last_version >= 6 {
-            traces[6] = version_trace(unblurred, p, 6);
-        }
-    } else {
-        for (var version = 2; version <= last_version; version++) {
-            traces[version] = version_trace(unblurred, p, version);
-        }
-    }
-    var coarser_version = 1;
-    var finer = traces[0];
-    var coarser = traces[1];
-    var finer_variance = 0.0;
-    var coarser_variance = 1.0;
-    var numerator = 0.0;
-    var denominator = 0.0;
     // s_k and s_k^(2 gamma) by one multiplication a sample rather than a power each.
     let weight_growth = pow(growth, 2.0 * gamma);
-    s = params.s_min;
-    var s_weight = pow(params.s_min, 2.0 * gamma);
-    for (var k = 0; k < count; k++) {
-        if k > 0 {
-            s *= growth;
-            s_weight *= weight_growth;
+    let walk = Walk(count, growth, weight_growth);
+    var sums = Sums(0, params.s_min, pow(params.s_min, 2.0 * gamma), 0.0, 0.0);
+    // Up to version 6 (scales to about 35 px; 12 samples to 8 px need 5 versions) the reads
+    // and the stretches are straight-line code, each behind a test that is the same for
+    // every pixel, with the versions' traces in variables rather than an array indexed at
+    // run time: faster on llvmpipe (the reads: 200 against 225 ms at 1600x1200; the stretches:
+    // 115 to 119 against 129 to 131 ms for the pass), the same values to the bit.
+    if last_version <= 6 {
+        let t0 = version_trace(unblurred, p, 0);
+        let t1 = version_trace(unblurred, p, 1);
+        sums = add_samples(sums, walk, t0, t1, 0.0, 1.0, last_version == 1);
+        if last_version >= 2 {
+            let t2 = version_trace(unblurred, p, 2);
+            sums = add_samples(sums, walk, t1, t2, version_variance(1), version_variance(2), last_version == 2);
+            if last_version >= 3 {
+                let t3 = version_trace(unblurred, p, 3);
+                sums = add_samples(sums, walk, t2, t3, version_variance(2), version_variance(3), last_version == 3);
+                if last_version >= 4 {
+                    let t4 = version_trace(unblurred, p, 4);
+                    sums = add_samples(sums, walk, t3, t4, version_variance(3), version_variance(4), last_version == 4);
+                    if last_version >= 5 {
+                        let t5 = version_trace(unblurred, p, 5);
+                        sums = add_samples(sums, walk, t4, t5, version_variance(4), version_variance(5), last_version == 5);
+                        if last_version >= 6 {
+                            let t6 = version_trace(unblurred, p, 6);
+                            sums = add_samples(sums, walk, t5, t6, version_variance(5), version_variance(6), true);
+                        }
+                    }
+                }
+            }
         }
-        let v = s * s;
-        while v > coarser_variance && coarser_version < levels {
-            coarser_version++;
-            finer = coarser;
-            finer_variance = coarser_variance;
-            coarser = traces[coarser_version];
-            coarser_variance = scale_space_level_variance(coarser_version - 1);
+    } else {
+        var traces: array<f32, MAX_VERSIONS>;
+        for (var version = 0; version <= last_version; version++) {
+            traces[version] = version_trace(unblurred, p, version);
         }
-        // Beyond the coarsest level both ends are the coarsest (t is 1).
-        let t = clamp((v - finer_variance) / (coarser_variance - finer_variance), 0.0, 1.0);
-        let beta = max(mix(finer, coarser, t), 0.0) + BETA_FLOOR;
-        // The trapezoidal rule: the two end samples weigh half. Full end weights bias sigma
-        // by 7 to 12 % toward the middle of the range (measured against Eq. 6 integrated over
-        // 200 scales, tests/paper_references.rs).
-        let end = select(1.0, 0.5, k == 0 || k == count - 1);
-        let w = end * s_weight * beta;
-        numerator += s * w;
-        denominator += w;
+        for (var version = 1; version <= last_version; version++) {
+            sums = add_samples(sums, walk, traces[version - 1], traces[version], version_variance(version - 1), version_variance(version), version == last_version);
+        }
     }
+    let numerator = sums.numerator;
+    let denominator = sums.denominator;
     textureStore(scale, p, vec4<f32>(numerator / denominator, 0.0, 0.0, 0.0));
 }
