@@ -529,7 +529,7 @@ pub fn print_stats(engine: &Engine, report: &Report) {
         .ran
         .iter()
         .flat_map(|r| {
-            let passes = r.passes.iter().map(|p| "  pass ".len() + p.pass.len());
+            let passes = r.passes.iter().map(|p| "  pass ".len() + p.name.len());
             std::iter::once(r.kind.len()).chain(passes)
         })
         .max()
@@ -561,7 +561,7 @@ pub fn print_stats(engine: &Engine, report: &Report) {
             say!(
                 "  {:id_width$}  {:kind_width$}  {:>10}  {:>9}",
                 "",
-                format!("  pass {}", pass.pass),
+                format!("  pass {}", pass.name),
                 pass.dispatches,
                 ms(pass.gpu_ms)
             );

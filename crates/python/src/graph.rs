@@ -382,6 +382,21 @@ impl Graph {
         Ok(result)
     }
 
+    /// Whether runs time each pass of a node on its own (`NodeRun.passes` in the report),
+    /// each then a compute pass of its own; off by default.
+    #[getter]
+    fn time_passes(&self, py: Python<'_>) -> PyResult<bool> {
+        self.with_state(py, |s| Ok(s.engine.pass_timings()))
+    }
+
+    #[setter]
+    fn set_time_passes(&self, py: Python<'_>, on: bool) -> PyResult<()> {
+        self.with_state(py, move |s| {
+            s.engine.set_pass_timings(on);
+            Ok(())
+        })
+    }
+
     /// What the last `run` did: the nodes that ran and why, and how long it took.
     #[getter]
     fn report(&self, py: Python<'_>) -> PyResult<Option<Report>> {

@@ -333,6 +333,35 @@ pub struct NodeRun {
     pub dispatches: u32,
     /// Its GPU time in milliseconds, where the adapter has timestamp queries.
     pub gpu_ms: Option<f64>,
+    /// Each pass of its manifest, timed on its own, when `Graph.time_passes` is set; else
+    /// empty.
+    pub passes: Vec<PassRun>,
+}
+
+/// One pass of a node's manifest, as it ran.
+#[pyclass(module = "warpgraph", frozen, get_all)]
+#[derive(Clone)]
+pub struct PassRun {
+    /// Its position in the manifest (from 1) and its entry point: `3:pyramid_reduce`.
+    pub name: String,
+    /// Compute dispatches it took (a pyramid or a repeated pass takes several).
+    pub dispatches: u32,
+    /// Its GPU time in milliseconds, where the adapter has timestamp queries.
+    pub gpu_ms: Option<f64>,
+}
+
+#[pymethods]
+impl PassRun {
+    fn __repr__(&self) -> String {
+        let gpu = self
+            .gpu_ms
+            .map(|ms| format!(", {ms:.3} ms"))
+            .unwrap_or_default();
+        format!(
+            "<PassRun {} ({} dispatches){gpu}>",
+            self.name, self.dispatches
+        )
+    }
 }
 
 #[pymethods]
@@ -376,6 +405,15 @@ impl Report {
                     reason: r.reason.to_string(),
                     dispatches: r.dispatches,
                     gpu_ms: r.gpu_ms,
+                    passes: r
+                        .passes
+                        .iter()
+                        .map(|p| PassRun {
+                            name: p.name.clone(),
+                            dispatches: p.dispatches,
+                            gpu_ms: p.gpu_ms,
+                        })
+                        .collect(),
                 })
                 .collect(),
             gpu_ms: report.gpu_ms(),

@@ -150,7 +150,7 @@ mod _warpgraph {
     #[pymodule_export]
     use crate::graph::{Graph, check};
     #[pymodule_export]
-    use crate::info::{Adapter, NodeKindInfo, NodeRun, Parameter, Port, Report};
+    use crate::info::{Adapter, NodeKindInfo, NodeRun, Parameter, PassRun, Port, Report};
     #[pymodule_export]
     use crate::picture::{Picture, show};
 

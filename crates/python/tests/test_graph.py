@@ -247,6 +247,20 @@ def test_the_stubs_name_everything_the_module_exports():
     assert (pathlib.Path(warpgraph.__file__).parent / "py.typed").exists()
 
 
+def test_each_pass_is_timed_when_asked():
+    g = warpgraph.Graph.open("blur")
+    g.run(image=make_image(12), outputs=["blurred"])
+    assert not g.time_passes
+    assert all(n.passes == [] for n in g.report.nodes)
+    g.time_passes = True
+    g.set(sigma=2.5)
+    g.run(outputs=["blurred"])
+    blur = next(n for n in g.report.nodes if n.kind == "gaussian_blur")
+    # Its two passes (along x, then y), one dispatch each.
+    assert [(p.name, p.dispatches) for p in blur.passes] == [("1:blur", 1), ("2:blur", 1)]
+    assert all(p.gpu_ms is None or p.gpu_ms > 0 for p in blur.passes)
+
+
 def test_a_file_changed_on_disk_is_read_again(tmp_path):
     g = warpgraph.Graph.open("blur")
     path = tmp_path / "photo.png"

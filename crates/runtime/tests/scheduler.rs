@@ -233,7 +233,7 @@ fn each_pass_is_timed_on_its_own_when_asked() {
         let run = report.ran.iter().find(|r| r.id == id).unwrap();
         run.passes
             .iter()
-            .map(|p| (p.pass.clone(), p.dispatches))
+            .map(|p| (p.name.clone(), p.dispatches))
             .collect()
     };
     let request = read(&["pyramid.scale_space"]);

@@ -70,6 +70,13 @@ class Adapter:
     unusable: Optional[str]
     chosen: bool
 
+class PassRun:
+    """One pass of a node's manifest, as it ran."""
+
+    name: str
+    dispatches: int
+    gpu_ms: Optional[float]
+
 class NodeRun:
     """A node that ran in an evaluation, and why."""
 
@@ -78,6 +85,7 @@ class NodeRun:
     reason: str
     dispatches: int
     gpu_ms: Optional[float]
+    passes: list[PassRun]
 
 class Report:
     """What an evaluation did."""
@@ -134,6 +142,11 @@ class Graph:
     def outputs(self) -> dict[str, Port]: ...
     @property
     def parameters(self) -> dict[str, Parameter]: ...
+    @property
+    def time_passes(self) -> bool:
+        """Whether runs time each pass of a node on its own (`NodeRun.passes`)."""
+    @time_passes.setter
+    def time_passes(self, on: bool) -> None: ...
     @property
     def report(self) -> Optional[Report]:
         """What the last run did."""

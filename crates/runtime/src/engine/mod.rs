@@ -80,7 +80,7 @@ pub struct NodeRun {
 #[derive(Clone, Debug, PartialEq)]
 pub struct PassRun {
     /// Its position in the manifest (from 1) and its entry point, as `3:pyramid_reduce`.
-    pub pass: String,
+    pub name: String,
     /// Compute dispatches it took (a pyramid's `mip_chain` or a `repeat` takes several).
     pub dispatches: u32,
     /// Its GPU time, where the adapter supports timestamp queries.
@@ -717,6 +717,11 @@ impl Engine {
     /// with two timestamps (off by default).
     pub fn set_pass_timings(&mut self, on: bool) {
         self.pass_timings = on;
+    }
+
+    /// Whether each pass of a node is timed on its own ([`Engine::set_pass_timings`]).
+    pub fn pass_timings(&self) -> bool {
+        self.pass_timings
     }
 
     /// How long to wait for the GPU to finish an evaluation before giving up with

@@ -510,7 +510,7 @@ impl Engine {
                     .map_or(d.label.as_str(), |(_, pass)| pass)
             });
             spans.push(PassRun {
-                pass: pass.to_string(),
+                name: pass.to_string(),
                 dispatches: (span_end - start) as u32,
                 gpu_ms: None,
             });
