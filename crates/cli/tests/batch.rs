@@ -464,6 +464,41 @@ fn a_numbered_sequence_runs_in_frame_order_within_frames_and_names_outputs_by_fr
 /// Ctrl-C stops after the item on the GPU, leaving only whole files and a journal that
 /// lists them; the same command then does the rest.
 #[cfg(unix)]
+#[cfg(unix)]
+#[test]
+fn a_rerun_removes_the_temporary_a_batch_killed_outright_left() {
+    let dir = tempfile::tempdir().unwrap();
+    pictures(&dir.path().join("photos"), &["a.png"]);
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    // What a process killed in the middle of a write leaves: its temporary, named with its
+    // process number and this host (a write in progress here gives the rest of the name).
+    let mut child = Command::new("true").spawn().unwrap();
+    let gone = child.id();
+    child.wait().unwrap();
+    let staged = warpgraph_files::StagedFile::new(&out.join("a_blur.png")).unwrap();
+    let name = staged
+        .path()
+        .file_name()
+        .unwrap()
+        .to_str()
+        .unwrap()
+        .to_string();
+    let left = name.replacen(
+        &format!(".wg-{}-", std::process::id()),
+        &format!(".wg-{gone}-"),
+        1,
+    );
+    assert_ne!(left, name);
+    std::fs::write(out.join(&left), b"half a file").unwrap();
+    drop(staged);
+
+    let o = finish(&mut blur_batch(dir.path()));
+    assert_ok(&o);
+    assert_eq!(temporaries_in(&out), Vec::<String>::new());
+    assert!(out.join("a_blur.png").exists());
+}
+
 #[test]
 fn an_interrupted_batch_leaves_whole_files_and_a_rerun_goes_on_where_it_stopped() {
     use std::io::{BufRead, BufReader};

@@ -26,7 +26,8 @@ use std::path::PathBuf;
 
 pub use read::{check_readable, files_in, open_regular, read_bytes, read_text};
 pub use write::{
-    HardLinks, StagedFile, append_line, probe_writable, write_atomic, write_atomic_with,
+    HardLinks, StagedFile, append_line, probe_writable, remove_orphaned_temporaries, write_atomic,
+    write_atomic_with,
 };
 
 /// What a file is, for messages and size caps.

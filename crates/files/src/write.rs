@@ -90,13 +90,19 @@ fn writable_target(path: &Path) -> Result<(PathBuf, Option<std::fs::Metadata>), 
     Ok((target, existing))
 }
 
-/// An empty temporary with a short random name (`.wg-XXXXXXXX` and `suffix`), created
-/// exclusively in `dir` and listed for removal on interruption (the caller unlists it).
-/// A new file gets the usual mode, 0666 less the umask (a temporary would be 0600).
+/// An empty temporary with a short random name (`.wg-PID-HOST-XXXXXXXX` and `suffix`, the
+/// writing process and its host: [`remove_orphaned_temporaries`]), created exclusively in
+/// `dir` and listed for removal on interruption (the caller unlists it). A new file gets
+/// the usual mode, 0666 less the umask (a temporary would be 0600).
 fn listed_temporary(dir: &Path, suffix: &str) -> std::io::Result<tempfile::NamedTempFile> {
     cleanup::create_listed(|| {
         let mut builder = tempfile::Builder::new();
-        builder.prefix(".wg-").suffix(suffix).rand_bytes(8);
+        let prefix = format!(
+            "{TEMPORARY_PREFIX}{}-{:08x}-",
+            std::process::id(),
+            host_tag()
+        );
+        builder.prefix(&prefix).suffix(suffix).rand_bytes(8);
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
@@ -106,6 +112,86 @@ fn listed_temporary(dir: &Path, suffix: &str) -> std::io::Result<tempfile::Named
         let p = temp.path().to_path_buf();
         Ok((temp, p))
     })
+}
+
+/// How every temporary of an atomic write begins.
+const TEMPORARY_PREFIX: &str = ".wg-";
+
+/// A short tag of this machine's host name, in temporaries' names: a process number means
+/// something only on its own host (an output folder may be shared between machines).
+fn host_tag() -> u32 {
+    #[cfg(unix)]
+    let name = {
+        let mut buffer = [0u8; 256];
+        // SAFETY: the buffer is valid for its length; gethostname writes at most that.
+        let ok = unsafe { libc::gethostname(buffer.as_mut_ptr().cast(), buffer.len()) } == 0;
+        let end = buffer.iter().position(|b| *b == 0).unwrap_or(buffer.len());
+        if ok {
+            buffer[..end].to_vec()
+        } else {
+            Vec::new()
+        }
+    };
+    #[cfg(not(unix))]
+    let name = std::env::var("COMPUTERNAME")
+        .unwrap_or_default()
+        .into_bytes();
+    // FNV-1a: stable across processes and builds, unlike std's hasher.
+    name.iter().fold(0x811c_9dc5_u32, |h, b| {
+        (h ^ u32::from(*b)).wrapping_mul(0x0100_0193)
+    })
+}
+
+/// Removes from `dir` the temporaries of atomic writes whose process is gone: a process
+/// killed outright (SIGKILL, a lost machine's worker) cannot remove its own, and the file
+/// it was writing is whole under its own name or not there at all. Only temporaries made
+/// on this host by a process that no longer runs are removed, never a file of another
+/// kind, nor one of a live process (which may still rename it). Returns how many went; a
+/// folder that cannot be read removes none. Elsewhere than on Unix, removes none.
+pub fn remove_orphaned_temporaries(dir: &Path) -> usize {
+    #[cfg(unix)]
+    {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return 0;
+        };
+        let host = format!("{:08x}", host_tag());
+        let mut removed = 0;
+        for entry in entries.flatten() {
+            let name = entry.file_name();
+            let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(TEMPORARY_PREFIX)) else {
+                continue;
+            };
+            let mut fields = rest.splitn(3, '-');
+            let (Some(pid), Some(tag)) = (fields.next(), fields.next()) else {
+                continue;
+            };
+            let Ok(pid) = pid.parse::<libc::pid_t>() else {
+                continue;
+            };
+            let is_file = entry.file_type().is_ok_and(|t| t.is_file());
+            if tag != host || !is_file || pid <= 0 || process_runs(pid) {
+                continue;
+            }
+            if std::fs::remove_file(entry.path()).is_ok() {
+                removed += 1;
+            }
+        }
+        removed
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = dir;
+        0
+    }
+}
+
+/// Whether process `pid` runs on this host (or may: one that cannot be signalled for lack
+/// of permission counts as running).
+#[cfg(unix)]
+fn process_runs(pid: libc::pid_t) -> bool {
+    // SAFETY: signal 0 only checks that the process exists; nothing is sent.
+    let result = unsafe { libc::kill(pid, 0) };
+    result == 0 || std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
 }
 
 /// The file a path finally names: links followed, even when the file does not exist yet

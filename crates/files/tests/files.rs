@@ -196,3 +196,60 @@ mod unix {
         assert_eq!(mode, 0o666 & !(umask as u32));
     }
 }
+
+/// A temporary named as an atomic write names it, with the writer's process number `pid`
+/// and host tag `host`.
+fn temporary_of(dir: &Path, pid: u32, host: &str) -> std::path::PathBuf {
+    let path = dir.join(format!(".wg-{pid}-{host}-AbCdEfGh.tmp"));
+    std::fs::write(&path, b"half written").unwrap();
+    path
+}
+
+#[cfg(unix)]
+#[test]
+fn only_temporaries_of_processes_gone_from_this_host_are_removed() {
+    use warpgraph_files::{StagedFile, remove_orphaned_temporaries};
+    let dir = tempfile::tempdir().unwrap();
+    // This process's own temporary, as a write in progress names it: `.wg-PID-HOST-...`.
+    let staged = StagedFile::new(&dir.path().join("result.png")).unwrap();
+    let own = staged
+        .path()
+        .file_name()
+        .unwrap()
+        .to_str()
+        .unwrap()
+        .to_string();
+    let mut fields = own.trim_start_matches(".wg-").splitn(3, '-');
+    let (pid, host) = (fields.next().unwrap(), fields.next().unwrap());
+    assert_eq!(pid, std::process::id().to_string(), "{own}");
+    // A process that has ended: its number names no process any more.
+    let mut child = std::process::Command::new("true").spawn().unwrap();
+    let gone = child.id();
+    child.wait().unwrap();
+    let orphan = temporary_of(dir.path(), gone, host);
+    let elsewhere = temporary_of(dir.path(), gone, "0badc0de");
+    let live = temporary_of(dir.path(), std::process::id(), host);
+    let folder = dir.path().join(format!(".wg-{gone}-{host}-folder.tmp"));
+    std::fs::create_dir(&folder).unwrap();
+    let user_file = dir.path().join(".wg-notes.txt");
+    std::fs::write(&user_file, b"mine").unwrap();
+
+    assert_eq!(remove_orphaned_temporaries(dir.path()), 1);
+    assert!(!orphan.exists(), "the ended process's temporary goes");
+    for kept in [
+        &elsewhere,
+        &live,
+        &folder,
+        &user_file,
+        &staged.path().to_path_buf(),
+    ] {
+        assert!(kept.exists(), "{} is kept", kept.display());
+    }
+    // The write in progress still completes.
+    std::fs::write(staged.path(), b"whole").unwrap();
+    staged.commit().unwrap();
+    assert_eq!(
+        std::fs::read(dir.path().join("result.png")).unwrap(),
+        b"whole"
+    );
+}

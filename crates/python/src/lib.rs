@@ -75,6 +75,18 @@ fn write_image(
         .map_err(|e| errors::Error::new_err(e.to_string()))
 }
 
+/// Removes from each folder the temporaries of atomic writes left by processes of this
+/// host that have ended (`warpgraph.dask` after a worker was killed); returns how many.
+#[pyfunction]
+fn _remove_orphaned_temporaries(py: Python<'_>, folders: Vec<PathBuf>) -> usize {
+    py.detach(|| {
+        folders
+            .iter()
+            .map(|f| warpgraph_files::remove_orphaned_temporaries(f))
+            .sum()
+    })
+}
+
 /// The node kinds of the library (the standard kinds, the per-user folder,
 /// `$WARPGRAPH_NODES` and the folders in `nodes`), sorted by name.
 #[pyfunction]
@@ -144,7 +156,9 @@ fn port_types() -> Vec<String> {
 #[pymodule]
 mod _warpgraph {
     #[pymodule_export]
-    use super::{adapters, graphs, nodes, port_types, read_image, write_image};
+    use super::{
+        _remove_orphaned_temporaries, adapters, graphs, nodes, port_types, read_image, write_image,
+    };
     #[pymodule_export]
     use crate::errors::{Error, GpuError, UsageError, ValidationError};
     #[pymodule_export]

@@ -551,6 +551,11 @@ fn plan(
             }
         }
         make_folders(&needed)?;
+        // A batch killed outright (SIGKILL, the machine lost) leaves the temporary of the
+        // write it was in: a rerun removes those its host's ended processes left.
+        for folder in &needed {
+            warpgraph_files::remove_orphaned_temporaries(folder);
+        }
     }
     Ok(Plan {
         collection,

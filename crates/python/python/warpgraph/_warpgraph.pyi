@@ -202,3 +202,7 @@ def graphs() -> list[tuple[str, str]]:
 
 def port_types() -> list[str]:
     """The port types' names."""
+
+def _remove_orphaned_temporaries(folders: Sequence[PathLike]) -> int:
+    """Removes the temporaries of atomic writes left in `folders` by ended processes of
+    this host (used by `warpgraph.dask`)."""

@@ -250,6 +250,12 @@ def _run_item(work: dict, spec: dict) -> dict:
     return result
 
 
+def _remove_orphaned_temporaries(folders: list[str]) -> int:
+    """Removes from `folders` the temporaries of atomic writes left by processes of this
+    host that have ended; returns how many."""
+    return warpgraph._warpgraph._remove_orphaned_temporaries(folders)
+
+
 def _first_input(graph: "warpgraph.Graph") -> str:
     required = [name for name, port in graph.inputs.items() if not port.optional]
     if not required:
@@ -317,7 +323,8 @@ def process(
     # The graph, its parameters and its outputs checked here, once, without a GPU: a job
     # that cannot run fails before anything is submitted, not once per item.
     warpgraph.check(graph, outputs=list(outputs), params=dict(params or {}), nodes=list(nodes))
-    for folder in sorted({os.path.dirname(p) for w in work for p in w["outputs"].values()}):
+    folders = sorted({os.path.dirname(p) for w in work for p in w["outputs"].values()})
+    for folder in folders:
         os.makedirs(folder, exist_ok=True)
     graph_arg = os.fspath(graph)
     if os.path.exists(graph_arg):
@@ -359,6 +366,11 @@ def process(
     if show_progress:
         progress(futures)
     results = client.gather(futures)
+    # A worker killed outright (SIGKILL, a lost machine) cannot remove the temporary of the
+    # write it was in; its item ran again elsewhere. Each host's workers, and the client,
+    # remove the temporaries their host's ended processes left in the output folders.
+    client.run(_remove_orphaned_temporaries, folders)
+    _remove_orphaned_temporaries(folders)
     failed = [r for r in results if "error" in r]
     if failed and errors == "raise":
         lines = "\n".join(f"  {r['item']}: {r['error']}" for r in failed)
