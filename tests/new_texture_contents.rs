@@ -27,28 +27,16 @@ fn device(new_textures: NewTextures) -> Option<Arc<GpuContext>> {
         .ok()
 }
 
-/// Whether `gpu` can fill new textures of every format with NaN (it must be able to render
-/// to them); llvmpipe can, through Vulkan.
-fn poisons_every_format(gpu: &GpuContext) -> bool {
+/// Whether new textures of every format hold `contents` on `gpu`: NaN needs a device that
+/// renders to the format, leaving them unfilled a backend that allows it; llvmpipe through
+/// Vulkan does both.
+fn every_format_holds(gpu: &GpuContext, contents: NewTextures) -> bool {
     let all = StorageFormat::ALL
         .iter()
-        .all(|f| gpu.new_texture_contents(gpu.formats.stored(*f)) == NewTextures::Nan);
+        .all(|f| gpu.new_texture_contents(gpu.formats.stored(*f)) == contents);
     assert!(
         all || !gpu.chosen.name.contains("llvmpipe"),
-        "llvmpipe through Vulkan renders to every float format"
-    );
-    all
-}
-
-/// Whether `gpu` leaves new textures unfilled, as it does by default where the backend
-/// allows it; llvmpipe does, through Vulkan.
-fn leaves_them_unfilled(gpu: &GpuContext) -> bool {
-    let all = StorageFormat::ALL
-        .iter()
-        .all(|f| gpu.new_texture_contents(gpu.formats.stored(*f)) == NewTextures::Undefined);
-    assert!(
-        all || !gpu.chosen.name.contains("llvmpipe"),
-        "llvmpipe through Vulkan leaves textures of every format unfilled"
+        "llvmpipe through Vulkan gives {contents:?} textures of every format"
     );
     all
 }
@@ -60,7 +48,7 @@ fn nan_and_zero_devices() -> Option<(Arc<GpuContext>, Arc<GpuContext>)> {
         eprintln!("skipped: needs a Vulkan adapter");
         return None;
     };
-    if !poisons_every_format(&nan) {
+    if !every_format_holds(&nan, NewTextures::Nan) {
         eprintln!(
             "skipped: {} cannot render to every float format",
             nan.chosen
@@ -88,7 +76,8 @@ fn no_standard_node_kind_reads_a_texel_no_pass_wrote() {
     let mut nan_engine = Engine::new(nan, library.clone());
     let mut zero_engine = Engine::new(zero, library.clone());
     // The default: textures as their memory holds them, where the backend allows it.
-    let unfilled = device(NewTextures::default()).filter(|gpu| leaves_them_unfilled(gpu));
+    let unfilled = device(NewTextures::default())
+        .filter(|gpu| every_format_holds(gpu, NewTextures::Undefined));
     let mut unfilled_engine = unfilled.map(|gpu| Engine::new(gpu, library.clone()));
     // Every input fed the same smooth pattern, small enough for a software renderer and
     // large enough for pyramids of several levels.

@@ -338,6 +338,11 @@ pub struct NodeRun {
     pub passes: Vec<PassRun>,
 }
 
+/// `, 12.345 ms` for a GPU time in a repr, nothing without one.
+fn gpu_suffix(gpu_ms: Option<f64>) -> String {
+    gpu_ms.map(|ms| format!(", {ms:.3} ms")).unwrap_or_default()
+}
+
 /// One pass of a node's manifest, as it ran.
 #[pyclass(module = "warpgraph", frozen, get_all)]
 #[derive(Clone)]
@@ -353,10 +358,7 @@ pub struct PassRun {
 #[pymethods]
 impl PassRun {
     fn __repr__(&self) -> String {
-        let gpu = self
-            .gpu_ms
-            .map(|ms| format!(", {ms:.3} ms"))
-            .unwrap_or_default();
+        let gpu = gpu_suffix(self.gpu_ms);
         format!(
             "<PassRun {} ({} dispatches){gpu}>",
             self.name, self.dispatches
@@ -367,10 +369,7 @@ impl PassRun {
 #[pymethods]
 impl NodeRun {
     fn __repr__(&self) -> String {
-        let gpu = self
-            .gpu_ms
-            .map(|ms| format!(", {ms:.3} ms"))
-            .unwrap_or_default();
+        let gpu = gpu_suffix(self.gpu_ms);
         format!(
             "<NodeRun {} ({}): {}{gpu}>",
             self.id, self.kind, self.reason
