@@ -13,7 +13,7 @@ use clap::Args;
 use warpgraph_graph::PortRef;
 use warpgraph_runtime::engine::{graph_input_files, resolve_sinks};
 use warpgraph_runtime::image_io::{self, Encoding, SaveOptions};
-use warpgraph_runtime::{Engine, Report, Request};
+use warpgraph_runtime::{EditSites, Engine, Report, Request};
 
 use crate::error::CliError;
 use crate::say::say;
@@ -88,12 +88,18 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
     problems.finish()?;
     let runs = plan_writes(&loaded, &library, args, sweep.as_ref(), outputs)?;
 
+    // Only the nodes a sweep sets are edited after an evaluation; without one, nothing is.
+    let edit_sites = match &sweep {
+        Some((name, values)) => {
+            EditSites::Nodes(swept_nodes(&loaded.graph, &library, name, values))
+        }
+        None => EditSites::None,
+    };
     let gpu = session::gpu(common, &library)?;
     let mut engine = Engine::new(gpu, library);
     args.engine.apply(&mut engine);
     engine.set_graph(loaded.graph, &loaded.base_dir);
-    // Without a sweep nothing is edited after the evaluation: nothing is kept for an edit.
-    engine.set_edits_expected(sweep.is_some());
+    engine.set_edit_sites(edit_sites);
     engine.set_pass_timings(args.passes);
     engine.set_output_folder(&args.out_dir, args.allow_outside_out_dir);
     engine.protect(&loaded.path);
@@ -266,6 +272,29 @@ impl Target {
 /// `NAME=V1,V2,...`, each value checked against the parameter before any GPU work; a value
 /// given twice is refused (both runs would write the same files). Problems go to
 /// `problems`.
+/// The nodes of `graph` whose parameters setting `name` to one of `values` changes.
+fn swept_nodes(
+    graph: &warpgraph_graph::Graph,
+    library: &warpgraph_runtime::NodeLibrary,
+    name: &str,
+    values: &[String],
+) -> std::collections::BTreeSet<String> {
+    let mut changed = std::collections::BTreeSet::new();
+    for value in values {
+        let mut swept = graph.clone();
+        if warpgraph_graph::edit::set_param_text(&mut swept, library.catalog(), name, value)
+            .is_ok()
+        {
+            for (before, after) in graph.nodes.iter().zip(&swept.nodes) {
+                if before.params != after.params {
+                    changed.insert(before.id.clone());
+                }
+            }
+        }
+    }
+    changed
+}
+
 fn parse_sweep(
     text: Option<&str>,
     loaded: &session::LoadedGraph,

@@ -169,6 +169,26 @@ pub fn is_valid_id(id: &str) -> bool {
             .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
 }
 
+/// Why `name` cannot name a graph output, if it cannot. An output's name becomes a file name
+/// (`OUT_DIR/NAME.png`, a batch's `OUT_DIR/NAME/`), so it must be one name inside the folder:
+/// not empty, not `.` or `..`, without a path separator (`/`, `\`), a drive or stream colon,
+/// or a control character (which would also reach the terminal raw in messages).
+pub fn output_name_problem(name: &str) -> Option<&'static str> {
+    if name.is_empty() {
+        Some("it is empty")
+    } else if name == "." || name == ".." {
+        Some("`.` and `..` name folders, not files")
+    } else if name.contains(['/', '\\']) {
+        Some("it contains a path separator; an output name is a file name, not a path")
+    } else if name.contains(':') {
+        Some("it contains `:`, a drive or stream separator on Windows")
+    } else if name.chars().any(char::is_control) {
+        Some("it contains a control character")
+    } else {
+        None
+    }
+}
+
 fn split_dotted(text: &str) -> Option<(String, String)> {
     let (a, b) = text.split_once('.')?;
     (is_valid_id(a) && is_valid_id(b)).then(|| (a.to_string(), b.to_string()))
@@ -265,6 +285,17 @@ pub enum GraphFileError {
         /// The version the file declares.
         found: u32,
     },
+    /// A graph output's name (at any group depth) is not a plain file name
+    /// ([`output_name_problem`]).
+    #[error("{}: graph output {name:?}: not a valid output name: {why}", path.display())]
+    OutputName {
+        /// The graph file.
+        path: PathBuf,
+        /// The name as written.
+        name: String,
+        /// Why it is refused.
+        why: &'static str,
+    },
     /// The graph could not be written as RON.
     #[error("{}: cannot serialise the graph: {message}", path.display())]
     Serialize {
@@ -314,7 +345,24 @@ impl Graph {
                 found,
             });
         }
-        ron_util::from_str(text).map_err(syntax)
+        let graph: Graph = ron_util::from_str(text).map_err(syntax)?;
+        if let Some((name, why)) = graph.first_bad_output_name() {
+            return Err(GraphFileError::OutputName {
+                path: path.to_path_buf(),
+                name: name.to_string(),
+                why,
+            });
+        }
+        Ok(graph)
+    }
+
+    /// The first output name, here or in a group at any depth, that
+    /// [`output_name_problem`] refuses, with why.
+    pub fn first_bad_output_name(&self) -> Option<(&str, &'static str)> {
+        self.outputs
+            .iter()
+            .find_map(|o| output_name_problem(&o.name).map(|why| (o.name.as_str(), why)))
+            .or_else(|| self.groups.values().find_map(Graph::first_bad_output_name))
     }
 
     /// The graph as RON text, laid out as [`Graph::save`] writes it.

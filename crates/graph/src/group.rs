@@ -34,6 +34,12 @@ pub const MAX_DEPTH: usize = 16;
 /// each level is validated as a kind of the level around it, so the cost doubles per level.
 pub const MAX_NESTING: usize = 8;
 
+/// The most nodes a graph may have once its groups are expanded. Groups multiply: a file of a
+/// few kilobytes, each of 15 groups using the next one 4 times, expands to 4^15 nodes, so the
+/// count is bounded where it is known (each group kind carries its own, see
+/// [`GroupDef::expanded_nodes`]), before anything is expanded.
+pub const MAX_EXPANDED_NODES: usize = 100_000;
+
 /// The category group kinds are listed under.
 pub const CATEGORY: &str = "groups";
 
@@ -45,6 +51,51 @@ pub struct GroupDef {
     /// The folder its relative input paths are written from: a group file's folder. `None`
     /// for a group defined inside a graph, whose paths are relative to that graph's folder.
     pub folder: Option<PathBuf>,
+    /// How many nodes one node of this kind expands to ([`expanded_node_count`] of its
+    /// graph): set by [`group_kind`], which refuses a group beyond [`MAX_EXPANDED_NODES`].
+    pub expanded_nodes: usize,
+}
+
+impl GroupDef {
+    /// A definition not yet made a kind ([`group_kind`] counts its nodes).
+    pub fn new(graph: Graph, folder: Option<PathBuf>) -> GroupDef {
+        GroupDef {
+            graph,
+            folder,
+            expanded_nodes: 0,
+        }
+    }
+}
+
+/// How many nodes `graph` has once every group node is expanded (nodes of kinds `catalog`
+/// does not know count one), saturating: linear in the graph, since each group kind
+/// carries its own count.
+pub fn expanded_node_count(graph: &Graph, catalog: &Catalog) -> usize {
+    graph
+        .nodes
+        .iter()
+        .map(|n| {
+            catalog
+                .get(&n.kind)
+                .and_then(|k| k.group.as_ref())
+                .map_or(1, |def| def.expanded_nodes.max(1))
+        })
+        .fold(0usize, usize::saturating_add)
+}
+
+/// The problem with a graph of `count` expanded nodes, if it has more than
+/// [`MAX_EXPANDED_NODES`].
+pub fn expansion_problem(count: usize) -> Option<String> {
+    (count > MAX_EXPANDED_NODES).then(|| {
+        format!(
+            "its groups expand to {} nodes, more than the {MAX_EXPANDED_NODES} a graph may have",
+            if count == usize::MAX {
+                "too many".to_string()
+            } else {
+                count.to_string()
+            }
+        )
+    })
 }
 
 /// The catalog a graph's nodes resolve against: `catalog` and the graph's own groups.
@@ -86,10 +137,7 @@ pub fn scope<'c>(catalog: &'c Catalog, graph: &Graph) -> Scope<'c> {
                 format!("the name `{name}` is already a node kind's"),
             ));
         } else {
-            let def = GroupDef {
-                graph: inner.clone(),
-                folder: None,
-            };
+            let def = GroupDef::new(inner.clone(), None);
             defs.push((name.clone(), def, PathBuf::new()));
         }
     }
@@ -132,10 +180,68 @@ pub fn build_groups(
             break;
         }
     }
-    pending
+    let uses: BTreeMap<&str, Vec<&str>> = pending
+        .iter()
+        .map(|(name, def, _, _)| {
+            let used = def
+                .graph
+                .nodes
+                .iter()
+                .map(|n| n.kind.as_str())
+                .filter(|k| !def.graph.groups.contains_key(*k))
+                .filter(|k| pending.iter().any(|(other, ..)| other == k))
+                .collect();
+            (name.as_str(), used)
+        })
+        .collect();
+    // Say why in terms of groups where it is one: a circle, or a group that failed.
+    let reasons: Vec<Option<String>> = pending
+        .iter()
+        .map(|(name, ..)| match circle_through(name, &uses) {
+            Some(path) => Some(format!(
+                "it uses itself ({}); a group cannot contain itself",
+                path.join(" -> ")
+            )),
+            None => uses
+                .get(name.as_str())
+                .and_then(|used| used.first())
+                .map(|used| format!("it uses group `{used}`, which cannot be used")),
+        })
+        .collect();
+    // Groups that fail on their own come first: they are the cause of the rest.
+    let mut failed: Vec<_> = pending.into_iter().zip(reasons).collect();
+    failed.sort_by_key(|(_, reason)| reason.is_some());
+    failed
         .into_iter()
-        .map(|(name, _, origin, why)| (name, origin, why))
+        .map(|((name, _, origin, why), reason)| (name, origin, reason.unwrap_or(why)))
         .collect()
+}
+
+/// The shortest path of group uses from `start` back to itself, if there is one.
+fn circle_through(start: &str, uses: &BTreeMap<&str, Vec<&str>>) -> Option<Vec<String>> {
+    let mut came_from: BTreeMap<&str, &str> = BTreeMap::new();
+    let mut queue = std::collections::VecDeque::from([start]);
+    while let Some(at) = queue.pop_front() {
+        for &next in uses.get(at).into_iter().flatten() {
+            if next == start {
+                let mut path = vec![start.to_string()];
+                let mut back = at;
+                let mut middle = Vec::new();
+                while back != start {
+                    middle.push(back.to_string());
+                    back = came_from[back];
+                }
+                path.extend(middle.into_iter().rev());
+                path.push(start.to_string());
+                return Some(path);
+            }
+            if next != start && !came_from.contains_key(next) {
+                came_from.insert(next, at);
+                queue.push_back(next);
+            }
+        }
+    }
+    None
 }
 
 /// How deeply `graph.groups` nest, counted up to `limit` (so a hostile file costs no more).
@@ -187,6 +293,25 @@ pub fn group_kind(
             _ => String::new(),
         };
         return Err(format!("its graph is not valid: {shown}{more}"));
+    }
+    // Files are written only where the user's run checks them: at the top of the graph it
+    // runs. A group may be used many times, and from a library, so one inside would write
+    // one file from many places, out of sight of those checks.
+    if let Some(sink) = graph.nodes.iter().find(|n| {
+        inner
+            .catalog
+            .get(&n.kind)
+            .is_some_and(|k| k.host == Some(HostKind::ImageOutput))
+    }) {
+        return Err(format!(
+            "node `{}` is an image-output node, and a group cannot write files: make what it \
+             writes a group output, and write that from the graph using the group",
+            sink.id
+        ));
+    }
+    let expanded_nodes = expanded_node_count(graph, &inner.catalog);
+    if let Some(why) = expansion_problem(expanded_nodes) {
+        return Err(why);
     }
     let kind_of = |node: &str| {
         graph
@@ -273,7 +398,10 @@ pub fn group_kind(
         ordered: Vec::new(),
         identity: None,
         origin: origin.to_path_buf(),
-        group: Some(Arc::new(def)),
+        group: Some(Arc::new(GroupDef {
+            expanded_nodes,
+            ..def
+        })),
         revision: hasher.finish(),
     })
 }
@@ -314,6 +442,9 @@ pub fn flatten(graph: &Graph, catalog: &Catalog) -> Result<Flat, String> {
     let scoped = scope(catalog, graph);
     if let Some((name, why)) = scoped.errors.first() {
         return Err(format!("group `{name}`: {why}"));
+    }
+    if let Some(why) = expansion_problem(expanded_node_count(graph, &scoped.catalog)) {
+        return Err(why);
     }
     flatten_in(graph, &scoped.catalog, 0)
 }
@@ -915,9 +1046,13 @@ pub fn ungroup(
                 inner
                     .exposed(&t.param)
                     .map(|e| {
+                        // A target on an input node that the wire from outside replaced
+                        // goes with that node.
                         e.targets
                             .iter()
-                            .map(|t| ParamRef::new(&renamed[&t.node], &t.param))
+                            .filter_map(|t| {
+                                renamed.get(&t.node).map(|n| ParamRef::new(n, &t.param))
+                            })
                             .collect()
                     })
                     .unwrap_or_default()

@@ -20,41 +20,35 @@ use std::collections::{BTreeSet, HashMap};
 
 use crate::graph::{Graph, PortRef};
 
-/// Graphs larger than this keep every output: the ancestor sets the analysis builds grow
-/// with the square of the node count.
-pub const MAX_ANALYSED_NODES: usize = 4096;
-
 /// The output ports of `graph` (an acyclic evaluation graph) that an evaluation may free
 /// once their readers have run. `keep` marks ports kept whatever reads them (those asked
 /// for, the graph's declared outputs, those read after the evaluation); `ports` gives a
 /// node's output ports; `is_edit_site` says which nodes a likely edit changes.
+///
+/// The analysis costs the node count times the edit sites' (over 64): with none (a one-shot
+/// run) every port not kept is transient, and callers keep the sites few
+/// (`Engine::set_edit_sites`), so that any graph is analysed and what it keeps is bounded
+/// by what the sites read.
 pub fn transient_ports<'g>(
     graph: &'g Graph,
     keep: impl Fn(&PortRef) -> bool,
     ports: impl Fn(&str) -> Vec<String>,
     is_edit_site: impl Fn(&str) -> bool,
 ) -> BTreeSet<PortRef> {
-    let n = graph.nodes.len();
-    if n > MAX_ANALYSED_NODES {
-        return BTreeSet::new();
-    }
     let index: HashMap<&'g str, usize> = graph
         .nodes
         .iter()
         .enumerate()
         .map(|(i, node)| (node.id.as_str(), i))
         .collect();
-    let ancestors = ancestor_sets(graph, &index);
-    let words = n.div_ceil(64);
-    let mut edit_sites = vec![0u64; words];
-    for (i, node) in graph.nodes.iter().enumerate() {
-        if is_edit_site(&node.id) {
-            edit_sites[i / 64] |= 1 << (i % 64);
-        }
-    }
+    let sites: Vec<usize> = (0..graph.nodes.len())
+        .filter(|&i| is_edit_site(&graph.nodes[i].id))
+        .collect();
+    let upstream_sites = upstream_site_sets(graph, &index, &sites);
+    let words = sites.len().div_ceil(64);
     // Whether an edit site is upstream of (or is) `reader` but not upstream of `producer`.
     let edit_reaches_reader_alone = |reader: usize, producer: usize| {
-        (0..words).any(|w| ancestors[reader][w] & !ancestors[producer][w] & edit_sites[w] != 0)
+        (0..words).any(|w| upstream_sites[reader][w] & !upstream_sites[producer][w] != 0)
     };
     let mut transient = BTreeSet::new();
     for (p, node) in graph.nodes.iter().enumerate() {
@@ -77,10 +71,15 @@ pub fn transient_ports<'g>(
     transient
 }
 
-/// For each node, the bit set of the nodes upstream of it, itself included.
-fn ancestor_sets(graph: &Graph, index: &HashMap<&str, usize>) -> Vec<Vec<u64>> {
+/// For each node, the bit set of the edit sites (bit `k` for `sites[k]`) upstream of it,
+/// itself included.
+fn upstream_site_sets(
+    graph: &Graph,
+    index: &HashMap<&str, usize>,
+    sites: &[usize],
+) -> Vec<Vec<u64>> {
     let n = graph.nodes.len();
-    let words = n.div_ceil(64);
+    let words = sites.len().div_ceil(64);
     let mut sources: Vec<Vec<usize>> = vec![Vec::new(); n];
     let mut indegree = vec![0usize; n];
     let mut readers: Vec<Vec<usize>> = vec![Vec::new(); n];
@@ -95,17 +94,28 @@ fn ancestor_sets(graph: &Graph, index: &HashMap<&str, usize>) -> Vec<Vec<u64>> {
         }
     }
     let mut sets = vec![vec![0u64; words]; n];
+    for (k, &site) in sites.iter().enumerate() {
+        sets[site][k / 64] |= 1 << (k % 64);
+    }
+    if words == 0 {
+        return sets;
+    }
     // Kahn's order: a node's sources are complete before it is. Nodes on a cycle (which an
     // evaluation graph has not) keep only themselves and what reached them.
     let mut ready: Vec<usize> = (0..n).filter(|&i| indegree[i] == 0).collect();
-    let mut done = vec![false; n];
     while let Some(i) = ready.pop() {
-        done[i] = true;
-        sets[i][i / 64] |= 1 << (i % 64);
         for &s in &sources[i] {
-            let upstream = sets[s].clone();
-            for (word, bits) in sets[i].iter_mut().zip(upstream) {
-                *word |= bits;
+            if s != i {
+                let (from, to) = if s < i {
+                    let (low, high) = sets.split_at_mut(i);
+                    (&low[s], &mut high[0])
+                } else {
+                    let (low, high) = sets.split_at_mut(s);
+                    (&high[0], &mut low[i])
+                };
+                for (word, bits) in to.iter_mut().zip(from) {
+                    *word |= bits;
+                }
             }
         }
         for &r in &readers[i] {
@@ -113,11 +123,6 @@ fn ancestor_sets(graph: &Graph, index: &HashMap<&str, usize>) -> Vec<Vec<u64>> {
             if indegree[r] == 0 {
                 ready.push(r);
             }
-        }
-    }
-    for (i, set) in sets.iter_mut().enumerate() {
-        if !done[i] {
-            set[i / 64] |= 1 << (i % 64);
         }
     }
     sets

@@ -62,6 +62,21 @@ pub enum Problem {
         /// Why.
         message: String,
     },
+    /// A node's kind is one of the graph's groups that could not be made a kind
+    /// ([`Problem::BadGroup`] says why).
+    UnusableGroup {
+        /// The node's id.
+        node: String,
+        /// The group's name.
+        group: String,
+        /// Why the group is not a kind.
+        why: String,
+    },
+    /// The graph's groups expand to more than [`crate::group::MAX_EXPANDED_NODES`] nodes.
+    TooManyNodes {
+        /// What they expand to (saturated at `usize::MAX`).
+        count: usize,
+    },
     /// An edge, output or exposed parameter names a node that does not exist.
     UnknownNode {
         /// The id named.
@@ -147,6 +162,14 @@ pub enum Problem {
         /// The shared name.
         name: String,
     },
+    /// A graph output's name is not a plain file name ([`crate::graph::output_name_problem`]):
+    /// it would write outside the output folder.
+    InvalidOutputName {
+        /// The name as written.
+        name: String,
+        /// Why it is refused.
+        why: &'static str,
+    },
     /// A graph input names a node that is not an image-input node.
     InputNotImageSource {
         /// The graph input's name.
@@ -193,6 +216,7 @@ impl Problem {
             Problem::InvalidNodeId { node }
             | Problem::DuplicateNode { node }
             | Problem::UnknownKind { node, .. }
+            | Problem::UnusableGroup { node, .. }
             | Problem::InputNotImageSource { node, .. }
             | Problem::ParamsOutOfOrder { node, .. } => Some(node),
             Problem::UnknownPort { port, .. }
@@ -232,6 +256,13 @@ impl fmt::Display for Problem {
                 write!(f, "node `{node}`: unknown node kind `{kind}`")
             }
             Problem::BadGroup { group, message } => write!(f, "group `{group}`: {message}"),
+            Problem::UnusableGroup { node, group, why } => {
+                write!(f, "node `{node}`: group `{group}` cannot be used: {why}")
+            }
+            Problem::TooManyNodes { count } => match crate::group::expansion_problem(*count) {
+                Some(why) => write!(f, "the graph is too large: {why}"),
+                None => write!(f, "the graph is too large ({count} nodes once expanded)"),
+            },
             Problem::UnknownNode { node, context } => {
                 write!(f, "{context}: there is no node `{node}`")
             }
@@ -310,6 +341,9 @@ impl fmt::Display for Problem {
             Problem::DuplicateName { what, name } => {
                 write!(f, "{what} `{name}` is declared twice")
             }
+            Problem::InvalidOutputName { name, why } => {
+                write!(f, "graph output {name:?}: not a valid output name: {why}")
+            }
             Problem::InputNotImageSource { input, node, kind } => write!(
                 f,
                 "graph input `{input}`: node `{node}` is a `{kind}`, not an image-input node"
@@ -372,6 +406,10 @@ pub fn validate_in_scope(graph: &Graph, scoped: &crate::group::Scope<'_>) -> Vec
         by_id.entry(node.id.as_str()).or_insert(node);
     }
     let node_of = |id: &str| by_id.get(id).copied();
+    let expanded = crate::group::expanded_node_count(graph, catalog);
+    if expanded > crate::group::MAX_EXPANDED_NODES {
+        problems.push(Problem::TooManyNodes { count: expanded });
+    }
     if graph.version != GRAPH_VERSION {
         problems.push(Problem::UnsupportedVersion {
             found: graph.version,
@@ -392,10 +430,17 @@ pub fn validate_in_scope(graph: &Graph, scoped: &crate::group::Scope<'_>) -> Vec
             });
         }
         let Some(kind) = catalog.get(&node.kind) else {
-            problems.push(Problem::UnknownKind {
-                node: node.id.clone(),
-                kind: node.kind.clone(),
-            });
+            match scoped.errors.iter().find(|(group, _)| *group == node.kind) {
+                Some((group, why)) => problems.push(Problem::UnusableGroup {
+                    node: node.id.clone(),
+                    group: group.clone(),
+                    why: why.clone(),
+                }),
+                None => problems.push(Problem::UnknownKind {
+                    node: node.id.clone(),
+                    kind: node.kind.clone(),
+                }),
+            }
             continue;
         };
         let number = |name: &str| -> Option<f64> {
@@ -560,6 +605,12 @@ pub fn validate_in_scope(graph: &Graph, scoped: &crate::group::Scope<'_>) -> Vec
             problems.push(Problem::DuplicateName {
                 what: "graph output",
                 name: output.name.clone(),
+            });
+        }
+        if let Some(why) = crate::graph::output_name_problem(&output.name) {
+            problems.push(Problem::InvalidOutputName {
+                name: output.name.clone(),
+                why,
             });
         }
         let context = format!("graph output `{}`", output.name);

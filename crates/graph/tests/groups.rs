@@ -262,10 +262,7 @@ fn a_group_file_resolves_its_input_paths_from_its_own_folder() {
     )"#,
     );
     inner.description = "a blurred texture".into();
-    let def = GroupDef {
-        graph: inner,
-        folder: Some("/library/groups".into()),
-    };
+    let def = GroupDef::new(inner, Some("/library/groups".into()));
     let mut catalog = catalog();
     let kind = group::group_kind("noise", def, &catalog, std::path::Path::new("x.graph.ron"))
         .expect("a kind");
@@ -438,4 +435,223 @@ fn group_definitions_nested_too_deep_are_refused() {
         "{problems:?}"
     );
     assert!(group::flatten(&g, &catalog()).is_err());
+}
+
+/// Groups `g1` .. `g{levels}`, each using the next `fan` times in a chain; the last is one
+/// blur. `fan^(levels-1)` blurs once expanded, from a file of a few kilobytes.
+fn nested_chain(levels: usize, fan: usize) -> Graph {
+    let mut groups = String::new();
+    for level in 1..=levels {
+        let (nodes, edges, out) = if level == levels {
+            (
+                r#"(id: "in", kind: "load"), (id: "b", kind: "blur")"#.to_string(),
+                r#"(from: "in.image", to: "b.input")"#.to_string(),
+                "b.output".to_string(),
+            )
+        } else {
+            let mut nodes = vec![r#"(id: "in", kind: "load")"#.to_string()];
+            let mut edges = Vec::new();
+            let mut previous = "in.image".to_string();
+            for i in 0..fan {
+                nodes.push(format!(r#"(id: "n{i}", kind: "g{}")"#, level + 1));
+                edges.push(format!(r#"(from: "{previous}", to: "n{i}.image")"#));
+                previous = format!("n{i}.out");
+            }
+            (nodes.join(", "), edges.join(", "), previous)
+        };
+        groups.push_str(&format!(
+            r#""g{level}": (version: 1, nodes: [{nodes}], edges: [{edges}],
+                inputs: [(name: "image", node: "in")], outputs: [(name: "out", port: "{out}")]),"#
+        ));
+    }
+    graph(&format!(
+        r#"(version: 1,
+            nodes: [(id: "load", kind: "load", params: {{"path": "in.png"}}), (id: "top", kind: "g1")],
+            edges: [(from: "load.image", to: "top.image")],
+            outputs: [(name: "result", port: "top.out")],
+            groups: {{ {groups} }})"#
+    ))
+}
+
+#[test]
+fn groups_that_multiply_beyond_the_node_limit_are_refused_before_expanding() {
+    // 15 levels of 4 uses: 4^14 (2.7e8) blurs. Validation and flattening once took a
+    // minute and grew without end; now both stop at the group that crosses the limit.
+    let g = nested_chain(15, 4);
+    let started = std::time::Instant::now();
+    let text: Vec<String> = validate(&g, &catalog())
+        .iter()
+        .map(|d| d.to_string())
+        .collect();
+    assert!(
+        text.iter().any(|t| t.contains("expand to")
+            && t.contains(&group::MAX_EXPANDED_NODES.to_string())),
+        "{text:?}"
+    );
+    assert!(
+        text.iter()
+            .any(|t| t.contains("node `top`: group `g1` cannot be used")),
+        "the node using the group says why, not `unknown node kind`: {text:?}"
+    );
+    let error = group::flatten(&g, &catalog()).unwrap_err();
+    assert!(error.contains("expand to"), "{error}");
+    assert!(started.elapsed() < std::time::Duration::from_secs(30));
+}
+
+#[test]
+fn a_graph_whose_groups_stay_under_the_limit_counts_its_expanded_nodes() {
+    // 4^6 = 4096 blurs (and a load per group instance, replaced when flattened).
+    let g = nested_chain(7, 4);
+    assert!(!has_errors(&validate(&g, &catalog())));
+    let base = catalog();
+    let scoped = group::scope(&base, &g);
+    let counted = group::expanded_node_count(&g, &scoped.catalog);
+    let flat = group::flatten(&g, &catalog()).expect("flattens");
+    let blurs = flat.graph.nodes.iter().filter(|n| n.kind == "blur").count();
+    assert_eq!(blurs, 4096);
+    // The count is an upper bound: group inputs fed from outside are not kept.
+    assert!(counted >= flat.graph.nodes.len(), "{counted}");
+    assert_eq!(counted, 1 + (4096 * 2 + (1 + 4 + 16 + 64 + 256 + 1024)));
+}
+
+#[test]
+fn many_uses_of_groups_under_the_limit_are_refused_at_the_top() {
+    // Each group alone is small; the graph using one 30 times is not.
+    let g = nested_chain(7, 4);
+    let mut text = g.to_ron().unwrap();
+    let tops: Vec<String> = (0..30)
+        .map(|i| format!(r#"(id: "top{i}", kind: "g1"),"#))
+        .collect();
+    text = text.replacen("nodes: [", &format!("nodes: [{}", tops.join("")), 1);
+    let g = graph(&text);
+    let problems: Vec<Problem> = validate(&g, &catalog())
+        .into_iter()
+        .map(|d| d.problem)
+        .collect();
+    assert!(
+        problems
+            .iter()
+            .any(|p| matches!(p, Problem::TooManyNodes { count } if *count > 30 * 4096)),
+        "{problems:?}"
+    );
+    assert!(group::flatten(&g, &catalog()).is_err());
+}
+
+#[test]
+fn a_group_using_itself_is_reported_as_a_circle_not_an_unknown_kind() {
+    let mut g = graph(WITH_GROUP);
+    g.groups
+        .get_mut("soften")
+        .unwrap()
+        .node_mut("first")
+        .unwrap()
+        .kind = "soften".into();
+    let text: Vec<String> = validate(&g, &catalog())
+        .iter()
+        .map(|d| d.to_string())
+        .collect();
+    assert!(
+        text.iter()
+            .any(|t| t.contains("group `soften`: it uses itself (soften -> soften)")),
+        "{text:?}"
+    );
+    assert!(
+        !text.iter().any(|t| t.contains("unknown node kind")),
+        "{text:?}"
+    );
+}
+
+#[test]
+fn groups_using_each_other_in_a_circle_name_it() {
+    let g = nested_chain(3, 1);
+    let mut text = g.to_ron().unwrap();
+    // g3 uses g1: g1 -> g2 -> g3 -> g1.
+    text = text.replace(r#"kind: "blur""#, r#"kind: "g1""#);
+    text = text.replace(r#"to: "b.input""#, r#"to: "b.image""#);
+    text = text.replace(r#"port: "b.output""#, r#"port: "b.out""#);
+    let text: Vec<String> = validate(&graph(&text), &catalog())
+        .iter()
+        .map(|d| d.to_string())
+        .collect();
+    assert!(
+        text.iter()
+            .any(|t| t.contains("group `g2`: it uses itself (g2 -> g3 -> g1 -> g2)")),
+        "{text:?}"
+    );
+}
+
+#[test]
+fn an_image_output_node_inside_a_group_is_refused() {
+    // It was neither checked (an absolute path passed) nor written.
+    let mut g = graph(WITH_GROUP);
+    let soften = g.groups.get_mut("soften").unwrap();
+    soften.nodes.push(warpgraph_graph::Node {
+        id: "keep".into(),
+        kind: "save".into(),
+        position: (0.0, 0.0),
+        params: [("path".to_string(), Literal::Str("/abs/elsewhere.png".into()))].into(),
+    });
+    soften.edges.push(warpgraph_graph::Edge {
+        from: PortRef::new("first", "output"),
+        to: PortRef::new("keep", "image"),
+    });
+    let text: Vec<String> = validate(&g, &catalog())
+        .iter()
+        .map(|d| d.to_string())
+        .collect();
+    assert!(
+        text.iter().any(|t| t.contains("group `soften`")
+            && t.contains("node `keep` is an image-output node")),
+        "{text:?}"
+    );
+    assert!(group::flatten(&g, &catalog()).is_err());
+}
+
+#[test]
+fn a_selection_holding_an_image_output_node_is_not_collapsed() {
+    let mut g = graph(DIAMOND);
+    g.nodes.push(warpgraph_graph::Node {
+        id: "keep".into(),
+        kind: "save".into(),
+        position: (0.0, 0.0),
+        params: [("path".to_string(), Literal::Str("a.png".into()))].into(),
+    });
+    g.edges.push(warpgraph_graph::Edge {
+        from: PortRef::new("a", "output"),
+        to: PortRef::new("keep", "image"),
+    });
+    let before = g.clone();
+    let error = group::collapse(&mut g, &catalog(), &["a".into(), "keep".into()]).unwrap_err();
+    assert!(error.to_string().contains("image-output"), "{error}");
+    assert_eq!(g, before);
+}
+
+#[test]
+fn ungrouping_a_group_exposing_a_parameter_of_an_input_wired_from_outside() {
+    // The group exposes `path` of its own input node, which the wire from outside replaces
+    // when ungrouped: this panicked (an index into the renamed nodes).
+    let mut g = graph(WITH_GROUP);
+    g.groups
+        .get_mut("soften")
+        .unwrap()
+        .parameters
+        .push(warpgraph_graph::ExposedParam {
+            name: "file".into(),
+            targets: vec![warpgraph_graph::ParamRef::new("in", "path")],
+            description: String::new(),
+        });
+    g.parameters.push(warpgraph_graph::ExposedParam {
+        name: "file".into(),
+        targets: vec![warpgraph_graph::ParamRef::new("soft", "file")],
+        description: String::new(),
+    });
+    assert!(!has_errors(&validate(&g, &catalog())));
+    let ids = group::ungroup(&mut g, &catalog(), "soft").expect("ungroups");
+    assert_eq!(ids, ["first", "second"]);
+    assert!(edge_set(&g).contains(&("load.image".into(), "first.input".into())));
+    assert!(
+        g.exposed("file").is_none(),
+        "the parameter's only target went with the input node"
+    );
+    assert!(!has_errors(&validate(&g, &catalog())));
 }

@@ -183,3 +183,53 @@ fn a_requested_node_runs_again_only_for_a_freed_port_that_is_read() {
         .unwrap();
     assert_eq!(plan.run_ids(), ["mix"]);
 }
+
+/// `n0 -> n1 -> ... -> n{length-1}`, each node's output `out` read by the next one's `in`.
+fn chain(length: usize) -> Graph {
+    let mut g = Graph::new();
+    for i in 0..length {
+        g.nodes.push(warpgraph_graph::Node {
+            id: format!("n{i}"),
+            kind: "k".into(),
+            position: (0.0, 0.0),
+            params: Default::default(),
+        });
+        if i > 0 {
+            g.edges.push(warpgraph_graph::Edge {
+                from: PortRef::new(format!("n{}", i - 1), "out"),
+                to: PortRef::new(format!("n{i}"), "in"),
+            });
+        }
+    }
+    g
+}
+
+#[test]
+fn a_chain_of_ten_thousand_nodes_without_edit_sites_keeps_only_what_is_asked_for() {
+    // Graphs of more than 4096 nodes once kept every output: 4.8 GB for 10,000 blurs.
+    let g = chain(10_000);
+    let last = PortRef::new("n9999", "out");
+    let transient = transient_ports(&g, |p| *p == last, |_| vec!["out".into()], |_| false);
+    assert_eq!(transient.len(), 9_999);
+    assert!(!transient.contains(&last));
+}
+
+#[test]
+fn a_long_chain_keeps_only_the_inputs_of_its_edit_sites() {
+    let g = chain(10_000);
+    let last = PortRef::new("n9999", "out");
+    let sites = ["n10", "n5000", "n9000"];
+    let transient = transient_ports(
+        &g,
+        |p| *p == last,
+        |_| vec!["out".into()],
+        |id| sites.contains(&id),
+    );
+    let kept: BTreeSet<String> = (0..9_999)
+        .map(|i| PortRef::new(format!("n{i}"), "out"))
+        .filter(|p| !transient.contains(p))
+        .map(|p| p.to_string())
+        .collect();
+    // An edit at n10 re-runs n10 onward, reading n9; likewise n4999 and n8999.
+    assert_eq!(kept, set(&["n9.out", "n4999.out", "n8999.out"]));
+}

@@ -509,3 +509,75 @@ fn affine_sizes_read_a_numeric_parameter() {
     let message = refusal("nothing").expect("an unknown parameter is refused");
     assert!(message.contains("unknown parameter `nothing`"), "{message}");
 }
+
+/// Names a graph output may not take: each once became a path outside the output folder
+/// (`OUT_DIR/NAME.png`), or reached the terminal raw.
+const BAD_OUTPUT_NAMES: &[&str] = &[
+    "/abs/victim/precious",
+    "../../escape",
+    "..",
+    ".",
+    "",
+    "sub/name",
+    "back\\slash",
+    "C:drive",
+    "\u{1b}]0;TITLE\u{7}",
+    "new\nline",
+];
+
+fn with_output_named(name: &str) -> Graph {
+    let mut g = graph(DIAMOND);
+    g.outputs.push(warpgraph_graph::GraphOutput {
+        name: name.into(),
+        port: warpgraph_graph::PortRef::new("mix", "output"),
+        description: String::new(),
+    });
+    g
+}
+
+#[test]
+fn an_output_name_that_is_not_a_plain_file_name_is_refused_by_validation() {
+    for name in BAD_OUTPUT_NAMES {
+        let p: Vec<Problem> = validate(&with_output_named(name), &catalog())
+            .into_iter()
+            .map(|d| d.problem)
+            .collect();
+        assert!(
+            p.iter()
+                .any(|p| matches!(p, Problem::InvalidOutputName { name: n, .. } if n == name)),
+            "{name:?}: {p:?}"
+        );
+    }
+    for fine in ["final", "flow view", "é", "result.v2", "-dash"] {
+        assert_eq!(
+            validate(&with_output_named(fine), &catalog()),
+            vec![],
+            "{fine:?}"
+        );
+    }
+}
+
+#[test]
+fn a_graph_file_with_such_an_output_name_does_not_load() {
+    for name in BAD_OUTPUT_NAMES {
+        let text = with_output_named(name).to_ron().unwrap();
+        let error = Graph::from_ron(&text, std::path::Path::new("evil.ron")).unwrap_err();
+        assert!(
+            matches!(&error, GraphFileError::OutputName { name: n, .. } if n == name),
+            "{name:?}: {error}"
+        );
+        let message = error.to_string();
+        assert!(message.starts_with("evil.ron: graph output "), "{message}");
+        assert!(
+            !message.chars().any(|c| c.is_control()),
+            "the name is quoted, not written raw: {message:?}"
+        );
+    }
+    // Inside a group too: the group's outputs are ports, but a group copied out to a file
+    // of its own would be a graph like any other.
+    let mut outer = graph(DIAMOND);
+    outer.groups.insert("g".into(), with_output_named("../x"));
+    let error = Graph::from_ron(&outer.to_ron().unwrap(), std::path::Path::new("evil.ron"))
+        .unwrap_err();
+    assert!(matches!(error, GraphFileError::OutputName { .. }), "{error}");
+}

@@ -358,10 +358,10 @@ impl NodeLibrary {
         let defs = pending
             .into_iter()
             .map(|(name, file, graph)| {
-                let def = warpgraph_graph::group::GroupDef {
+                let def = warpgraph_graph::group::GroupDef::new(
                     graph,
-                    folder: Some(warpgraph_files::paths::folder_of(&file)),
-                };
+                    Some(warpgraph_files::paths::folder_of(&file)),
+                );
                 (name, def, file)
             })
             .collect();

@@ -384,9 +384,9 @@ fn a_texture_no_later_node_takes_is_freed_before_the_next_node_takes_its_own() {
 }
 
 #[test]
-fn without_edits_expected_flow_warp_keeps_only_what_is_asked_for_and_its_input() {
+fn with_no_edit_sites_flow_warp_keeps_only_what_is_asked_for_and_its_input() {
     let mut engine = flow_warp_engine();
-    engine.set_edits_expected(false);
+    engine.set_edit_sites(warpgraph_runtime::EditSites::None);
     let result = read(&mut engine, &["compose.output"]);
     // What an edit of gamma or alpha would read again goes, and so do the graph's outputs
     // not asked for.
@@ -511,4 +511,75 @@ fn outputs_larger_than_a_read_back_band_come_back_whole_and_exact() {
     let report = read(&mut engine, &["photo.image", "matte.mask"]);
     assert_eq!(report.images[&port("photo.image")], photo);
     assert_eq!(report.images[&port("matte.mask")], matte);
+}
+
+/// `photo` (64x48) followed by `length` blurs, `b0` to `b{length-1}`, the last one the output.
+fn blur_chain(length: usize) -> String {
+    let mut nodes = vec![r#"(id: "photo", kind: "image_input")"#.to_string()];
+    let mut edges = Vec::new();
+    let mut previous = "photo.image".to_string();
+    for i in 0..length {
+        nodes.push(format!(
+            r#"(id: "b{i}", kind: "gaussian_blur", params: {{"sigma": 0.5}})"#
+        ));
+        edges.push(format!(r#"(from: "{previous}", to: "b{i}.input")"#));
+        previous = format!("b{i}.output");
+    }
+    format!(
+        "(version: 1, nodes: [{}], edges: [{}], outputs: [(name: \"result\", port: \"{previous}\")])",
+        nodes.join(", "),
+        edges.join(", ")
+    )
+}
+
+/// The outputs of the chain's blurs that `engine` holds, by blur index.
+fn held_blurs(engine: &warpgraph_runtime::Engine, length: usize) -> Vec<usize> {
+    (0..length)
+        .filter(|i| engine.texture(&port(&format!("b{i}.output"))).is_some())
+        .collect()
+}
+
+#[test]
+fn a_long_chain_evaluated_once_keeps_only_its_result() {
+    // Under "every node with parameters is an edit site", a chain kept every output:
+    // 4.8 GB for 10,000 blurs of a 200x133 image.
+    let mut engine = engine_on_photo(&blur_chain(60));
+    engine.set_edit_sites(warpgraph_runtime::EditSites::None);
+    read(&mut engine, &["b59.output"]);
+    assert_eq!(held_blurs(&engine, 60), [59]);
+}
+
+#[test]
+fn an_interactive_engine_keeps_what_its_most_recently_edited_nodes_read() {
+    let mut engine = engine_on_photo(&blur_chain(60));
+    engine.set_edit_sites(warpgraph_runtime::EditSites::Recent { limit: 3 });
+    read(&mut engine, &["b59.output"]);
+    // Before any edit, the first nodes with parameters or files stand in: the photo and the
+    // first two blurs, whose inputs are the photo's image and b0's output.
+    assert_eq!(held_blurs(&engine, 60), [0, 59]);
+    for edited in [40, 20, 50, 30] {
+        engine
+            .set_param_text(&format!("b{edited}.sigma"), "0.7")
+            .unwrap();
+        read(&mut engine, &["b59.output"]);
+    }
+    // The three most recent edits (b30, b50, b20) are the sites: the outputs they read are
+    // kept, that of b39 (read by b40, edited first) is not.
+    assert_eq!(held_blurs(&engine, 60), [19, 29, 49, 59]);
+    // An edit at a site re-runs from it, reading what was kept: b20 to b59 run, not b0.
+    engine.set_param_text("b20.sigma", "0.8").unwrap();
+    let report = read(&mut engine, &["b59.output"]);
+    let ran: Vec<&str> = report.ran.iter().map(|r| r.id.as_str()).collect();
+    assert_eq!(ran.len(), 40, "{ran:?}");
+    assert_eq!(ran[0], "b20");
+}
+
+#[test]
+fn a_batch_engine_keeps_only_what_the_nodes_it_names_read() {
+    let mut engine = engine_on_photo(&blur_chain(60));
+    engine.set_edit_sites(warpgraph_runtime::EditSites::Nodes(
+        ["b30".to_string()].into_iter().collect(),
+    ));
+    read(&mut engine, &["b59.output"]);
+    assert_eq!(held_blurs(&engine, 60), [29, 59]);
 }

@@ -247,6 +247,11 @@ pub fn batch(common: &CommonArgs, args: &BatchArgs) -> Result<(), CliError> {
     let mut engine = Engine::new(gpu, library.clone());
     args.engine.apply(&mut engine);
     engine.set_graph(loaded.graph.clone(), &loaded.base_dir);
+    // Between items only the inputs they feed change: what the rest reads is kept, the
+    // outputs of everything downstream of them go after their last reader.
+    engine.set_edit_sites(warpgraph_runtime::EditSites::Nodes(
+        plan.inputs.iter().map(|i| i.node.clone()).collect(),
+    ));
     engine.protect(&loaded.path);
     // Shared inputs: decoded once, here, so that a bad one is refused before the first
     // item; the same image is handed over for every item, so it is uploaded once and what

@@ -352,9 +352,12 @@ pub struct Engine {
     timestamps: Vec<TimestampResources>,
     /// How long to wait for the GPU to finish an evaluation; `None` waits forever.
     gpu_timeout: Option<Duration>,
-    /// Whether parameter and input edits are expected between evaluations: then outputs
-    /// that such an edit would read again are kept ([`Engine::set_edits_expected`]).
-    edits_expected: bool,
+    /// Which nodes are expected to be edited between evaluations: the outputs an edit there
+    /// would read again are kept ([`Engine::set_edit_sites`]).
+    edit_sites: EditSites,
+    /// The nodes (of the evaluated graph) whose settings changed, most recent first, at
+    /// most [`EditSites::Recent`]'s limit.
+    recent_edits: std::collections::VecDeque<String>,
     /// Whether each pass of a node is timed on its own ([`Engine::set_pass_timings`]).
     pass_timings: bool,
     load_options: LoadOptions,
@@ -364,6 +367,32 @@ pub struct Engine {
     group_ports: HashMap<PortRef, PortRef>,
     /// Compiled pipelines kept between runs, where the adapter has a pipeline cache.
     pipeline_store: crate::pipeline_cache::PipelineStore,
+}
+
+/// Which nodes an engine expects to be edited between evaluations
+/// ([`Engine::set_edit_sites`]). What it keeps for the next evaluation is what an edit at
+/// one of them would read again: bounded by the sites' inputs, whatever the graph's size.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum EditSites {
+    /// No edit follows (a one-shot run): only what the request asks for, what is read
+    /// after the evaluation and the image inputs are kept.
+    None,
+    /// Only these nodes of the graph change (a group node: the nodes it expands to): a
+    /// batch's per-item inputs, the nodes a sweep sets.
+    Nodes(BTreeSet<String>),
+    /// The `limit` nodes edited most recently (least recently edited dropped first); until
+    /// that many have been, the first nodes with parameters or files stand in.
+    Recent {
+        /// How many edit sites are kept at most.
+        limit: usize,
+    },
+}
+
+impl Default for EditSites {
+    /// [`EditSites::Recent`], 32 nodes.
+    fn default() -> Self {
+        EditSites::Recent { limit: 32 }
+    }
 }
 
 /// GPU memory held by an engine, by what holds it.
@@ -407,7 +436,8 @@ impl Engine {
             uniform_buffer: None,
             timestamps: Vec::new(),
             gpu_timeout: Some(DEFAULT_GPU_TIMEOUT),
-            edits_expected: true,
+            edit_sites: EditSites::default(),
+            recent_edits: std::collections::VecDeque::new(),
             pass_timings: false,
             load_options: LoadOptions::default(),
             history: history::History::default(),
@@ -703,13 +733,79 @@ impl Engine {
         self.pool.budget()
     }
 
-    /// Whether the graph's parameters and inputs may be edited before the next evaluation
-    /// (the default). When not (a one-shot run), an evaluation keeps only what its request
-    /// asks for and the image inputs, not the graph's other outputs: every other output goes
-    /// after its last reader, and a later edit or request runs the nodes that made it again.
-    /// The pixels decoded from input files are not kept on the CPU once uploaded either.
-    pub fn set_edits_expected(&mut self, expected: bool) {
-        self.edits_expected = expected;
+    /// Which nodes may be edited before the next evaluation; the outputs an edit there
+    /// would read again are kept, and every other output goes after its last reader (a
+    /// later edit or request elsewhere runs the nodes that made it again, with the same
+    /// values). The default, [`EditSites::Recent`], suits an editor or an interactive
+    /// session; a one-shot run gives [`EditSites::None`], a batch the inputs its items feed.
+    pub fn set_edit_sites(&mut self, sites: EditSites) {
+        self.edit_sites = sites;
+        self.recent_edits.clear();
+    }
+
+    /// Whether edits other than those [`EditSites::Nodes`] names may come: then the
+    /// graph's declared outputs and the pixels decoded from input files are kept too.
+    fn open_to_edits(&self) -> bool {
+        matches!(self.edit_sites, EditSites::Recent { .. })
+    }
+
+    /// Notes the nodes `plan` runs because their settings changed, for [`EditSites::Recent`].
+    fn note_edits(&mut self, plan: &warpgraph_graph::Plan) {
+        let EditSites::Recent { limit } = self.edit_sites else {
+            return;
+        };
+        for planned in &plan.run {
+            if planned.reason == warpgraph_graph::RunReason::SettingsChanged {
+                self.recent_edits.retain(|id| *id != planned.id);
+                self.recent_edits.push_front(planned.id.clone());
+            }
+        }
+        self.recent_edits.truncate(limit);
+    }
+
+    /// The edit sites among the nodes of `graph` (the evaluated graph) now; `candidate`
+    /// says whether a node could be one at all (it has parameters or reads a file).
+    fn edit_site_test(&self, graph: &Graph, candidate: impl Fn(&str) -> bool) -> HashSet<String> {
+        match &self.edit_sites {
+            EditSites::None => HashSet::new(),
+            EditSites::Nodes(nodes) => {
+                // A named node stands for its proxy copy and, if it is a group, the nodes
+                // it expands to (`group/inner`).
+                let named = |id: &str| {
+                    let id = warpgraph_graph::proxy::full_id(id).unwrap_or(id);
+                    nodes.iter().any(|n| {
+                        id == n
+                            || id.strip_prefix(n.as_str()).is_some_and(|rest| {
+                                rest.starts_with(warpgraph_graph::group::SEPARATOR)
+                            })
+                    })
+                };
+                graph
+                    .nodes
+                    .iter()
+                    .filter(|n| named(&n.id))
+                    .map(|n| n.id.clone())
+                    .collect()
+            }
+            EditSites::Recent { limit } => {
+                let mut sites: HashSet<String> = self
+                    .recent_edits
+                    .iter()
+                    .filter(|id| graph.node(id).is_some())
+                    .cloned()
+                    .collect();
+                // Until `limit` nodes have been edited, the first candidates stand in.
+                for node in &graph.nodes {
+                    if sites.len() >= *limit {
+                        break;
+                    }
+                    if candidate(&node.id) {
+                        sites.insert(node.id.clone());
+                    }
+                }
+                sites
+            }
+        }
     }
 
     /// Whether the next evaluations time each pass of a node on its own
@@ -984,7 +1080,7 @@ impl Engine {
                 self.graph
                     .outputs
                     .iter()
-                    .filter(|_| self.edits_expected)
+                    .filter(|_| self.open_to_edits())
                     .map(|o| &o.port),
             )
             .chain(read_after.map(|e| &e.from))
@@ -1010,6 +1106,9 @@ impl Engine {
             needed.contains(e.from.node.as_str()) && needed.contains(e.to.node.as_str())
         });
         let kind = |id: &str| cone.node(id).and_then(|n| catalog.get(&n.kind));
+        let sites = self.edit_site_test(&cone, |id| {
+            kind(id).is_none_or(|k| k.host.is_some() || !k.params.is_empty())
+        });
         warpgraph_graph::lifetime::transient_ports(
             &cone,
             |port| kept.contains(port),
@@ -1018,10 +1117,7 @@ impl Engine {
                     k.outputs.iter().map(|o| o.name.clone()).collect()
                 })
             },
-            |id| {
-                self.edits_expected
-                    && kind(id).is_none_or(|k| k.host.is_some() || !k.params.is_empty())
-            },
+            |id| sites.contains(id),
         )
     }
 
@@ -1139,6 +1235,7 @@ impl Engine {
         let out_of_memory = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let internal = device.push_error_scope(wgpu::ErrorFilter::Internal);
         let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        self.note_edits(&plan);
         let transient = self.transient_ports(&effective, &plan, &kept);
         self.freed_now.clear();
         let recorded = self.record(&effective, &plan, request, &transient, started);

@@ -327,7 +327,7 @@ impl Engine {
             }
         }
         staging.unmap();
-        if !self.edits_expected {
+        if !self.open_to_edits() {
             // Nothing will upload it again (a re-run after an unexpected edit reads the file
             // again): its pixels need not stay on the CPU beside their texture.
             self.forget_decoded(id);
