@@ -6,6 +6,10 @@
 
 use warpgraph_runtime::EngineError;
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::say::say_err;
+
 pub struct CliError {
     pub code: u8,
     pub message: String,
@@ -38,9 +42,9 @@ impl CliError {
     }
 
     pub fn print(&self) {
-        eprintln!("error: {}", self.message);
+        say_err!("error: {}", self.message);
         for d in &self.details {
-            eprintln!("  {d}");
+            say_err!("  {d}");
         }
     }
 }
@@ -60,4 +64,27 @@ impl From<warpgraph_graph::EditError> for CliError {
     fn from(e: warpgraph_graph::EditError) -> Self {
         CliError::usage(e.to_string())
     }
+}
+
+/// Prints `error` and ends the process with its code, at once: without dropping the GPU
+/// device or running exit handlers, since after a GPU time-out the driver's teardown would
+/// wait for the very work that did not finish. Every file is closed and every temporary
+/// removed by the time an error gets here. Of two threads ending the process (the command
+/// and the time-out watchdog), only the first prints.
+pub fn exit_with(error: CliError) -> ! {
+    static ENDING: AtomicBool = AtomicBool::new(false);
+    if ENDING.swap(true, Ordering::SeqCst) {
+        loop {
+            std::thread::park();
+        }
+    }
+    error.print();
+    crate::say::flush();
+    #[cfg(unix)]
+    // SAFETY: ends the process; standard error is unbuffered and standard output flushed.
+    unsafe {
+        libc::_exit(error.code.into())
+    }
+    #[cfg(not(unix))]
+    std::process::exit(error.code.into())
 }

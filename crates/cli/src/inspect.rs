@@ -8,7 +8,7 @@ use warpgraph_runtime::{LibraryPaths, Location};
 
 use crate::CommonArgs;
 use crate::error::CliError;
-use crate::say::say;
+use crate::say::{say, say_warn};
 use crate::session;
 
 /// Everything `run` would refuse before starting the GPU: the graph, its input files and
@@ -112,10 +112,10 @@ pub fn nodes(common: &CommonArgs, only: Option<&str>) -> Result<(), CliError> {
     }
     say!("`warpgraph nodes KIND` shows a kind's ports and parameters.");
     for e in library.errors() {
-        eprintln!("warning: refused: {e}");
+        say_warn!("warning: refused: {e}");
     }
     for (name, old, new) in library.overrides() {
-        eprintln!(
+        say_warn!(
             "note: node kind `{name}` from {} replaces {}",
             new.display(),
             old.display()

@@ -8,6 +8,7 @@ mod inspect;
 mod run;
 mod say;
 mod session;
+mod watchdog;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -153,6 +154,7 @@ fn main() -> ExitCode {
         );
     }
     let cli = Cli::parse();
+    say::set_quiet(cli.common.quiet);
     warpgraph_runtime::logging::init(if cli.common.quiet {
         -1
     } else {
@@ -173,26 +175,17 @@ fn main() -> ExitCode {
         Command::Graphs { export, force } => graphs::graphs(&cli.common, export.as_deref(), force),
     };
     say::flush();
+    // A report that could not be written is a failure, unless its reader simply left.
+    let result = result.and_then(|()| match say::write_failure() {
+        Some(why) => Err(error::CliError::failure(format!(
+            "cannot write to standard output: {why}"
+        ))),
+        None => Ok(()),
+    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(error) => {
-            error.print();
-            exit_at_once(error.code)
-        }
+        Err(error) => error::exit_with(error),
     }
-}
-
-/// Ends the process without dropping the GPU device or running exit handlers: after a GPU
-/// time-out, the driver's teardown would wait for the very work that did not finish. Every
-/// file is closed and every temporary removed by the time an error reaches `main`.
-fn exit_at_once(code: u8) -> ! {
-    #[cfg(unix)]
-    // SAFETY: ends the process; standard error is unbuffered and standard output flushed.
-    unsafe {
-        libc::_exit(code.into())
-    }
-    #[cfg(not(unix))]
-    std::process::exit(code.into())
 }
 
 #[cfg(test)]

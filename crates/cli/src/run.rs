@@ -18,6 +18,7 @@ use warpgraph_runtime::{EditSites, Engine, Report, Request};
 use crate::error::CliError;
 use crate::say::say;
 use crate::session::{self, Problems, cli_path, split_assignment};
+use crate::watchdog;
 use crate::{CommonArgs, EngineArgs};
 
 #[derive(Args, Debug)]
@@ -103,8 +104,23 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
     engine.set_pass_timings(args.passes);
     engine.set_output_folder(&args.out_dir, args.allow_outside_out_dir);
     engine.protect(&loaded.path);
+    let watch = engine.gpu_watch();
+    watchdog::guard(
+        &watch,
+        |_| {},
+        || evaluate_runs(&mut engine, args, sweep.as_ref(), &runs),
+    )
+}
+
+/// Evaluates each run (one, or one per value of the sweep) and writes its targets.
+fn evaluate_runs(
+    engine: &mut Engine,
+    args: &RunArgs,
+    sweep: Option<&(String, Vec<String>)>,
+    runs: &[Vec<Target>],
+) -> Result<(), CliError> {
     for (index, targets) in runs.iter().enumerate() {
-        if let Some((name, values)) = &sweep {
+        if let Some((name, values)) = sweep {
             engine.set_param_text(name, &values[index])?;
             say!("{name} = {}", values[index]);
         }
@@ -123,9 +139,9 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<(), CliError> {
             proxy: false,
         };
         let report = engine.evaluate(&request)?;
-        write_targets(&mut engine, &ports, targets)?;
+        write_targets(engine, &ports, targets)?;
         if args.stats {
-            print_stats(&engine, &report);
+            print_stats(engine, &report);
         }
     }
     Ok(())
@@ -282,8 +298,7 @@ fn swept_nodes(
     let mut changed = std::collections::BTreeSet::new();
     for value in values {
         let mut swept = graph.clone();
-        if warpgraph_graph::edit::set_param_text(&mut swept, library.catalog(), name, value)
-            .is_ok()
+        if warpgraph_graph::edit::set_param_text(&mut swept, library.catalog(), name, value).is_ok()
         {
             for (before, after) in graph.nodes.iter().zip(&swept.nodes) {
                 if before.params != after.params {
@@ -428,6 +443,7 @@ fn check_targets(
 ) -> Result<(), CliError> {
     use warpgraph_files::paths::{creatable_folder, same_file};
     let mut problems = Vec::new();
+    let mut probed: Vec<PathBuf> = Vec::new();
     if targets.iter().any(|t| t.in_out_dir)
         && let Err(why) = creatable_folder(out_dir)
     {
@@ -485,6 +501,7 @@ fn check_targets(
         if t.in_out_dir {
             if let Err(why) = creatable_folder(folder) {
                 problems.push(format!("{}: {why}", t.origin));
+                continue;
             }
         } else if !folder.is_dir() {
             problems.push(format!(
@@ -492,6 +509,35 @@ fn check_targets(
                 t.origin,
                 folder.display()
             ));
+            continue;
+        }
+        // Permissions and read-only file systems are found now, not after the GPU work:
+        // in the folder, or in the nearest one that exists, where it is to be made.
+        let existing = folder
+            .ancestors()
+            .find(|a| a.as_os_str().is_empty() || a.is_dir())
+            .map(|a| {
+                if a.as_os_str().is_empty() {
+                    Path::new(".")
+                } else {
+                    a
+                }
+            });
+        if let Some(existing) = existing
+            && !probed.iter().any(|p| p == existing)
+        {
+            probed.push(existing.to_path_buf());
+            if let Err(e) = warpgraph_files::probe_writable(existing) {
+                let why = match e {
+                    warpgraph_files::FileError::Io { source, .. } => source.to_string(),
+                    other => other.to_string(),
+                };
+                problems.push(format!(
+                    "{}: cannot write in the folder {}: {why}",
+                    t.origin,
+                    existing.display()
+                ));
+            }
         }
     }
     problems.dedup();

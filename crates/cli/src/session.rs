@@ -14,6 +14,7 @@ use warpgraph_runtime::{
 
 use crate::CommonArgs;
 use crate::error::CliError;
+use crate::say::say_warn;
 
 /// The node library, from the folders of the lookup ([`LibraryPaths::lookup`]). A
 /// `--nodes` or `$WARPGRAPH_NODES` folder that cannot be read is an error of the command
@@ -29,7 +30,7 @@ pub fn library(common: &CommonArgs) -> Result<Arc<NodeLibrary>, CliError> {
         // A path list in the environment is set once and forgotten: a folder of it that
         // went away is worth a warning, not a refusal of every command.
         if source.kind == NodeSourceKind::Environment && !source.present {
-            eprintln!(
+            say_warn!(
                 "warning: {what} {}: not a folder; skipped",
                 source.dir.display()
             );
@@ -59,7 +60,7 @@ pub fn library(common: &CommonArgs) -> Result<Arc<NodeLibrary>, CliError> {
                 )
             })
             .unwrap_or_default();
-        eprintln!("warning: node library: {error}{stand_in}");
+        say_warn!("warning: node library: {error}{stand_in}");
     }
     Ok(Arc::new(library))
 }
@@ -155,7 +156,7 @@ impl Problems {
 pub fn graph_path(arg: &Path) -> Result<PathBuf, CliError> {
     let (path, note) = open::locate_graph(arg).map_err(CliError::usage)?;
     if let Some(note) = note {
-        eprintln!("note: {note}");
+        say_warn!("note: {note}");
     }
     Ok(path)
 }
@@ -234,7 +235,7 @@ pub fn load_graph_with(
         CliError::usage(invalid.summary).with_details(details)
     })?;
     for d in &warnings {
-        eprintln!("{}: {d}", path.display());
+        say_warn!("{}: {d}", path.display());
     }
     let base_dir = warpgraph_files::paths::folder_of(path);
     Ok(LoadedGraph {

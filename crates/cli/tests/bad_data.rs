@@ -334,3 +334,220 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     assert_exit(&o, 1, "did not finish within 2 s (nodes in flight: s)");
     assert!(!dir.path().join("out").exists());
 }
+
+/// A folder with a user kind `grind` whose pass is repeated `n` times (each pass a long
+/// loop a texel), a photo, and a graph running it with `n` = 4096: an hour of work on any
+/// renderer, in many short dispatches rather than one endless one.
+fn grinding_graph(dir: &Path) {
+    let nodes = dir.join("nodes");
+    std::fs::create_dir(&nodes).unwrap();
+    std::fs::write(
+        nodes.join("grind.ron"),
+        r#"(name: "grind", inputs: [(name: "input", type: Color)],
+            outputs: [(name: "output", type: Color, size: Like("input"))],
+            params: [(name: "n", value: Int(default: 1, min: 1, max: 4096))],
+            passes: [(shader: "grind.wgsl", repeat: Param("n"), ping_pong: ("src", "dst"),
+                      bind: {"src": "input", "dst": "output"})])"#,
+    )
+    .unwrap();
+    std::fs::write(
+        nodes.join("grind.wgsl"),
+        r#"@group(0) @binding(0) var src: texture_2d<f32>;
+@group(0) @binding(1) var dst: texture_storage_2d<rgba32float, write>;
+@compute @workgroup_size(8, 8)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    var v = textureLoad(src, vec2<i32>(id.xy), 0);
+    for (var i = 0u; i < 4000u; i = i + 1u) {
+        v = fract(v * 1.0001 + vec4<f32>(0.1));
+    }
+    textureStore(dst, vec2<i32>(id.xy), v);
+}
+"#,
+    )
+    .unwrap();
+    std::fs::create_dir(dir.join("photos")).unwrap();
+    std::fs::copy(
+        repo().join("samples/coffee.png"),
+        dir.join("photos/photo.png"),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("g.ron"),
+        r#"(version: 1, nodes: [(id: "photo", kind: "image_input", params: {"path": "photos/photo.png"}),
+                            (id: "g", kind: "grind", params: {"n": 4096})],
+            edges: [(from: "photo.image", to: "g.input")],
+            inputs: [(name: "image", node: "photo")],
+            outputs: [(name: "ground", port: "g.output")])"#,
+    )
+    .unwrap();
+}
+
+#[test]
+fn a_timed_out_run_ends_the_process_and_says_so_even_when_quiet() {
+    let dir = tempfile::tempdir().unwrap();
+    grinding_graph(dir.path());
+    for quiet in [false, true] {
+        let mut command = warpgraph();
+        command.current_dir(dir.path()).args([
+            "run",
+            "g.ron",
+            "--nodes",
+            "nodes",
+            "--timeout",
+            "2",
+        ]);
+        if quiet {
+            command.arg("-q");
+        }
+        let started = Instant::now();
+        // Before the fix, the process was still alive after 200 s.
+        let o = support::finish_within(&mut command, Duration::from_secs(90));
+        assert_exit(&o, 1, "did not finish within 2 s (nodes in flight: g)");
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "{:?}",
+            started.elapsed()
+        );
+        assert!(!dir.path().join("out").exists());
+    }
+}
+
+#[test]
+fn a_timed_out_batch_reports_the_item_and_its_summary_then_ends() {
+    let dir = tempfile::tempdir().unwrap();
+    grinding_graph(dir.path());
+    let o = support::finish_within(
+        warpgraph().current_dir(dir.path()).args([
+            "batch",
+            "g.ron",
+            "--nodes",
+            "nodes",
+            "--input",
+            "image=photos/*.png",
+            "--out-dir",
+            "out",
+            "--timeout",
+            "2",
+            "--json",
+        ]),
+        Duration::from_secs(90),
+    );
+    assert_exit(&o, 1, "did not finish within 2 s");
+    let events: Vec<serde_json::Value> = text(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let failed = events
+        .iter()
+        .find(|e| e["event"] == "failed")
+        .unwrap_or_else(|| panic!("no failed event in {events:?}"));
+    assert!(
+        failed["error"]
+            .as_str()
+            .unwrap()
+            .contains("did not finish within 2 s"),
+        "{failed}"
+    );
+    let summary = events.last().unwrap();
+    assert_eq!(summary["event"], "summary", "{events:?}");
+    assert_eq!(summary["failed"], 1, "{summary}");
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_report_that_cannot_be_written_fails_but_a_closed_pipe_does_not() {
+    // A full disk: the listing is lost, and the exit code says so.
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let o = warpgraph().arg("nodes").stdout(full).output().unwrap();
+    assert_exit(&o, 1, "cannot write to standard output");
+    // A reader that stops after one line: a quiet end, as `| head` expects.
+    let mut child = warpgraph()
+        .arg("nodes")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 16];
+    std::io::Read::read_exact(child.stdout.as_mut().unwrap(), &mut first).unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert!(o.stderr.is_empty(), "{}", text(&o.stderr));
+}
+
+#[cfg(unix)]
+#[test]
+fn a_second_ctrl_c_ends_the_batch_at_once_with_its_summary() {
+    use std::io::{BufRead, BufReader};
+    let dir = tempfile::tempdir().unwrap();
+    grinding_graph(dir.path());
+    // Without a time-out the item on the GPU never finishes: only the second signal ends
+    // the process.
+    let mut child = warpgraph()
+        .current_dir(dir.path())
+        .args([
+            "batch",
+            "g.ron",
+            "--nodes",
+            "nodes",
+            "--input",
+            "image=photos/*.png",
+        ])
+        .args(["--out-dir", "out", "--timeout", "0", "--json"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let mut seen: Vec<serde_json::Value> = Vec::new();
+    for line in lines.by_ref() {
+        let event: serde_json::Value = serde_json::from_str(&line.unwrap()).unwrap();
+        let started = event["event"] == "start";
+        seen.push(event);
+        if started {
+            break;
+        }
+    }
+    // SAFETY: signals a child process this test started.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    std::thread::sleep(Duration::from_millis(300));
+    // SAFETY: as above.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    for line in lines {
+        seen.push(serde_json::from_str(&line.unwrap()).unwrap());
+    }
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{seen:?}");
+    let summary = seen.last().unwrap();
+    // Before, the JSON report ended without it.
+    assert_eq!(summary["event"], "summary", "{seen:?}");
+    assert_eq!(summary["interrupted"], true, "{summary}");
+    assert_eq!(summary["done"], 0, "{summary}");
+    no_temporaries_in(dir.path());
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn an_output_folder_that_cannot_be_written_is_refused_before_the_gpu_work() {
+    let dir = tempfile::tempdir().unwrap();
+    // A folder no file can be made in: read-only for a user; for root, who may write
+    // anywhere permissions say no, a folder of /proc.
+    let folder = if unsafe { libc::geteuid() } == 0 {
+        PathBuf::from("/proc/self")
+    } else {
+        let folder = dir.path().join("locked");
+        std::fs::create_dir(&folder).unwrap();
+        std::fs::set_permissions(&folder, std::os::unix::fs::PermissionsExt::from_mode(0o555))
+            .unwrap();
+        folder
+    };
+    let target = format!("blurred={}", folder.join("blurred.png").display());
+    let o = run_in(dir.path(), &["run", "blur", "--output", &target]);
+    // Before, the GPU work ran and the write failed after it, with exit code 1.
+    assert_exit(&o, 2, "cannot write in the folder");
+    assert!(text(&o.stderr).contains(&folder.display().to_string()));
+}

@@ -531,8 +531,9 @@ fn an_interrupted_batch_leaves_whole_files_and_a_rerun_goes_on_where_it_stopped(
         let done = event["event"] == "done";
         seen.push(event);
         if done {
+            // SIGTERM as a scheduler sends it; SIGINT is the same path with its own code.
             // SAFETY: signals a child process this test started.
-            unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+            unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
             break;
         }
     }
@@ -540,7 +541,8 @@ fn an_interrupted_batch_leaves_whole_files_and_a_rerun_goes_on_where_it_stopped(
         seen.push(serde_json::from_str(&line.unwrap()).unwrap());
     }
     let status = child.wait().unwrap();
-    assert_eq!(status.code(), Some(130), "{seen:?}");
+    // 128 + SIGTERM, as docs/reliability.md says (it was 130 whatever the signal).
+    assert_eq!(status.code(), Some(143), "{seen:?}");
     let done = count(&seen, "done");
     assert!((1..12).contains(&done), "{seen:?}");
     let summary = seen.last().unwrap();
@@ -812,4 +814,140 @@ fn frames_of_a_sequence_set_the_frame_and_time_parameters() {
     );
     assert_ok(&o);
     assert_eq!(count(&events(&o), "done"), 3);
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_file_name_that_is_not_utf8_is_refused_by_a_glob_as_by_a_folder() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = tempfile::tempdir().unwrap();
+    pictures(&dir.path().join("photos"), &["a.png"]);
+    let odd = std::ffi::OsStr::from_bytes(b"b\xff.png");
+    std::fs::copy(
+        dir.path().join("photos/a.png"),
+        dir.path().join("photos").join(odd),
+    )
+    .unwrap();
+    // Before, the glob dropped `b\xff.png` without a word: one item, exit 0.
+    for input in ["image=photos/*.png", "image=photos"] {
+        let o = finish(
+            warpgraph()
+                .current_dir(dir.path())
+                .args(["batch", "blur", "--input", input])
+                .args(["--output", "blurred=out/{stem}_blur.png"]),
+        );
+        assert_eq!(o.status.code(), Some(2), "{input}: {}", text(&o.stderr));
+        let err = text(&o.stderr);
+        assert!(
+            err.contains("b\u{fffd}.png: the name is not valid UTF-8"),
+            "{input}: {err}"
+        );
+        assert!(!dir.path().join("out").exists(), "{input}");
+    }
+}
+
+#[test]
+fn a_journal_of_mostly_superseded_lines_is_compacted_on_rerun() {
+    let dir = tempfile::tempdir().unwrap();
+    pictures(&dir.path().join("photos"), &["a.png", "b.png"]);
+    assert_ok(&finish(&mut blur_batch(dir.path())));
+    let journal = dir.path().join("out/.warpgraph-batch.jsonl");
+    let first = std::fs::read_to_string(&journal).unwrap();
+    assert_eq!(first.lines().count(), 2, "{first}");
+    // Many reruns with --force write the same files again and again: 20000 lines that
+    // a later line supersedes, then the two live ones.
+    let a_line = first.lines().next().unwrap();
+    let mut grown = format!("{a_line}\n").repeat(20_000);
+    grown.push_str(&first);
+    std::fs::write(&journal, &grown).unwrap();
+    let ev = events(&finish(&mut blur_batch(dir.path())));
+    assert_eq!(count(&ev, "skipped"), 2, "still up to date: {ev:?}");
+    let compacted = std::fs::read_to_string(&journal).unwrap();
+    let mut lines: Vec<&str> = compacted.lines().collect();
+    let mut expected: Vec<&str> = first.lines().collect();
+    lines.sort_unstable();
+    expected.sort_unstable();
+    assert_eq!(lines, expected, "only the last line of each file is kept");
+}
+
+#[cfg(unix)]
+#[test]
+fn a_journal_that_is_a_link_is_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    pictures(&dir.path().join("photos"), &["a.png", "b.png"]);
+    std::fs::create_dir(dir.path().join("out")).unwrap();
+    std::fs::write(dir.path().join("elsewhere.jsonl"), "").unwrap();
+    std::os::unix::fs::symlink(
+        dir.path().join("elsewhere.jsonl"),
+        dir.path().join("out/.warpgraph-batch.jsonl"),
+    )
+    .unwrap();
+    let o = finish(&mut blur_batch(dir.path()));
+    // Before, every item was written, then reported failed, with exit code 1.
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    let err = text(&o.stderr);
+    assert!(
+        err.contains(".warpgraph-batch.jsonl") && err.contains("symbolic link"),
+        "{err}"
+    );
+    assert_eq!(count(&events(&o), "done"), 0);
+    let written: Vec<_> = std::fs::read_dir(dir.path().join("out"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(written, [".warpgraph-batch.jsonl"], "nothing but the link");
+}
+
+/// The temporal resume: after one frame of a sequence changes, a rerun of a graph with
+/// previous-frame nodes must leave the folder as a full run over the new frames would.
+#[test]
+fn a_changed_frame_of_a_temporal_sequence_redoes_it_and_every_later_frame_with_history() {
+    let dir = tempfile::tempdir().unwrap();
+    let names: Vec<String> = (1..=6).map(|f| format!("{f:04}.png")).collect();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    pictures(&dir.path().join("shot"), &names);
+    let batch = |out: &str| {
+        let mut c = warpgraph();
+        c.current_dir(dir.path())
+            .args(["batch", "flow_warp_video", "--input", "image=shot/%04d.png"])
+            .args(["--output", &format!("result={out}/%04d.png"), "--json"]);
+        c
+    };
+    let pixels = |path: PathBuf| image::open(&path).unwrap().to_rgb8().into_raw();
+    assert_ok(&finish(&mut batch("out")));
+    let before: Vec<Vec<u8>> = (1..=6)
+        .map(|f| pixels(dir.path().join(format!("out/{f:04}.png"))))
+        .collect();
+
+    // Frame 3 is replaced by another picture.
+    picture(48, 32, 9)
+        .save(dir.path().join("shot/0003.png"))
+        .unwrap();
+    let o = finish(&mut batch("out"));
+    assert_ok(&o);
+    let ev = events(&o);
+    let done: Vec<String> = ev
+        .iter()
+        .filter(|e| e["event"] == "done")
+        .map(|e| e["outputs"][0].as_str().unwrap().to_string())
+        .collect();
+    let done: Vec<&str> = done.iter().map(|p| p.rsplit('/').next().unwrap()).collect();
+    // Before, only 0003.png was redone (last, without history) and 0004-0006 stayed.
+    assert_eq!(
+        done,
+        ["0003.png", "0004.png", "0005.png", "0006.png"],
+        "{ev:?}"
+    );
+    assert_eq!(count(&ev, "skipped"), 2, "{ev:?}");
+
+    // What a full run over the new frames makes.
+    assert_ok(&finish(&mut batch("fresh")));
+    for f in 1..=6 {
+        let resumed = pixels(dir.path().join(format!("out/{f:04}.png")));
+        let fresh = pixels(dir.path().join(format!("fresh/{f:04}.png")));
+        assert!(resumed == fresh, "frame {f} differs from a full run's");
+    }
+    // The later frames do depend on frame 3 through the history.
+    let fresh4 = pixels(dir.path().join("fresh/0004.png"));
+    assert!(fresh4 != before[3], "frame 4 does not depend on frame 3");
 }

@@ -84,7 +84,10 @@ impl Scene {
         let out = ["--out-dir", "a/b/out"];
         let batch = ["batch", "g.ron", "--input", "image=photos/*.png"];
         vec![
-            ("validate", self.command(&[&["validate", "g.ron"][..], &out].concat())),
+            (
+                "validate",
+                self.command(&[&["validate", "g.ron"][..], &out].concat()),
+            ),
             ("run", self.command(&[&["run", "g.ron"][..], &out].concat())),
             ("batch", self.command(&[&batch[..], &out].concat())),
             (
@@ -115,7 +118,10 @@ fn an_output_name_that_climbs_out_of_the_folder_is_refused_by_every_command() {
     let scene = Scene::new(&attack("output_name_parent.ron"));
     let victim = scene.path("a/escape.png");
     std::fs::write(&victim, b"precious").unwrap();
-    refused_everywhere(&scene, "graph output \"../../escape\": not a valid output name");
+    refused_everywhere(
+        &scene,
+        "graph output \"../../escape\": not a valid output name",
+    );
     assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
 }
 
@@ -124,14 +130,15 @@ fn an_absolute_output_name_is_refused_by_every_command() {
     let victim_dir = tempfile::tempdir().unwrap();
     let victim = victim_dir.path().join("precious.png");
     std::fs::write(&victim, b"precious").unwrap();
-    let graph = attack("output_name_absolute.ron").replace(
-        "/tmp/warpgraph-attack",
-        victim_dir.path().to_str().unwrap(),
-    );
+    let graph = attack("output_name_absolute.ron")
+        .replace("/tmp/warpgraph-attack", victim_dir.path().to_str().unwrap());
     let scene = Scene::new(&graph);
     refused_everywhere(&scene, "path separator");
     assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
-    assert_eq!(files_under(victim_dir.path()), [PathBuf::from("precious.png")]);
+    assert_eq!(
+        files_under(victim_dir.path()),
+        [PathBuf::from("precious.png")]
+    );
 }
 
 #[test]
@@ -175,11 +182,45 @@ fn a_group_that_uses_itself_is_named_as_such() {
 fn an_image_output_inside_a_group_is_refused() {
     // It was never checked, nor written; `validate` said "valid".
     let victim_dir = tempfile::tempdir().unwrap();
-    let graph = attack("group_image_output.ron").replace(
-        "/tmp/warpgraph-attack",
-        victim_dir.path().to_str().unwrap(),
-    );
+    let graph = attack("group_image_output.ron")
+        .replace("/tmp/warpgraph-attack", victim_dir.path().to_str().unwrap());
     let scene = Scene::new(&graph);
     refused_everywhere(&scene, "a group cannot write files");
     assert!(files_under(victim_dir.path()).is_empty());
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn control_characters_in_file_names_reach_the_terminal_escaped() {
+    // A photograph named to retitle the terminal (ESC ] 0 ; ... BEL), processed by a batch
+    // that names each item in its report lines and in its error.
+    let scene = Scene::new(&attack("output_name_parent.ron").replace("../../escape", "ok"));
+    let evil = scene.path("photos/\u{1b}]0;TITLE\u{7}.png");
+    std::fs::rename(scene.path("photos/one.png"), &evil).unwrap();
+    for args in [
+        // Its report line per item, on standard error.
+        &[
+            "batch",
+            "g.ron",
+            "--input",
+            "image=photos/*.png",
+            "--out-dir",
+            "out",
+        ][..],
+        // An output template that does not exist as a folder: the error names the item.
+        &[
+            "batch",
+            "g.ron",
+            "--input",
+            "image=photos/*.png",
+            "--output",
+            "ok=/dev/null/{stem}.png",
+        ][..],
+    ] {
+        let o = finish(&mut scene.command(args));
+        let err = text(&o.stderr);
+        assert!(!o.stderr.contains(&0x1b), "{args:?}: {err:?}");
+        assert!(!o.stderr.contains(&0x07), "{args:?}: {err:?}");
+        assert!(err.contains("\\u{1b}]0;TITLE\\u{7}"), "{args:?}: {err}");
+    }
 }

@@ -327,6 +327,31 @@ struct Worker {
     last_inputs: Option<JobInputs>,
 }
 
+/// What the editor is told when a piece of work panicked: the job failed, or the read did
+/// (`failed`), with the panic's message.
+fn panic_outcome(
+    failed: Result<(PortRef, ReadPurpose), u64>,
+    panic: &(dyn std::any::Any + Send),
+) -> Outcome {
+    let why = panic
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic".to_string());
+    tracing::error!("the evaluation panicked: {why}");
+    match failed {
+        Err(job) => Outcome::Failed {
+            job,
+            error: EngineError::Internal(why),
+        },
+        Ok((port, purpose)) => Outcome::Read {
+            port,
+            purpose,
+            result: Err(format!("internal error (please report it): {why}")),
+        },
+    }
+}
+
 /// A job's graph and its painted maps (node, map address).
 type JobInputs = (Graph, Vec<(String, Option<usize>)>);
 
@@ -340,10 +365,7 @@ fn map_identities(maps: &[(String, Option<Arc<ImageData>>)]) -> Vec<(String, Opt
 impl Worker {
     fn run(mut self) {
         while let Some(work) = self.next() {
-            let outcome = match work {
-                Work::Evaluate(job, content, progress) => self.evaluate(job, *content, progress),
-                Work::Read(port, purpose, progress) => self.read(port, purpose, progress),
-            };
+            let outcome = self.guarded(work);
             self.shared
                 .queue
                 .lock()
@@ -354,6 +376,25 @@ impl Worker {
             }
             (self.wake)();
         }
+    }
+
+    /// Does one piece of work. A panic (a bug) fails that piece only: the engine drops its
+    /// outputs, the editor is told, and the next job starts afresh; otherwise the editor
+    /// would wait for ever for an outcome, its spinner turning.
+    fn guarded(&mut self, work: Work) -> Outcome {
+        let failed = match &work {
+            Work::Evaluate(job, ..) => Err(*job),
+            Work::Read(port, purpose, _) => Ok((port.clone(), purpose.clone())),
+        };
+        let done = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match work {
+            Work::Evaluate(job, content, progress) => self.evaluate(job, *content, progress),
+            Work::Read(port, purpose, progress) => self.read(port, purpose, progress),
+        }));
+        done.unwrap_or_else(|panic| {
+            self.engine.invalidate_all();
+            self.last_inputs = None;
+            panic_outcome(failed, panic.as_ref())
+        })
     }
 
     /// Waits for work: the newest job first, then reads.
@@ -602,6 +643,36 @@ impl Worker {
             port,
             purpose,
             result,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panic_becomes_the_failure_of_its_job_or_read_with_its_message() {
+        let panic = std::panic::catch_unwind(|| panic!("boom {}", 1)).unwrap_err();
+        match panic_outcome(Err(7), panic.as_ref()) {
+            Outcome::Failed {
+                job: 7,
+                error: EngineError::Internal(why),
+            } => assert_eq!(why, "boom 1"),
+            _ => panic!("not a failed job 7"),
+        }
+        let panic = std::panic::catch_unwind(|| panic!("static")).unwrap_err();
+        let port = PortRef::new("blur", "output");
+        match panic_outcome(Ok((port.clone(), ReadPurpose::Probe)), panic.as_ref()) {
+            Outcome::Read {
+                port: read,
+                result: Err(why),
+                ..
+            } => {
+                assert_eq!(read, port);
+                assert!(why.contains("static"), "{why}");
+            }
+            _ => panic!("not a failed read"),
         }
     }
 }

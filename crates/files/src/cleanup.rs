@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 
 static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
@@ -89,6 +89,19 @@ fn remove_all() {
 /// (see [`stop_gracefully`]); this runs then.
 static ON_STOP: Mutex<Option<fn(i32)>> = Mutex::new(None);
 static STOP_REQUESTED: AtomicBool = AtomicBool::new(false);
+/// The signal that asked the work to stop (0: none).
+static STOP_SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+/// What runs when a signal ends the process, after the temporaries are removed and before
+/// the exit: a batch's closing report ([`last_words_on_signal`]).
+type LastWords = Box<dyn Fn(i32) + Send>;
+static LAST_WORDS: Mutex<Option<LastWords>> = Mutex::new(None);
+
+/// Sets what runs when a signal ends the process (a report's closing summary), or clears
+/// it (`None`) once the work has given that report itself.
+pub fn last_words_on_signal(words: Option<LastWords>) {
+    *LAST_WORDS.lock().unwrap_or_else(|e| e.into_inner()) = words;
+}
 
 /// From now on the first SIGINT or SIGTERM only asks the work to stop ([`stop_requested`]
 /// turns true, and `on_stop` runs to say so): a batch finishes the item in hand and writes
@@ -100,6 +113,15 @@ pub fn stop_gracefully(on_stop: fn(i32)) {
 /// Whether a signal asked the work to stop (after [`stop_gracefully`]).
 pub fn stop_requested() -> bool {
     STOP_REQUESTED.load(Ordering::SeqCst)
+}
+
+/// The exit code for work a signal stopped: 128 + its number, as a shell reports a process
+/// that signal ended (130 for SIGINT, 143 for SIGTERM); `None` if none did.
+pub fn stop_exit_code() -> Option<u8> {
+    match STOP_SIGNAL.load(Ordering::SeqCst) {
+        0 => None,
+        signal => u8::try_from(128 + signal).ok(),
+    }
 }
 
 /// Installs a handler thread for SIGINT, SIGTERM and SIGHUP: it removes the temporaries and
@@ -119,11 +141,15 @@ pub fn remove_temporaries_on_signals(on_signal: fn(i32)) -> std::io::Result<()> 
                     && signal != SIGHUP
                     && !STOP_REQUESTED.swap(true, Ordering::SeqCst)
                 {
+                    STOP_SIGNAL.store(signal, Ordering::SeqCst);
                     on_stop(signal);
                     continue;
                 }
                 on_signal(signal);
                 remove_all();
+                if let Some(words) = &*LAST_WORDS.lock().unwrap_or_else(|e| e.into_inner()) {
+                    words(signal);
+                }
                 // `_exit`, not `exit`: exit handlers of GPU drivers may wait for the work in
                 // flight, which is what the user is interrupting.
                 // SAFETY: ends the process; nothing runs after it.

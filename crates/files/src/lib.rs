@@ -24,10 +24,10 @@ mod write;
 
 use std::path::PathBuf;
 
-pub use read::{check_readable, files_in, open_regular, read_bytes, read_text};
+pub use read::{check_readable, files_in, open_regular, read_bytes, read_lines, read_text};
 pub use write::{
-    HardLinks, StagedFile, append_line, probe_writable, remove_orphaned_temporaries, write_atomic,
-    write_atomic_with,
+    HardLinks, StagedFile, append_line, check_appendable, probe_writable,
+    remove_orphaned_temporaries, write_atomic, write_atomic_with,
 };
 
 /// What a file is, for messages and size caps.
@@ -65,7 +65,10 @@ impl FileRole {
             FileRole::Image => 2048 * MIB,
             FileRole::Settings => MIB,
             FileRole::Folder => 0,
-            FileRole::List | FileRole::Journal | FileRole::Cache => 256 * MIB,
+            FileRole::List | FileRole::Cache => 256 * MIB,
+            // Read line by line (`read_lines`): what it costs in memory is the lines kept,
+            // not the file's size, so only the time it takes bounds it.
+            FileRole::Journal => 4096 * MIB,
         }
     }
 

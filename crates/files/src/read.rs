@@ -108,6 +108,48 @@ pub fn read_bytes(path: &Path, role: FileRole) -> Result<Vec<u8>, FileError> {
     Ok(bytes)
 }
 
+/// Calls `each` with every line of a regular file within the role's cap (without its
+/// newline), read a buffer at a time: memory stays bounded whatever the file's size. A
+/// line longer than `max_line` bytes (garbage, or no newline at all) is passed cut to
+/// `max_line` bytes; the rest of it is skipped.
+pub fn read_lines(
+    path: &Path,
+    role: FileRole,
+    max_line: usize,
+    mut each: impl FnMut(&[u8]),
+) -> Result<(), FileError> {
+    use std::io::BufRead;
+    let (file, _) = open_regular(path, role)?;
+    let mut reader = std::io::BufReader::new(file.take(role.cap()));
+    let mut line = Vec::new();
+    let mut cut = false;
+    loop {
+        let buffer = reader.fill_buf().map_err(|e| FileError::io(path, e))?;
+        if buffer.is_empty() {
+            if !line.is_empty() {
+                each(&line);
+            }
+            return Ok(());
+        }
+        let (taken, ends) = match buffer.iter().position(|b| *b == b'\n') {
+            Some(at) => (at + 1, true),
+            None => (buffer.len(), false),
+        };
+        let text = &buffer[..if ends { taken - 1 } else { taken }];
+        if !cut {
+            let room = max_line - line.len();
+            line.extend_from_slice(&text[..text.len().min(room)]);
+            cut = text.len() > room;
+        }
+        reader.consume(taken);
+        if ends {
+            each(&line);
+            line.clear();
+            cut = false;
+        }
+    }
+}
+
 /// A text file as UTF-8, without a leading byte-order mark; invalid UTF-8 is reported with
 /// the line and column of the first bad byte.
 pub fn read_text(path: &Path, role: FileRole) -> Result<String, FileError> {

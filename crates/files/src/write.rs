@@ -223,20 +223,7 @@ fn links(_meta: &std::fs::Metadata) -> u64 {
 /// single write so that processes appending to the same file (shards of a batch) do not
 /// interleave within a line. A symbolic link or anything but a regular file is refused.
 pub fn append_line(path: &Path, line: &str) -> Result<(), FileError> {
-    if crate::builtin::is_builtin(path) {
-        return Err(FileError::Refused {
-            path: path.to_path_buf(),
-            reason: "built-in files are read-only".into(),
-        });
-    }
-    if let Ok(meta) = std::fs::symlink_metadata(path)
-        && !meta.is_file()
-    {
-        return Err(FileError::NotRegular {
-            path: path.to_path_buf(),
-            found: describe(meta.file_type()),
-        });
-    }
+    check_appendable(path)?;
     let mut options = std::fs::OpenOptions::new();
     options.read(true).append(true).create(true);
     #[cfg(unix)]
@@ -254,6 +241,27 @@ pub fn append_line(path: &Path, line: &str) -> Result<(), FileError> {
     bytes.extend_from_slice(line.as_bytes());
     bytes.push(b'\n');
     file.write_all(&bytes).map_err(|e| FileError::io(path, e))
+}
+
+/// Whether [`append_line`] would append to `path`: absent (it is created then) or a
+/// regular file itself, not a link, not built in. For a caller to refuse before any work
+/// what would otherwise fail at its end.
+pub fn check_appendable(path: &Path) -> Result<(), FileError> {
+    if crate::builtin::is_builtin(path) {
+        return Err(FileError::Refused {
+            path: path.to_path_buf(),
+            reason: "built-in files are read-only".into(),
+        });
+    }
+    if let Ok(meta) = std::fs::symlink_metadata(path)
+        && !meta.is_file()
+    {
+        return Err(FileError::NotRegular {
+            path: path.to_path_buf(),
+            found: describe(meta.file_type()),
+        });
+    }
+    Ok(())
 }
 
 /// Whether a file is empty or ends with a newline.

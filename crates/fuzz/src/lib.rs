@@ -11,7 +11,7 @@
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
 
-use warpgraph_graph::{Catalog, Graph, NodeKind, ParamKind, edit, validate};
+use warpgraph_graph::{Catalog, Graph, NodeKind, ParamKind, edit, group, proxy, validate};
 use warpgraph_runtime::shader::{self, ShaderSource};
 
 /// A small, fast, seedable generator (xorshift64*); fuzzing needs no better.
@@ -192,6 +192,62 @@ pub fn graph_target(catalog: Catalog) -> Target {
     }
 }
 
+/// Groups: graph files (the attack graphs among them: nested groups, a group that uses
+/// itself) flattened for evaluation, given a proxy copy, and edited as the editor does:
+/// every other node collapsed into a group, then that group and every group node put back.
+pub fn group_target(catalog: Catalog) -> Target {
+    let mut seeds = files_with(&project().join("graphs"), "ron");
+    // The 10,000-node chain is a benchmark of the lifetimes, not a seed: one execution
+    // would take as long as thousands of others.
+    seeds.extend(
+        files_with(&project().join("crates/cli/tests/attacks"), "ron")
+            .into_iter()
+            .filter(|bytes| bytes.len() < 64 * 1024),
+    );
+    let mut tokens = RON_TOKENS.to_vec();
+    tokens.extend([
+        "groups: {",
+        "\"g\": (version: 1, nodes: [",
+        "(id: \"u\", kind: \"g\")",
+        "inputs: [(name: \"image\", node: \"a\")]",
+        "outputs: [(name: \"out\", port: \"a.output\")]",
+        "parameters: [(name: \"sigma\", targets: [\"a.sigma\"])]",
+    ]);
+    Target {
+        name: "groups: flatten, proxy, collapse, ungroup",
+        seeds,
+        tokens,
+        run: Box::new(move |bytes| {
+            let text = String::from_utf8_lossy(bytes);
+            let Ok(graph) = Graph::from_ron(&text, Path::new("fuzz.ron")) else {
+                return;
+            };
+            let _ = validate(&graph, &catalog);
+            if let Ok(flat) = group::flatten(&graph, &catalog) {
+                let _ = proxy::with_proxy(&flat.graph, &catalog, 0.5);
+            }
+            let every_other: Vec<String> = graph
+                .nodes
+                .iter()
+                .step_by(2)
+                .map(|n| n.id.clone())
+                .collect();
+            let mut grouped = graph.clone();
+            if let Ok(id) = group::collapse(&mut grouped, &catalog, &every_other) {
+                let _ = group::ungroup(&mut grouped, &catalog, &id);
+            }
+            for node in graph
+                .nodes
+                .iter()
+                .filter(|n| graph.groups.contains_key(&n.kind))
+            {
+                let mut opened = graph.clone();
+                let _ = group::ungroup(&mut opened, &catalog, &node.id);
+            }
+        }),
+    }
+}
+
 /// Node manifests: parsed and checked on their own.
 pub fn manifest_target() -> Target {
     let mut tokens = RON_TOKENS.to_vec();
@@ -339,6 +395,7 @@ pub fn all_targets() -> Vec<Target> {
     let (catalog, _) = Catalog::read_dirs(&[nodes]);
     vec![
         graph_target(catalog.clone()),
+        group_target(catalog.clone()),
         manifest_target(),
         include_target(),
         cli_target(catalog),

@@ -484,8 +484,8 @@ fn groups_that_multiply_beyond_the_node_limit_are_refused_before_expanding() {
         .map(|d| d.to_string())
         .collect();
     assert!(
-        text.iter().any(|t| t.contains("expand to")
-            && t.contains(&group::MAX_EXPANDED_NODES.to_string())),
+        text.iter()
+            .any(|t| t.contains("expand to") && t.contains(&group::MAX_EXPANDED_NODES.to_string())),
         "{text:?}"
     );
     assert!(
@@ -589,7 +589,11 @@ fn an_image_output_node_inside_a_group_is_refused() {
         id: "keep".into(),
         kind: "save".into(),
         position: (0.0, 0.0),
-        params: [("path".to_string(), Literal::Str("/abs/elsewhere.png".into()))].into(),
+        params: [(
+            "path".to_string(),
+            Literal::Str("/abs/elsewhere.png".into()),
+        )]
+        .into(),
     });
     soften.edges.push(warpgraph_graph::Edge {
         from: PortRef::new("first", "output"),
@@ -600,8 +604,9 @@ fn an_image_output_node_inside_a_group_is_refused() {
         .map(|d| d.to_string())
         .collect();
     assert!(
-        text.iter().any(|t| t.contains("group `soften`")
-            && t.contains("node `keep` is an image-output node")),
+        text.iter()
+            .any(|t| t.contains("group `soften`")
+                && t.contains("node `keep` is an image-output node")),
         "{text:?}"
     );
     assert!(group::flatten(&g, &catalog()).is_err());

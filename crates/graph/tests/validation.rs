@@ -577,7 +577,10 @@ fn a_graph_file_with_such_an_output_name_does_not_load() {
     // of its own would be a graph like any other.
     let mut outer = graph(DIAMOND);
     outer.groups.insert("g".into(), with_output_named("../x"));
-    let error = Graph::from_ron(&outer.to_ron().unwrap(), std::path::Path::new("evil.ron"))
-        .unwrap_err();
-    assert!(matches!(error, GraphFileError::OutputName { .. }), "{error}");
+    let error =
+        Graph::from_ron(&outer.to_ron().unwrap(), std::path::Path::new("evil.ron")).unwrap_err();
+    assert!(
+        matches!(error, GraphFileError::OutputName { .. }),
+        "{error}"
+    );
 }

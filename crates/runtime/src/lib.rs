@@ -19,7 +19,7 @@ pub mod testing;
 pub mod unfilled;
 pub mod visualize;
 
-pub use engine::{EditSites, Engine, EngineError, NodeRun, PassRun, Report, Request};
+pub use engine::{EditSites, Engine, EngineError, GpuWatch, NodeRun, PassRun, Report, Request};
 pub use gpu::{AdapterRequest, GpuContext, GpuError, LibraryNeeds};
 pub use image_io::ImageData;
 pub use library::{LibraryError, LibraryPaths, NodeLibrary, NodeSource, NodeSourceKind};

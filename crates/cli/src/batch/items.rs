@@ -287,7 +287,55 @@ fn from_glob(spec: &str) -> Result<Vec<(PathBuf, i64)>, String> {
             Err(e) => return Err(format!("`{spec}`: {e}")),
         }
     }
+    files.extend(skipped_by_glob(spec));
     Ok(files)
+}
+
+/// The files a glob would match but the `glob` crate skips without a word: it matches only
+/// names that are UTF-8. Those whose name, read lossily, the pattern's last part matches are
+/// returned, for `collect` to refuse by name as it does for a folder input. (A folder of
+/// the pattern whose own name is not UTF-8 is not looked into.)
+fn skipped_by_glob(spec: &str) -> Vec<(PathBuf, i64)> {
+    let path = Path::new(spec);
+    let (Some(parent), Some(last)) = (path.parent(), path.file_name().and_then(|n| n.to_str()))
+    else {
+        return Vec::new();
+    };
+    let Ok(last) = glob::Pattern::new(last) else {
+        return Vec::new();
+    };
+    let parent = match parent.to_str() {
+        Some("") => ".",
+        Some(text) => text,
+        None => return Vec::new(),
+    };
+    let folders: Vec<PathBuf> = if glob::Pattern::escape(parent) == parent {
+        vec![PathBuf::from(parent)]
+    } else {
+        glob::glob(parent)
+            .map(|found| found.filter_map(Result::ok).collect())
+            .unwrap_or_default()
+    };
+    let options = glob::MatchOptions::new();
+    folders
+        .iter()
+        .filter_map(|folder| warpgraph_files::files_in(folder).ok())
+        .flatten()
+        .filter(|file| {
+            file.file_name().is_some_and(|name| {
+                name.to_str().is_none() && last.matches_with(&name.to_string_lossy(), options)
+            })
+        })
+        .map(|file| {
+            // As the glob spells it: `./` only where the pattern has it.
+            let shown = if path.parent() == Some(Path::new("")) {
+                PathBuf::from(file.file_name().unwrap_or_default())
+            } else {
+                file
+            };
+            (shown, 0)
+        })
+        .collect()
 }
 
 /// One file per line, relative to the list's folder; blank lines and lines starting with

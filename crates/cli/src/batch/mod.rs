@@ -28,6 +28,7 @@ use warpgraph_runtime::Engine;
 use warpgraph_runtime::image_io::{self, Encoding, SaveOptions};
 
 use crate::error::CliError;
+use crate::say::say_warn;
 use crate::session::{self, Problems, cli_path, split_assignment};
 use crate::{CommonArgs, EngineArgs};
 use items::{Collection, Item, Spec};
@@ -356,7 +357,7 @@ fn plan(
     let total_items = all_items.len();
     let gaps = collection.gaps();
     if !gaps.is_empty() {
-        eprintln!(
+        say_warn!(
             "warning: the sequence has no frame {}{}",
             gaps.iter()
                 .take(10)

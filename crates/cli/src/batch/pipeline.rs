@@ -15,7 +15,7 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::time::Instant;
 
@@ -33,6 +33,8 @@ use super::video::{VideoReader, VideoWriter};
 use super::{BatchArgs, OutputTarget, Plan, Work, image_folders, output_key};
 use crate::CommonArgs;
 use crate::error::CliError;
+use crate::say::say_err;
+use crate::watchdog;
 
 /// How many items may wait between two threads.
 const QUEUE: usize = 2;
@@ -45,6 +47,8 @@ enum Read {
         keys: Vec<Option<String>>,
         started: Instant,
         decode_ms: f64,
+        /// Evaluated for the history of the frames after it only: up to date, not written.
+        warm_up: bool,
     },
     Skip(usize),
     Failed(usize, String),
@@ -63,12 +67,14 @@ struct Evaluated {
 struct Shared<'a> {
     plan: &'a Plan,
     args: &'a BatchArgs,
-    progress: Progress,
+    progress: Arc<Progress>,
     /// Set when the batch must stop taking items: `--fail-fast`, or a failure of the GPU
     /// itself.
     stop: AtomicBool,
     /// Whether any item failed (a video output is then not put in place).
     any_failed: AtomicBool,
+    /// The item on the GPU (`usize::MAX`: none), for the time-out watchdog to report.
+    in_hand: AtomicUsize,
 }
 
 impl Shared<'_> {
@@ -128,104 +134,157 @@ pub fn run(
         .map(|p| engine.port_type(p).expect("validated port"))
         .collect();
     let frame_params = FrameParams::check(&mut engine, &plan)?;
+    // Frames that are up to date but re-run for a later frame's history compute the outputs
+    // and read nothing back.
+    let warm_request = Request {
+        ports: ports.clone(),
+        read: Vec::new(),
+        sinks: false,
+        progress: None,
+        proxy: false,
+    };
+    let temporal = engine.carries_history() && frame_params.numbered(&plan);
 
     let shared = Shared {
         plan: &plan,
         args,
-        progress: Progress::new(Mode::choose(args.json, common.quiet), plan.work.len()),
+        progress: Arc::new(Progress::new(
+            Mode::choose(args.json, common.quiet),
+            plan.work.len(),
+        )),
         stop: AtomicBool::new(false),
         any_failed: AtomicBool::new(false),
+        in_hand: AtomicUsize::new(usize::MAX),
     };
+    // A second Ctrl-C ends the process at once: the report still gets its summary.
+    let progress = Arc::clone(&shared.progress);
+    cleanup::last_words_on_signal(Some(Box::new(move |_| {
+        progress.finish(true);
+    })));
     cleanup::stop_gracefully(|_| {
-        eprintln!(
+        say_err!(
             "\nstopping after the item in hand (Ctrl-C again stops at once, writing nothing more)"
         );
     });
     let (read_tx, read_rx) = sync_channel::<Read>(QUEUE);
     let (done_tx, done_rx) = sync_channel::<Evaluated>(QUEUE);
     let mut fatal: Option<CliError> = None;
-    let video_result = std::thread::scope(|scope| {
-        let reader =
-            scope.spawn(|| read_all(&shared, &decoders, &journal, graph_key, resumable, read_tx));
-        let writer = scope.spawn(|| write_all(&shared, done_rx));
-        for message in read_rx {
-            // Stopping: what the reader has queued is dropped, failures included.
-            if shared.stopping() {
-                break;
-            }
-            let (at, images, keys, started, decode_ms) = match message {
-                Read::Skip(at) => {
-                    let item = &plan.work[at].item;
-                    shared.progress.skipped(item.index(), &item.label);
-                    continue;
+    // A GPU stuck past --timeout where the engine cannot return: the item in hand fails,
+    // the summary is given, and the process ends.
+    let on_timeout = |timeout: &EngineError| {
+        let at = shared.in_hand.load(Ordering::SeqCst);
+        if at != usize::MAX {
+            shared.fail(at, &timeout.to_string());
+        }
+        shared.progress.finish(false);
+    };
+    let watch = engine.gpu_watch();
+    let video_result = watchdog::guard(&watch, on_timeout, || {
+        std::thread::scope(|scope| {
+            let reader = scope.spawn(|| {
+                read_all(
+                    &shared, &decoders, &journal, graph_key, resumable, temporal, read_tx,
+                )
+            });
+            let writer = scope.spawn(|| write_all(&shared, done_rx));
+            for message in read_rx {
+                // Stopping: what the reader has queued is dropped, failures included.
+                if shared.stopping() {
+                    break;
                 }
-                Read::Failed(at, reason) => {
-                    shared.fail(at, &reason);
-                    continue;
+                let (at, images, keys, started, decode_ms) = match message {
+                    Read::Skip(at) => {
+                        let item = &plan.work[at].item;
+                        shared.progress.skipped(item.index(), &item.label);
+                        continue;
+                    }
+                    Read::Failed(at, reason) => {
+                        shared.fail(at, &reason);
+                        continue;
+                    }
+                    Read::Ready {
+                        at,
+                        images,
+                        keys,
+                        started,
+                        decode_ms,
+                        warm_up,
+                    } => {
+                        if warm_up {
+                            warm_up_item(
+                                &mut engine,
+                                &shared,
+                                &frame_params,
+                                &warm_request,
+                                at,
+                                images,
+                            );
+                            continue;
+                        }
+                        (at, images, keys, started, decode_ms)
+                    }
+                };
+                let work = &plan.work[at];
+                // Started when it reaches the GPU: the reader decodes items ahead.
+                shared.progress.start(work.item.index(), &work.item.label);
+                for (input, image) in plan.inputs.iter().zip(images) {
+                    engine.provide_image(&input.node, Some(image));
                 }
-                Read::Ready {
+                shared.in_hand.store(at, Ordering::SeqCst);
+                let evaluated = frame_params
+                    .apply(&mut engine, &plan, work)
+                    .and_then(|()| engine.evaluate(&request));
+                shared.in_hand.store(usize::MAX, Ordering::SeqCst);
+                let mut report = match evaluated {
+                    Ok(report) => report,
+                    Err(e @ (EngineError::GpuTimeout { .. } | EngineError::Gpu(_))) => {
+                        // The device itself failed: later items would fail alike.
+                        shared.fail(at, &e.to_string());
+                        shared.stop.store(true, Ordering::SeqCst);
+                        fatal = Some(CliError::from(e));
+                        break;
+                    }
+                    Err(e) => {
+                        shared.fail(at, &e.to_string());
+                        continue;
+                    }
+                };
+                // Each read-back moves to the writer; only a port written twice is copied.
+                let images = ports
+                    .iter()
+                    .zip(&types)
+                    .enumerate()
+                    .map(|(i, (port, ty))| {
+                        let image = if ports[i + 1..].contains(port) {
+                            report.images.get(port).cloned()
+                        } else {
+                            report.images.remove(port)
+                        };
+                        (image.expect("read back"), *ty)
+                    })
+                    .collect();
+                let evaluated = Evaluated {
                     at,
                     images,
                     keys,
                     started,
                     decode_ms,
-                } => (at, images, keys, started, decode_ms),
-            };
-            let work = &plan.work[at];
-            for (input, image) in plan.inputs.iter().zip(images) {
-                engine.provide_image(&input.node, Some(image));
-            }
-            let evaluated = frame_params
-                .apply(&mut engine, &plan, work)
-                .and_then(|()| engine.evaluate(&request));
-            let mut report = match evaluated {
-                Ok(report) => report,
-                Err(e @ (EngineError::GpuTimeout { .. } | EngineError::Gpu(_))) => {
-                    // The device itself failed: later items would fail alike.
-                    shared.fail(at, &e.to_string());
-                    shared.stop.store(true, Ordering::SeqCst);
-                    fatal = Some(CliError::from(e));
+                    evaluate_ms: report.total_ms,
+                };
+                if done_tx.send(evaluated).is_err() {
                     break;
                 }
-                Err(e) => {
-                    shared.fail(at, &e.to_string());
-                    continue;
-                }
-            };
-            // Each read-back moves to the writer; only a port written twice is copied.
-            let images = ports
-                .iter()
-                .zip(&types)
-                .enumerate()
-                .map(|(i, (port, ty))| {
-                    let image = if ports[i + 1..].contains(port) {
-                        report.images.get(port).cloned()
-                    } else {
-                        report.images.remove(port)
-                    };
-                    (image.expect("read back"), *ty)
-                })
-                .collect();
-            let evaluated = Evaluated {
-                at,
-                images,
-                keys,
-                started,
-                decode_ms,
-                evaluate_ms: report.total_ms,
-            };
-            if done_tx.send(evaluated).is_err() {
-                break;
             }
-        }
-        drop(done_tx);
-        let _ = reader.join();
-        writer
-            .join()
-            .unwrap_or_else(|_| Err("the writer thread failed".to_string()))
+            drop(done_tx);
+            let _ = reader.join();
+            writer
+                .join()
+                .unwrap_or_else(|_| Err("the writer thread failed".to_string()))
+        })
     });
     let interrupted = cleanup::stop_requested();
     let summary = shared.progress.finish(interrupted);
+    cleanup::last_words_on_signal(None);
     if let Err(e) = video_result {
         return Err(CliError::failure(e));
     }
@@ -234,7 +293,7 @@ pub fn run(
     }
     if interrupted {
         return Err(CliError {
-            code: 130,
+            code: cleanup::stop_exit_code().unwrap_or(130),
             message: "interrupted: every finished item is written whole; run the same command again to go on".into(),
             details: Vec::new(),
         });
@@ -278,16 +337,19 @@ impl FrameParams {
         Ok(params)
     }
 
-    fn apply(&self, engine: &mut Engine, plan: &Plan, work: &Work) -> Result<(), EngineError> {
-        let frame = work.item.fields.frame;
-        // Frames of a sequence or a video follow one another: previous-frame nodes carry
-        // values from one to the next (and start over after a gap or a skipped item).
-        // Photographs of a folder do not.
-        let numbered = matches!(
+    /// Whether the items are frames that follow one another (a numbered sequence or a
+    /// video), whose previous-frame nodes carry values from one to the next (starting over
+    /// after a gap or a failed item). Photographs of a folder do not.
+    fn numbered(&self, plan: &Plan) -> bool {
+        matches!(
             plan.collection,
             Collection::Video { .. } | Collection::Files { numbered: true, .. }
-        );
-        engine.set_frame(numbered.then_some(frame))?;
+        )
+    }
+
+    fn apply(&self, engine: &mut Engine, plan: &Plan, work: &Work) -> Result<(), EngineError> {
+        let frame = work.item.fields.frame;
+        engine.set_frame(self.numbered(plan).then_some(frame))?;
         if self.frame {
             engine.set_param_text("frame", &frame.to_string())?;
         }
@@ -300,103 +362,112 @@ impl FrameParams {
     }
 }
 
-/// The reader thread: every item of the plan in order, until the batch stops.
-fn read_all(
+/// Evaluates an up-to-date frame for the history of a later one, writing nothing; it was
+/// reported up to date. If it fails, the later frames start over, as after any failure.
+fn warm_up_item(
+    engine: &mut Engine,
     shared: &Shared,
-    decoders: &[InputDecoder],
-    journal: &Journal,
-    graph_key: blake3::Hash,
-    resumable: bool,
-    tx: SyncSender<Read>,
+    frame_params: &FrameParams,
+    request: &Request,
+    at: usize,
+    images: Vec<Arc<ImageData>>,
 ) {
     let plan = shared.plan;
-    let mut video = match &plan.collection {
-        Collection::Video { path, info } => match VideoReader::open(path, info) {
-            Ok(reader) => Some((reader, 0i64)),
-            Err(e) => {
-                if !plan.work.is_empty() {
-                    let _ = tx.send(Read::Failed(0, e));
-                }
-                return;
-            }
-        },
-        Collection::Files { .. } => None,
-    };
-    for (at, work) in plan.work.iter().enumerate() {
-        if shared.stopping() {
-            return;
-        }
-        shared.progress.start(work.item.index(), &work.item.label);
-        let started = Instant::now();
-        // The collection's frame, for a video: frames before the item's are passed over.
-        let mut frame_bytes = None;
-        if let Some((reader, position)) = &mut video {
-            loop {
-                match reader.next_frame() {
-                    Ok(Some(bytes)) => {
-                        *position += 1;
-                        if *position == work.item.fields.frame {
-                            frame_bytes = Some(bytes);
-                            break;
-                        }
-                    }
-                    Ok(None) => {
-                        let _ = tx.send(Read::Failed(
-                            at,
-                            format!("the video ended before frame {}", work.item.fields.frame),
-                        ));
-                        return;
-                    }
-                    Err(e) => {
-                        let _ = tx.send(Read::Failed(at, e));
-                        return;
-                    }
-                }
-            }
-        }
-        let message = match read_item(
-            plan,
-            work,
-            decoders,
-            frame_bytes,
-            video.as_ref().map(|(r, _)| (r.info.width, r.info.height)),
-            journal,
-            graph_key,
-            resumable,
-        ) {
-            Ok(None) => Read::Skip(at),
-            Ok(Some((images, keys))) => Read::Ready {
-                at,
-                images,
-                keys,
-                started,
-                decode_ms: started.elapsed().as_secs_f64() * 1e3,
-            },
-            Err(reason) => Read::Failed(at, reason),
+    let work = &plan.work[at];
+    for (input, image) in plan.inputs.iter().zip(images) {
+        engine.provide_image(&input.node, Some(image));
+    }
+    let evaluated = frame_params
+        .apply(engine, plan, work)
+        .and_then(|()| engine.evaluate(request));
+    if let Err(e) = evaluated {
+        shared.progress.note(&format!(
+            "{}: re-run for the history of the frames after it: {e}",
+            work.item.label
+        ));
+    }
+    shared.progress.skipped(work.item.index(), &work.item.label);
+}
+
+/// What the reader does with an item.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Fate {
+    /// Up to date: neither read nor evaluated.
+    Skip,
+    /// Up to date, but a later frame of its run is not: evaluated, not written, so that
+    /// the later frame gets the history a full run gives it.
+    WarmUp,
+    /// Read, evaluated and written.
+    Do,
+}
+
+/// The frames of a video input, read in order (nothing for a batch of files).
+struct Frames {
+    video: Option<(VideoReader, i64)>,
+}
+
+impl Frames {
+    fn open(plan: &Plan) -> Result<Frames, String> {
+        let video = match &plan.collection {
+            Collection::Video { path, info } => Some((VideoReader::open(path, info)?, 0)),
+            Collection::Files { .. } => None,
         };
-        if tx.send(message).is_err() {
-            return;
+        Ok(Frames { video })
+    }
+
+    fn size(&self) -> Option<(u32, u32)> {
+        self.video
+            .as_ref()
+            .map(|(r, _)| (r.info.width, r.info.height))
+    }
+
+    /// The video frame of `work`, frames before it passed over; `None` for files. An error
+    /// ends the reading: the video cannot be read further.
+    fn bytes_for(&mut self, work: &Work) -> Result<Option<Vec<u8>>, String> {
+        let Some((reader, position)) = &mut self.video else {
+            return Ok(None);
+        };
+        loop {
+            match reader.next_frame()? {
+                Some(bytes) => {
+                    *position += 1;
+                    if *position == work.item.fields.frame {
+                        return Ok(Some(bytes));
+                    }
+                }
+                None => {
+                    return Err(format!(
+                        "the video ended before frame {}",
+                        work.item.fields.frame
+                    ));
+                }
+            }
         }
     }
 }
 
-type ReadItem = Option<(Vec<Arc<ImageData>>, Vec<Option<String>>)>;
+/// An item's inputs, read and hashed.
+struct ItemContent<'a> {
+    /// The graph, the inputs' names and content, and for a temporal graph the key of the
+    /// frame before it in its run: what the item's outputs are made from.
+    key: blake3::Hash,
+    contents: Vec<(Option<&'a Path>, Vec<u8>)>,
+}
 
-/// One item's inputs read, hashed and (unless it is up to date) decoded.
-#[allow(clippy::too_many_arguments)]
-fn read_item(
+fn read_content<'a>(
     plan: &Plan,
-    work: &Work,
-    decoders: &[InputDecoder],
+    work: &'a Work,
     frame_bytes: Option<Vec<u8>>,
-    frame_size: Option<(u32, u32)>,
-    journal: &Journal,
     graph_key: blake3::Hash,
-    resumable: bool,
-) -> Result<ReadItem, String> {
+    history: Option<blake3::Hash>,
+) -> Result<ItemContent<'a>, String> {
     let mut hasher = blake3::Hasher::new();
     hasher.update(graph_key.as_bytes());
-    let mut contents: Vec<(Option<&Path>, Vec<u8>)> = Vec::new();
+    if let Some(before) = history {
+        hasher.update(b"after");
+        hasher.update(before.as_bytes());
+    }
+    let mut contents = Vec::new();
     let mut frame_bytes = frame_bytes;
     for (input, file) in plan.inputs.iter().zip(&work.inputs) {
         let bytes = match file {
@@ -408,21 +479,34 @@ fn read_item(
         hasher.update(blake3::hash(&bytes).as_bytes());
         contents.push((file.as_deref(), bytes));
     }
-    let item_key = hasher.finalize();
-    let keys: Vec<Option<String>> = plan
-        .outputs
+    Ok(ItemContent {
+        key: hasher.finalize(),
+        contents,
+    })
+}
+
+/// The journal key of each of the item's outputs (`None` for a video output).
+fn output_keys(plan: &Plan, work: &Work, item_key: &blake3::Hash) -> Vec<Option<String>> {
+    plan.outputs
         .iter()
         .zip(&work.outputs)
-        .map(|(spec, file)| file.as_ref().map(|f| output_key(&item_key, spec, f)))
-        .collect();
-    let up_to_date =
-        resumable
-            && work.outputs.iter().zip(&keys).all(
-                |(file, key)| matches!((file, key), (Some(f), Some(k)) if journal.is_done(f, k)),
-            );
-    if up_to_date {
-        return Ok(None);
-    }
+        .map(|(spec, file)| file.as_ref().map(|f| output_key(item_key, spec, f)))
+        .collect()
+}
+
+fn up_to_date(journal: &Journal, work: &Work, keys: &[Option<String>]) -> bool {
+    work.outputs
+        .iter()
+        .zip(keys)
+        .all(|(file, key)| matches!((file, key), (Some(f), Some(k)) if journal.is_done(f, k)))
+}
+
+fn decode(
+    plan: &Plan,
+    decoders: &[InputDecoder],
+    contents: Vec<(Option<&Path>, Vec<u8>)>,
+    frame_size: Option<(u32, u32)>,
+) -> Result<Vec<Arc<ImageData>>, String> {
     let mut images = Vec::new();
     for ((input, decoder), (file, bytes)) in plan.inputs.iter().zip(decoders).zip(contents) {
         let image = match (file, frame_size) {
@@ -440,7 +524,156 @@ fn read_item(
         };
         images.push(Arc::new(image));
     }
-    Ok(Some((images, keys)))
+    Ok(images)
+}
+
+/// Where the runs of a temporal batch begin: its first item and the first after a missing
+/// frame. A previous-frame node starts over there, so what an item's outputs are made from
+/// goes back to the start of its run, and no further.
+fn starts_a_run(plan: &Plan, at: usize) -> bool {
+    at == 0 || plan.work[at].item.fields.frame != plan.work[at - 1].item.fields.frame + 1
+}
+
+/// For a temporal graph, each item's fate and keys, decided before any work from every
+/// item's content (a video is decoded for it once more). Within a run, every item from the
+/// first that is not up to date on is done, and the up-to-date ones before it are warmed
+/// up: a changed frame changes the history of every later one. A failed read is reported
+/// by the reader; the run starts over after it, as the engine's history does.
+fn temporal_fates(
+    shared: &Shared,
+    journal: &Journal,
+    graph_key: blake3::Hash,
+) -> Result<Vec<(Fate, Option<blake3::Hash>)>, String> {
+    let plan = shared.plan;
+    let mut frames = Frames::open(plan)?;
+    let mut fates: Vec<(Fate, Option<blake3::Hash>)> = Vec::with_capacity(plan.work.len());
+    let mut history: Option<blake3::Hash> = None;
+    let mut run_start = 0;
+    let mut redoing = false;
+    for (at, work) in plan.work.iter().enumerate() {
+        if shared.stopping() {
+            break;
+        }
+        if starts_a_run(plan, at) {
+            history = None;
+            run_start = at;
+            redoing = false;
+        }
+        let bytes = frames.bytes_for(work)?;
+        let Ok(content) = read_content(plan, work, bytes, graph_key, history) else {
+            // The reader reads it again and reports why; the run starts over after it.
+            fates.push((Fate::Do, None));
+            history = None;
+            run_start = at + 1;
+            redoing = false;
+            continue;
+        };
+        history = Some(content.key);
+        let keys = output_keys(plan, work, &content.key);
+        if !redoing && !up_to_date(journal, work, &keys) {
+            redoing = true;
+            for fate in &mut fates[run_start..at] {
+                fate.0 = Fate::WarmUp;
+            }
+        }
+        fates.push((
+            if redoing { Fate::Do } else { Fate::Skip },
+            Some(content.key),
+        ));
+    }
+    Ok(fates)
+}
+
+/// The reader thread: every item of the plan in order, until the batch stops.
+fn read_all(
+    shared: &Shared,
+    decoders: &[InputDecoder],
+    journal: &Journal,
+    graph_key: blake3::Hash,
+    resumable: bool,
+    temporal: bool,
+    tx: SyncSender<Read>,
+) {
+    let plan = shared.plan;
+    let fail_first = |e: String| {
+        if !plan.work.is_empty() {
+            let _ = tx.send(Read::Failed(0, e));
+        }
+    };
+    // A temporal batch decides up front which items it redoes; another as it goes.
+    let fates = if temporal && resumable {
+        match temporal_fates(shared, journal, graph_key) {
+            Ok(fates) => Some(fates),
+            Err(e) => return fail_first(e),
+        }
+    } else {
+        None
+    };
+    let mut frames = match Frames::open(plan) {
+        Ok(frames) => frames,
+        Err(e) => return fail_first(e),
+    };
+    let mut history: Option<blake3::Hash> = None;
+    for (at, work) in plan.work.iter().enumerate() {
+        if shared.stopping() {
+            return;
+        }
+        let started = Instant::now();
+        let bytes = match frames.bytes_for(work) {
+            Ok(bytes) => bytes,
+            Err(e) => {
+                let _ = tx.send(Read::Failed(at, e));
+                return;
+            }
+        };
+        let planned = fates.as_ref().and_then(|f| f.get(at)).copied();
+        if planned.is_some_and(|(fate, _)| fate == Fate::Skip) {
+            if tx.send(Read::Skip(at)).is_err() {
+                return;
+            }
+            continue;
+        }
+        if temporal && starts_a_run(plan, at) {
+            history = None;
+        }
+        let read = read_content(plan, work, bytes, graph_key, history.filter(|_| temporal));
+        let message = match read {
+            Err(reason) => {
+                history = None;
+                Read::Failed(at, reason)
+            }
+            Ok(content) => {
+                // The key decided up front, if any: the content hashed then is what the
+                // journal must record, and what the later frames' keys were made from.
+                let key = planned.and_then(|(_, key)| key).unwrap_or(content.key);
+                history = Some(key);
+                let keys = output_keys(plan, work, &key);
+                let fate = match planned {
+                    Some((fate, _)) => fate,
+                    None if resumable && up_to_date(journal, work, &keys) => Fate::Skip,
+                    None => Fate::Do,
+                };
+                if fate == Fate::Skip {
+                    Read::Skip(at)
+                } else {
+                    match decode(plan, decoders, content.contents, frames.size()) {
+                        Ok(images) => Read::Ready {
+                            at,
+                            images,
+                            keys,
+                            started,
+                            decode_ms: started.elapsed().as_secs_f64() * 1e3,
+                            warm_up: fate == Fate::WarmUp,
+                        },
+                        Err(reason) => Read::Failed(at, reason),
+                    }
+                }
+            }
+        };
+        if tx.send(message).is_err() {
+            return;
+        }
+    }
 }
 
 /// The writer thread: every evaluated item's files, then its journal lines. Returns the

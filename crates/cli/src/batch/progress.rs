@@ -2,11 +2,14 @@
 //! per item otherwise (logs of a farm job); with `--json`, one JSON event per line on
 //! standard output for a program that watches it. Called from the batch's threads.
 
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use crate::say::say_err;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
@@ -42,7 +45,7 @@ pub struct Times {
     pub latency_ms: f64,
 }
 
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct Counts {
     done: usize,
     skipped: usize,
@@ -55,6 +58,9 @@ pub struct Progress {
     bar: Option<ProgressBar>,
     counts: Mutex<Counts>,
     started: Instant,
+    /// Set by the first [`Progress::finish`]: the summary is given once, whichever of the
+    /// batch, the time-out watchdog or a second Ctrl-C gets there first.
+    finished: AtomicBool,
 }
 
 /// What the batch did, for its last lines and its exit code.
@@ -91,6 +97,7 @@ impl Progress {
             bar,
             counts: Mutex::new(Counts::default()),
             started: Instant::now(),
+            finished: AtomicBool::new(false),
         }
     }
 
@@ -104,16 +111,15 @@ impl Progress {
     }
 
     fn json(&self, value: serde_json::Value) {
-        let mut out = std::io::stdout().lock();
-        let _ = writeln!(out, "{value}");
-        let _ = out.flush();
+        // Standard output is line-buffered: each event reaches its reader as it happens.
+        crate::say::line(format_args!("{value}"));
     }
 
     /// A line on standard error that does not tear the bar.
     pub fn note(&self, text: &str) {
         match &self.bar {
-            Some(bar) => bar.suspend(|| eprintln!("{text}")),
-            None => eprintln!("{text}"),
+            Some(bar) => bar.suspend(|| say_err!("{text}")),
+            None => say_err!("{text}"),
         }
     }
 
@@ -124,7 +130,7 @@ impl Progress {
             })),
             Mode::Bar => {
                 if let Some(bar) = &self.bar {
-                    bar.set_message(label.to_string());
+                    bar.set_message(crate::say::terminal_safe(label).into_owned());
                 }
             }
             Mode::Lines | Mode::Quiet => {}
@@ -137,7 +143,7 @@ impl Progress {
             Mode::Json => self.json(serde_json::json!({
                 "event": "skipped", "index": index, "item": label, "reason": "up to date", "time": now(),
             })),
-            Mode::Lines => eprintln!("[{}/{}] {label}: up to date", self.position(), self.total),
+            Mode::Lines => say_err!("[{}/{}] {label}: up to date", self.position(), self.total),
             Mode::Bar | Mode::Quiet => {}
         }
         self.tick();
@@ -152,7 +158,7 @@ impl Progress {
                 "write_ms": round(times.write_ms), "latency_ms": round(times.latency_ms),
                 "time": now(),
             })),
-            Mode::Lines => eprintln!(
+            Mode::Lines => say_err!(
                 "[{}/{}] {label}: done (decode {:.0} ms, GPU {:.0} ms, write {:.0} ms)",
                 self.position(),
                 self.total,
@@ -184,18 +190,21 @@ impl Progress {
         }
     }
 
-    /// Ends the bar and says what happened.
+    /// Ends the bar and says what happened (the first time it is called).
     pub fn finish(&self, interrupted: bool) -> Summary {
-        if let Some(bar) = &self.bar {
-            bar.finish_and_clear();
-        }
-        let counts = std::mem::take(&mut *self.counts());
+        let counts = self.counts().clone();
         let summary = Summary {
             done: counts.done,
             skipped: counts.skipped,
             failed: counts.failed,
             elapsed: self.started.elapsed(),
         };
+        if self.finished.swap(true, Ordering::SeqCst) {
+            return summary;
+        }
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
         let seconds = summary.elapsed.as_secs_f64();
         let rate = if seconds > 0.0 {
             summary.done as f64 / seconds
@@ -212,7 +221,7 @@ impl Progress {
             }));
             return summary;
         }
-        eprintln!(
+        say_err!(
             "{} {} item{}: {} done, {} up to date, {} failed{} in {:.1} s ({:.2} items/s)",
             if interrupted {
                 "interrupted batch of"
@@ -233,9 +242,9 @@ impl Progress {
             rate
         );
         if !summary.failed.is_empty() {
-            eprintln!("failed:");
+            say_err!("failed:");
             for (label, reason) in &summary.failed {
-                eprintln!("  {label}: {reason}");
+                say_err!("  {label}: {reason}");
             }
         }
         summary

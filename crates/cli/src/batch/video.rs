@@ -88,11 +88,45 @@ impl Program {
         }
     }
 
+    /// Waits until it has ended, without reaping it: while it is listed for killing on a
+    /// signal, its PID must stay its own, not be recycled for another process.
+    #[cfg(unix)]
+    fn wait_unreaped(&self) {
+        loop {
+            // SAFETY: a zeroed siginfo_t is a valid output buffer for waitid.
+            let mut info: libc::siginfo_t = unsafe { std::mem::zeroed() };
+            // SAFETY: waits for our own child; WNOWAIT leaves it a zombie, to be reaped by
+            // `Child::wait` after it is unlisted.
+            let waited = unsafe {
+                libc::waitid(
+                    libc::P_PID,
+                    self.child.id() as libc::id_t,
+                    &mut info,
+                    libc::WEXITED | libc::WNOWAIT,
+                )
+            };
+            if waited == 0
+                || std::io::Error::last_os_error().kind() != std::io::ErrorKind::Interrupted
+            {
+                return;
+            }
+        }
+    }
+
+    /// Takes it off the kill list once it has ended, then reaps it: in that order, so that a
+    /// signal arriving in between never kills a recycled PID.
+    fn end(&mut self) -> std::io::Result<std::process::ExitStatus> {
+        #[cfg(unix)]
+        if self.listed {
+            self.wait_unreaped();
+        }
+        self.unlist();
+        self.child.wait()
+    }
+
     /// Waits for it to end; an error with the last lines it printed if it failed.
     fn wait(&mut self, what: &str) -> Result<(), String> {
-        let status = self.child.wait().map_err(|e| e.to_string());
-        self.unlist();
-        let status = status?;
+        let status = self.end().map_err(|e| e.to_string())?;
         let text = self
             .stderr
             .take()
@@ -113,11 +147,10 @@ impl Program {
 impl Drop for Program {
     /// Ends a program still running (a reader or writer given up half-way).
     fn drop(&mut self) {
-        if matches!(self.child.try_wait(), Ok(None)) {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
-        self.unlist();
+        // Not reaped yet, its PID is still its own: SIGKILL reaches it, or nothing if it
+        // already ended (std does not signal a child it has reaped).
+        let _ = self.child.kill();
+        let _ = self.end();
     }
 }
 
@@ -355,5 +388,35 @@ impl VideoWriter {
             .expect("committed once")
             .commit()
             .map_err(|e| e.to_string())
+    }
+}
+
+#[cfg(all(test, target_os = "linux"))]
+mod tests {
+    use super::*;
+
+    /// The state letter of a process in /proc (`Z` for a zombie), if it exists.
+    fn state_of(pid: u32) -> Option<char> {
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+        stat.rsplit(')').next()?.trim().chars().next()
+    }
+
+    #[test]
+    fn a_listed_program_is_unlisted_before_its_pid_is_released() {
+        let child = Command::new("true")
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut program = Program::new(child, "test".to_string(), true);
+        let pid = program.child.id();
+        program.wait_unreaped();
+        // Ended, still listed, and its PID held as a zombie: a signal now kills nothing
+        // else. (Before, `Child::wait` reaped it first, and the PID could be reused while
+        // the signal handler still listed it.)
+        assert_eq!(state_of(pid), Some('Z'));
+        program.wait("test").unwrap();
+        assert_eq!(state_of(pid), None, "reaped once unlisted");
     }
 }

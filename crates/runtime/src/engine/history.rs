@@ -47,6 +47,12 @@ impl History {
 }
 
 impl Engine {
+    /// Whether the graph has previous-frame nodes (inside groups too): each frame's outputs
+    /// then depend on the frames before it.
+    pub fn carries_history(&self) -> bool {
+        !delay::delayed_sources(&self.flat(), self.library.catalog()).is_empty()
+    }
+
     /// Says which frame the next evaluation is. The frame after the last one (n + 1 after
     /// n) carries the previous-frame nodes' values over; the same frame changes nothing
     /// (an edit re-evaluated); anything else starts over from their `initial` inputs.

@@ -30,9 +30,11 @@ mod record;
 mod timing;
 mod transfer;
 mod uniforms;
+mod watch;
 
 pub use progress::Progress;
 pub use transfer::{InputDecoder, Sink, resolve_sinks};
+pub use watch::GpuWatch;
 
 use pipelines::{Pipeline, PipelineKey};
 use timing::TimestampResources;
@@ -207,10 +209,17 @@ pub enum EngineError {
         /// The error wgpu reported.
         message: String,
     },
-    /// wgpu reported an error (a validation or internal error, a failed wait or map), or the
-    /// evaluation could not be planned.
+    /// The request cannot be served as asked (a proxy evaluation of an engine without a
+    /// proxy, a requested node that is not in the graph): the caller's mistake.
+    #[error("cannot evaluate: {0}")]
+    Request(String),
+    /// wgpu reported an error (a validation or internal error, a failed wait or map).
     #[error("GPU error during evaluation: {0}")]
     Gpu(String),
+    /// A bug of warpgraph's own: the evaluation panicked. The engine's outputs were
+    /// dropped; the next evaluation starts afresh.
+    #[error("internal error during evaluation (please report it): {0}")]
+    Internal(String),
     /// The GPU did not finish within the timeout ([`Engine::set_gpu_timeout`]).
     #[error(
         "the GPU did not finish within {seconds} s (nodes in flight: {}); raise --timeout if the graph is just slow",
@@ -265,10 +274,12 @@ impl EngineError {
             | EngineError::WouldOverwriteInput { .. }
             | EngineError::SinkOutside { .. }
             | EngineError::SameSinkFile { .. }
-            | EngineError::Size { .. } => true,
+            | EngineError::Size { .. }
+            | EngineError::Request(_) => true,
             EngineError::Image { error, .. } => !matches!(error, ImageError::Write { .. }),
             EngineError::Pipeline { .. }
             | EngineError::Gpu(_)
+            | EngineError::Internal(_)
             | EngineError::GpuTimeout { .. }
             | EngineError::Cancelled { .. }
             | EngineError::OutOfMemory(_)
@@ -352,6 +363,11 @@ pub struct Engine {
     timestamps: Vec<TimestampResources>,
     /// How long to wait for the GPU to finish an evaluation; `None` waits forever.
     gpu_timeout: Option<Duration>,
+    /// What the engine is blocked on the GPU for, for a watchdog on another thread.
+    watch: GpuWatch,
+    /// Set when a wait for the GPU timed out: the device is then never dropped, since its
+    /// teardown would wait for the very work that did not finish.
+    wedged: std::sync::atomic::AtomicBool,
     /// Which nodes are expected to be edited between evaluations: the outputs an edit there
     /// would read again are kept ([`Engine::set_edit_sites`]).
     edit_sites: EditSites,
@@ -367,6 +383,16 @@ pub struct Engine {
     group_ports: HashMap<PortRef, PortRef>,
     /// Compiled pipelines kept between runs, where the adapter has a pipeline cache.
     pipeline_store: crate::pipeline_cache::PipelineStore,
+}
+
+impl Drop for Engine {
+    fn drop(&mut self) {
+        if self.wedged.load(std::sync::atomic::Ordering::SeqCst) {
+            // The device's teardown would wait for the work that timed out: it is left to
+            // the process's end instead. (Its other holders only drop their references.)
+            std::mem::forget(Arc::clone(&self.gpu));
+        }
+    }
 }
 
 /// Which nodes an engine expects to be edited between evaluations
@@ -436,6 +462,8 @@ impl Engine {
             uniform_buffer: None,
             timestamps: Vec::new(),
             gpu_timeout: Some(DEFAULT_GPU_TIMEOUT),
+            watch: GpuWatch::default(),
+            wedged: std::sync::atomic::AtomicBool::new(false),
             edit_sites: EditSites::default(),
             recent_edits: std::collections::VecDeque::new(),
             pass_timings: false,
@@ -755,7 +783,7 @@ impl Engine {
             return;
         };
         for planned in &plan.run {
-            if planned.reason == warpgraph_graph::RunReason::SettingsChanged {
+            if planned.reason == RunReason::SettingsChanged {
                 self.recent_edits.retain(|id| *id != planned.id);
                 self.recent_edits.push_front(planned.id.clone());
             }
@@ -824,6 +852,13 @@ impl Engine {
     /// [`EngineError::GpuTimeout`]; `None` waits forever.
     pub fn set_gpu_timeout(&mut self, timeout: Option<Duration>) {
         self.gpu_timeout = timeout;
+    }
+
+    /// A handle on what the engine is waiting on the GPU for: a supervising thread can tell
+    /// from it that the engine is stuck past its timeout where its own wait cannot return
+    /// (work run inside the submission, a device that blocks its teardown).
+    pub fn gpu_watch(&self) -> GpuWatch {
+        self.watch.clone()
     }
 
     /// Limits and policies for image files read by image-input nodes.
@@ -897,12 +932,29 @@ impl Engine {
         self.gpu_timeout.map(|limit| Instant::now() + limit)
     }
 
+    /// Submits `commands`, watched: some drivers (lavapipe) run the work inside the call,
+    /// where only a watchdog ([`GpuWatch`]) can see it overrun `deadline`.
+    pub(super) fn submit_watched(
+        &self,
+        commands: wgpu::CommandBuffer,
+        deadline: Option<Instant>,
+        nodes: &[String],
+    ) -> wgpu::SubmissionIndex {
+        self.watch.arm(deadline, self.gpu_timeout, nodes);
+        let submission = self.gpu.submit(commands);
+        self.watch.disarm();
+        submission
+    }
+
     /// Waits for the GPU to finish `submission` (or all submitted work), until `deadline`
-    /// (none: for ever). On a time-out the caller names the nodes in flight.
+    /// (none: for ever), with `nodes`' work in flight. On a time-out the engine is marked
+    /// wedged and the watch stays armed: whatever blocks on the device afterwards is the
+    /// watchdog's to end.
     pub(super) fn wait_for_gpu(
         &self,
         submission: Option<wgpu::SubmissionIndex>,
         deadline: Option<Instant>,
+        nodes: &[String],
     ) -> Result<(), EngineError> {
         // On OpenGL, waited for in short slices: there a wait holds the device's one context
         // for as long as it lasts, and any other thread using the device (the editor's
@@ -910,23 +962,31 @@ impl Engine {
         // one wait: every poll is a chance for wgpu-core's submission-index assertion to
         // trip when another thread (egui's renderer) polls the same device at that moment.
         let left = || deadline.map(|d| d.saturating_duration_since(Instant::now()));
+        self.watch.arm(deadline, self.gpu_timeout, nodes);
         loop {
             let slice = match self.gpu.chosen.backend {
                 wgpu::Backend::Gl => Duration::from_millis(10),
                 _ => left().unwrap_or(Duration::from_secs(3600)),
             };
             match self.gpu.wait(submission.clone(), slice) {
-                Ok(_) => return Ok(()),
+                Ok(_) => {
+                    self.watch.disarm();
+                    return Ok(());
+                }
                 Err(wgpu::PollError::Timeout) => {
                     if left().is_some_and(|d| d.is_zero()) {
+                        self.wedged.store(true, std::sync::atomic::Ordering::SeqCst);
                         return Err(EngineError::GpuTimeout {
                             seconds: self.gpu_timeout.map_or(0.0, |d| d.as_secs_f64()),
-                            nodes: Vec::new(),
+                            nodes: nodes.to_vec(),
                         });
                     }
                     std::thread::yield_now();
                 }
-                Err(e) => return Err(EngineError::Gpu(e.to_string())),
+                Err(e) => {
+                    self.watch.disarm();
+                    return Err(EngineError::Gpu(e.to_string()));
+                }
             }
         }
     }
@@ -1005,7 +1065,7 @@ impl Engine {
             ));
         }
         if request.proxy && self.proxy.is_none() {
-            return Err(EngineError::Gpu(
+            return Err(EngineError::Request(
                 "a proxy evaluation was asked for, but the engine has no proxy (set_proxy)"
                     .to_string(),
             ));
@@ -1207,7 +1267,7 @@ impl Engine {
         let plan = self
             .state
             .plan_reading(&effective, &fingerprints, &requested, |p| kept.contains(p))
-            .map_err(|e| EngineError::Gpu(e.to_string()))?;
+            .map_err(|e| EngineError::Request(e.to_string()))?;
 
         tracing::debug!(
             run = plan.run.len(),

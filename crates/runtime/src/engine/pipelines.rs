@@ -3,6 +3,7 @@
 //! lacks are built ahead, on several threads.
 
 use std::num::NonZeroU64;
+use std::panic::AssertUnwindSafe;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -111,7 +112,13 @@ impl Engine {
                             let Some((_, node, kind, pass)) = jobs.get(i) else {
                                 return built;
                             };
-                            if let Ok(p) = build(gpu, cache, node, kind, pass) {
+                            // Building ahead only saves time: a build that fails or
+                            // panics here is made again, in order, when its node runs,
+                            // and reported there.
+                            let attempt = std::panic::catch_unwind(AssertUnwindSafe(|| {
+                                build(gpu, cache, node, kind, pass)
+                            }));
+                            if let Ok(Ok(p)) = attempt {
                                 built.push((i, p));
                             }
                         }
@@ -120,7 +127,7 @@ impl Engine {
                 .collect();
             workers
                 .into_iter()
-                .flat_map(|w| w.join().expect("a pipeline build panicked"))
+                .flat_map(|w| w.join().unwrap_or_default())
                 .collect()
         });
         for (i, pipeline) in built {

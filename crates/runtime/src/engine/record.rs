@@ -62,26 +62,18 @@ pub(super) type PassStep = (
     Option<LevelCopy>,
 );
 
-/// A time-out names the nodes whose work did not finish: those of the parts waited for that
-/// have dispatches (an upload or a copy is not what takes long), or all of them if none has.
-fn naming_nodes_in_flight(error: EngineError, report: &Report, nodes: &[String]) -> EngineError {
-    match error {
-        EngineError::GpuTimeout { seconds, .. } => {
-            let dispatching: Vec<String> = nodes
-                .iter()
-                .filter(|id| report.ran.iter().any(|r| &r.id == *id && r.dispatches > 0))
-                .cloned()
-                .collect();
-            EngineError::GpuTimeout {
-                seconds,
-                nodes: if dispatching.is_empty() {
-                    nodes.to_vec()
-                } else {
-                    dispatching
-                },
-            }
-        }
-        other => other,
+/// The nodes a time-out names among `nodes`, whose work did not finish: those with
+/// dispatches (an upload or a copy is not what takes long), or all of them if none has.
+fn nodes_in_flight(report: &Report, nodes: &[String]) -> Vec<String> {
+    let dispatching: Vec<String> = nodes
+        .iter()
+        .filter(|id| report.ran.iter().any(|r| &r.id == *id && r.dispatches > 0))
+        .cloned()
+        .collect();
+    if dispatching.is_empty() {
+        nodes.to_vec()
+    } else {
+        dispatching
     }
 }
 
@@ -305,7 +297,8 @@ impl Engine {
                     }),
                 );
                 let submitting = Instant::now();
-                let submission = self.gpu.submit(finished.finish());
+                let named = nodes_in_flight(&report, &part);
+                let submission = self.submit_watched(finished.finish(), deadline, &named);
                 // Some drivers (lavapipe) run the work inside the submit call.
                 waited_ms += submitting.elapsed().as_secs_f64() * 1e3;
                 let submitted = (submission, std::mem::take(&mut part));
@@ -322,8 +315,11 @@ impl Engine {
                 };
                 if let Some((submission, nodes)) = waited {
                     let waiting = Instant::now();
-                    self.wait_for_gpu(Some(submission), deadline)
-                        .map_err(|e| naming_nodes_in_flight(e, &report, &nodes))?;
+                    self.wait_for_gpu(
+                        Some(submission),
+                        deadline,
+                        &nodes_in_flight(&report, &nodes),
+                    )?;
                     waited_ms += waiting.elapsed().as_secs_f64() * 1e3;
                     // Free textures no node still to come will take go now: the GPU is
                     // done with them, or will be with the part in flight. (After the last
@@ -370,11 +366,11 @@ impl Engine {
             // Nothing changed: no GPU work at all (read-backs have their own submissions).
             return Ok((report, readbacks, 0, sinks));
         }
-        let submission = self.gpu.submit(encoder.finish());
         let mut nodes = in_flight.map(|(_, nodes)| nodes).unwrap_or_default();
         nodes.extend(part);
-        self.wait_for_gpu(Some(submission), deadline)
-            .map_err(|e| naming_nodes_in_flight(e, &report, &nodes))?;
+        let named = nodes_in_flight(&report, &nodes);
+        let submission = self.submit_watched(encoder.finish(), deadline, &named);
+        self.wait_for_gpu(Some(submission), deadline, &named)?;
         if let Some(p) = &progress {
             p.finished(planned_count);
         }

@@ -98,7 +98,10 @@ impl Engine {
             mapped.push((t, n));
             left -= n;
         }
-        if self.wait_for_gpu(None, self.deadline_from_now()).is_err() {
+        if self
+            .wait_for_gpu(None, self.deadline_from_now(), &[])
+            .is_err()
+        {
             return;
         }
         for (t, n) in mapped {

@@ -431,10 +431,12 @@ impl Engine {
                         depth_or_array_layers: 1,
                     },
                 );
-                let submission = self.gpu.submit(encoder.finish());
+                let deadline = self.deadline_from_now();
+                let reading = [rb.port.node.clone()];
+                let submission = self.submit_watched(encoder.finish(), deadline, &reading);
                 let band = buffer.slice(..padded_row as u64 * rows as u64);
                 band.map_async(wgpu::MapMode::Read, |_| {});
-                self.wait_for_gpu(Some(submission), self.deadline_from_now())?;
+                self.wait_for_gpu(Some(submission), deadline, &reading)?;
                 {
                     let view = band.get_mapped_range().map_err(|e| {
                         EngineError::Gpu(format!("cannot map the read-back of {}: {e}", rb.port))
