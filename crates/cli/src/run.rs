@@ -16,7 +16,7 @@ use warpgraph_runtime::image_io::{self, Encoding, SaveOptions};
 use warpgraph_runtime::{EditSites, Engine, Report, Request};
 
 use crate::error::CliError;
-use crate::say::say;
+use crate::say::{say, say_warn};
 use crate::session::{self, Problems, cli_path, split_assignment};
 use crate::watchdog;
 use crate::{CommonArgs, EngineArgs};
@@ -395,6 +395,9 @@ fn write_target(
                 folder.display()
             ))
         })?;
+    }
+    if let Some(why) = image_io::non_finite_warning(image) {
+        say_warn!("warning: {}: {why}", target.origin);
     }
     image_io::save_image(&target.path, image, ty, target.options)
         .map_err(|e| CliError::failure(format!("{}: {e}", target.origin)))?;

@@ -551,3 +551,36 @@ fn an_output_folder_that_cannot_be_written_is_refused_before_the_gpu_work() {
     assert_exit(&o, 2, "cannot write in the folder");
     assert!(text(&o.stderr).contains(&folder.display().to_string()));
 }
+
+#[test]
+fn finite_inputs_that_overflow_in_the_graph_are_written_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    // Finite, but its square is not a 32-bit float.
+    let huge = image::Rgba32FImage::from_pixel(8, 8, image::Rgba([1e38, 1.0, 0.5, 1.0]));
+    image::DynamicImage::ImageRgba32F(huge)
+        .save(dir.path().join("huge.exr"))
+        .unwrap();
+    std::fs::write(
+        dir.path().join("g.ron"),
+        r#"(version: 1, nodes: [(id: "photo", kind: "image_input", params: {"path": "huge.exr"}),
+                            (id: "sq", kind: "arithmetic", params: {"operation": "multiply"})],
+            edges: [(from: "photo.image", to: "sq.a"), (from: "photo.image", to: "sq.b")],
+            outputs: [(name: "squared", port: "sq.output")])"#,
+    )
+    .unwrap();
+    let o = run_in(dir.path(), &["run", "g.ron", "--output", "squared=sq.exr"]);
+    // Before, the file held 64 infinities and nothing was said.
+    assert_exit(
+        &o,
+        0,
+        "--output squared: 64 of its 256 values are not finite (0 NaN, 64 infinite)",
+    );
+    let written = image::open(dir.path().join("sq.exr")).unwrap().to_rgba32f();
+    assert!(written.get_pixel(0, 0).0[0].is_infinite());
+    let quiet = run_in(
+        dir.path(),
+        &["run", "g.ron", "--output", "squared=sq.exr", "-q"],
+    );
+    assert_eq!(quiet.status.code(), Some(0));
+    assert!(quiet.stderr.is_empty(), "{}", text(&quiet.stderr));
+}

@@ -397,6 +397,7 @@ pub fn group_kind(
         host: None,
         ordered: Vec::new(),
         identity: None,
+        writes_before_reads: false,
         origin: origin.to_path_buf(),
         group: Some(Arc::new(GroupDef {
             expanded_nodes,

@@ -52,6 +52,12 @@ pub struct NodeKind {
     /// runs no pass.
     #[serde(default)]
     pub identity: Option<Identity>,
+    /// Declares that every pass reads only texels that the node's inputs hold or that an
+    /// earlier pass of its own wrote: its outputs and temporaries may start with anything.
+    /// Without it, a kind outside the standard library gets textures that read as zeros
+    /// (the standard kinds are checked for it by the tests, with textures of NaN).
+    #[serde(default)]
+    pub writes_before_reads: bool,
     /// The manifest file this kind was read from.
     #[serde(skip)]
     pub origin: PathBuf,

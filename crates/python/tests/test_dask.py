@@ -129,6 +129,14 @@ def test_a_job_that_cannot_run_is_refused_before_anything_is_submitted(collectio
                                params={"alpha": 100.0})
 
 
+def test_a_bit_depth_that_cannot_be_written_is_refused_on_the_client(collection, client):
+    # It failed on every worker, after each item's GPU work.
+    with pytest.raises(warpgraph.UsageError, match="bits: 12: expected 8 or 16"):
+        warpgraph.dask.process(client, "blur", collection / "photos" / "*.png",
+                               outputs={"blurred": str(collection / "none" / "{stem}.png")},
+                               bits=12)
+
+
 def test_outputs_over_inputs_or_each_other_are_refused(collection):
     with pytest.raises(warpgraph.UsageError, match="refusing to overwrite"):
         warpgraph.dask.plan(collection / "photos" / "*.png",

@@ -4,6 +4,7 @@ import ast
 import os
 import pathlib
 import subprocess
+import sys
 import threading
 import time
 
@@ -317,3 +318,14 @@ def test_a_call_that_fails_binds_nothing(tmp_path):
         g.run(image=second, mask=tmp_path / "missing.png", outputs=["result"])
     after = g.run(outputs=["result"])["result"]
     assert g.report.nodes_run == [] and np.array_equal(before, after)
+
+
+def test_a_first_open_on_a_headless_machine_prints_nothing():
+    # Mesa printed "XDG_RUNTIME_DIR is invalid or not set" twice on every first open.
+    env = {k: v for k, v in os.environ.items() if k != "XDG_RUNTIME_DIR"}
+    code = "import warpgraph; warpgraph.adapters(); print('ran')"
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "ran"
+    assert "XDG_RUNTIME_DIR" not in done.stderr, done.stderr

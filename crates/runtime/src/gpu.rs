@@ -117,6 +117,12 @@ impl NewTextures {
 /// [`AdapterRequest::new_textures`].
 pub const NEW_TEXTURES_VARIABLE: &str = "WARPGRAPH_NEW_TEXTURES";
 
+/// Whether an error wgpu reported comes from a window's surface (configuring it, taking or
+/// presenting its frame): wgpu names the call it failed in, `In Surface::configure`.
+pub fn is_surface_error(text: &str) -> bool {
+    text.contains("In Surface::") || text.contains("In SurfaceTexture::")
+}
+
 /// What the user asked for, beside the environment (`WGPU_BACKEND`, `WGPU_ADAPTER_NAME`).
 /// Flags win over the environment.
 #[derive(Clone, Debug, Default)]
@@ -326,7 +332,8 @@ impl StoredFormats {
 }
 
 /// The device warpgraph asks of `adapter`: all its limits, its timestamp queries, its
-/// pipeline cache and its filtering of 32-bit floats where it has them
+/// pipeline cache, its clearing of textures and its filtering of 32-bit floats where it has
+/// them
 /// ([`GpuContext::hardware_bilinear`]), and its own format features where it can say them
 /// (the stored formats are chosen from those, [`StoredFormats`]; downlevel backends such as
 /// OpenGL follow them anyway).
@@ -334,7 +341,8 @@ pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'sta
     let wanted = wgpu::Features::TIMESTAMP_QUERY
         | wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES
         | wgpu::Features::PIPELINE_CACHE
-        | wgpu::Features::FLOAT32_FILTERABLE;
+        | wgpu::Features::FLOAT32_FILTERABLE
+        | wgpu::Features::CLEAR_TEXTURE;
     wgpu::DeviceDescriptor {
         label: Some("warpgraph"),
         required_features: adapter.features() & wanted,
@@ -557,6 +565,14 @@ impl GpuContext {
     /// ([`NewTextures::Undefined`]): made by the backend, which wgpu does not zero-fill.
     pub fn leaves_unfilled(&self) -> bool {
         self.leaves_unfilled
+    }
+
+    /// Whether commands can clear a texture to zeros (`CLEAR_TEXTURE`): a texture reused for
+    /// a node that needs zeros is cleared then, else made anew.
+    pub fn clears_textures(&self) -> bool {
+        self.device
+            .features()
+            .contains(wgpu::Features::CLEAR_TEXTURE)
     }
 
     /// What a new texture of `format` holds before a pass writes it: the setting, where the
@@ -797,10 +813,16 @@ impl GpuContext {
         let escaped: Arc<Mutex<Vec<String>>> = Arc::default();
         let sink = escaped.clone();
         device.on_uncaptured_error(Arc::new(move |error: wgpu::Error| {
-            tracing::error!("GPU error outside an evaluation's scopes: {error}");
-            sink.lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .push(error.to_string());
+            let text = error.to_string();
+            if is_surface_error(&text) {
+                // The editor's window draws on the same device, outside any scope of ours:
+                // its surface's troubles (a reconfiguration that found the GPU busy) are
+                // the window's, redrawn at the next frame, not the evaluation's.
+                tracing::warn!("GPU error of the window's surface: {text}");
+                return;
+            }
+            tracing::error!("GPU error outside an evaluation's scopes: {text}");
+            sink.lock().unwrap_or_else(|e| e.into_inner()).push(text);
         }));
         let sink = escaped.clone();
         device.set_device_lost_callback(move |reason, message| {
@@ -821,16 +843,13 @@ impl GpuContext {
         let leaves_unfilled = crate::unfilled::create(
             &adapter,
             &device,
-            &crate::pool::texture_descriptor(
-                &crate::pool::TextureDesc {
-                    width: 1,
-                    height: 1,
-                    format: StorageFormat::R32Float,
-                    levels: 1,
-                },
-                "probe: a texture wgpu does not fill",
-                false,
-            ),
+            &crate::pool::TextureDesc {
+                width: 1,
+                height: 1,
+                format: StorageFormat::R32Float,
+                levels: 1,
+            },
+            "probe: a texture wgpu does not fill",
         )
         .is_some();
         Arc::new(GpuContext {
@@ -866,4 +885,16 @@ fn system_memory_bytes() -> Option<u64> {
     let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
     let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kib * 1024)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_surface_error_is_the_windows_not_the_evaluations() {
+        // As the usability test's editor reported it, from wgpu's own formatting.
+        let reported = "Validation Error\n\nCaused by:\n  In Surface::configure\n    Failed to wait for GPU to come idle before reconfiguring the Surface\n";
+        assert!(super::is_surface_error(reported));
+        let evaluation = "Validation Error\n\nCaused by:\n  In Queue::submit\n    Texture with 'blur' label has been destroyed\n";
+        assert!(!super::is_surface_error(evaluation));
+    }
 }

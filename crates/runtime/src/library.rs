@@ -435,6 +435,18 @@ impl NodeLibrary {
         self.catalog.get(name)
     }
 
+    /// Whether `kind` is one of the standard library's, which the tests check never read a
+    /// texel no pass wrote; a kind of a user's folder gets textures that read as zeros,
+    /// unless its manifest says `writes_before_reads`.
+    pub fn is_standard(&self, kind: &NodeKind) -> bool {
+        // The folder as `LibraryPaths::lookup` spells it, which the kinds' origins follow.
+        let standard = LibraryPaths::project(&crate::standard_root());
+        standard
+            .node_dirs
+            .iter()
+            .any(|dir| kind.origin.starts_with(dir))
+    }
+
     /// The passes of the kind of that name, if it loaded.
     pub fn program(&self, kind: &str) -> Option<&Arc<KindProgram>> {
         self.programs.get(kind)

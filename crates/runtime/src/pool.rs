@@ -73,6 +73,8 @@ pub struct GpuTexture {
     pub all_levels: wgpu::TextureView,
     /// One view per level, level 0 first.
     pub level_views: Vec<wgpu::TextureView>,
+    /// Made by the backend and wrapped ([`crate::unfilled`]): wgpu cannot clear it.
+    pub unfilled: bool,
     /// The pool's count of the bytes its textures hold, decreased when this one goes.
     accounting: Option<Arc<AtomicU64>>,
 }
@@ -124,10 +126,11 @@ impl GpuTexture {
         let descriptor = texture_descriptor(&desc, label, contents == NewTextures::Nan);
         let unfilled = match contents {
             NewTextures::Undefined => {
-                crate::unfilled::create(&gpu.adapter, &gpu.device, &descriptor)
+                crate::unfilled::create(&gpu.adapter, &gpu.device, &desc, label)
             }
             _ => None,
         };
+        let unfilled_made = unfilled.is_some();
         let texture = unfilled.unwrap_or_else(|| gpu.device.create_texture(&descriptor));
         let all_levels = texture.create_view(&wgpu::TextureViewDescriptor {
             label: Some(label),
@@ -149,6 +152,7 @@ impl GpuTexture {
             texture,
             all_levels,
             level_views,
+            unfilled: unfilled_made,
             accounting: None,
         };
         if contents == NewTextures::Nan {
@@ -289,6 +293,25 @@ pub struct PoolStats {
     pub budget_bytes: u64,
 }
 
+/// What a node may find in a texture it takes from the pool.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Contents {
+    /// Anything: what the memory held, or what the texture's last user left (the node
+    /// writes every texel before it reads it).
+    Any,
+    /// Zeros in every texel of every level.
+    Zeros,
+}
+
+/// A texture taken from the pool.
+pub struct Acquired {
+    /// The texture.
+    pub texture: Arc<GpuTexture>,
+    /// A free texture handed out for [`Contents::Zeros`]: the caller clears it before its
+    /// first use (`CommandEncoder::clear_texture`).
+    pub to_clear: bool,
+}
+
 /// A texture the budget has no room for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct OverBudget {
@@ -326,19 +349,31 @@ impl TexturePool {
     /// A texture of `desc`: a free one if there is one, else a new one, if the device
     /// budget has room for it (free textures are dropped first to make room). A new one
     /// holds what [`GpuContext::new_textures`] says, and with [`NewTextures::Nan`] every
-    /// texture is a new one.
+    /// texture is a new one. With [`Contents::Zeros`], a new one is zero-filled by wgpu,
+    /// and a free one is handed out only where the device can clear it and wgpu made it
+    /// (the caller then records the clear: [`Acquired::to_clear`]).
     pub fn acquire(
         &mut self,
         gpu: &GpuContext,
         desc: TextureDesc,
         label: &str,
-    ) -> Result<Arc<GpuTexture>, OverBudget> {
-        let contents = gpu.new_texture_contents(desc.format);
+        wanted: Contents,
+    ) -> Result<Acquired, OverBudget> {
+        let mut contents = gpu.new_texture_contents(desc.format);
+        let zeros = wanted == Contents::Zeros && contents != NewTextures::Nan;
+        if zeros {
+            contents = NewTextures::Zero;
+        }
         if contents != NewTextures::Nan
-            && let Some(i) = self.free.iter().rposition(|f| f.texture.desc == desc)
+            && let Some(i) = self.free.iter().rposition(|f| {
+                f.texture.desc == desc && (!zeros || (gpu.clears_textures() && !f.texture.unfilled))
+            })
         {
             self.reused += 1;
-            return Ok(self.free.swap_remove(i).texture);
+            return Ok(Acquired {
+                texture: self.free.swap_remove(i).texture,
+                to_clear: zeros,
+            });
         }
         let needed = desc.bytes();
         while self.allocated_bytes().saturating_add(needed) > self.budget.device_bytes
@@ -359,7 +394,10 @@ impl TexturePool {
         let now = self.allocated.fetch_add(needed, Ordering::Relaxed) + needed;
         self.peak = self.peak.max(now);
         texture.accounting = Some(self.allocated.clone());
-        Ok(Arc::new(texture))
+        Ok(Acquired {
+            texture: Arc::new(texture),
+            to_clear: false,
+        })
     }
 
     /// Hands a texture back for reuse by a later acquire.

@@ -7,31 +7,58 @@
 //! most of the process's page faults). A texture made by the backend itself and handed to
 //! wgpu (`create_texture_from_hal`) is taken as already written, and is never filled.
 //!
-//! Nothing in the engine relies on the zeros: a texture the pool hands out again holds what
-//! its last user left, and every pass reads only texels a pass wrote before it, which the
-//! `nan` setting of [`crate::gpu::NewTextures`] lets the tests check.
+//! The standard kinds do not rely on the zeros: a texture the pool hands out again holds
+//! what its last user left, and every pass reads only texels a pass wrote before it, which
+//! the `nan` setting of [`crate::gpu::NewTextures`] lets the tests check. A kind of a user's
+//! own is not checked so: unless its manifest declares `writes_before_reads`, it gets
+//! textures that read as zeros (`pool::Contents::Zeros`), made by wgpu or cleared.
 
-/// A new texture of `descriptor` whose contents are whatever its memory holds, made by the
-/// device's backend and wrapped, so that wgpu never fills it; `None` where that is not
-/// available (backends other than Vulkan and OpenGL, or the backend refused: the caller then
-/// makes it through wgpu, which reports the error).
+/// A new texture of `desc` (made with the pool's own descriptor,
+/// [`crate::pool::texture_descriptor`]) whose contents are whatever its memory holds, made
+/// by the device's backend and wrapped, so that wgpu never fills it; `None` where that is
+/// not available (backends other than Vulkan and OpenGL, or the backend refused: the caller
+/// then makes it through wgpu, which reports the error). Only the pool calls it, for nodes
+/// that write before they read ([`crate::pool::Contents::Any`]).
 pub fn create(
     adapter: &wgpu::Adapter,
     device: &wgpu::Device,
-    descriptor: &wgpu::TextureDescriptor,
+    desc: &crate::pool::TextureDesc,
+    label: &str,
 ) -> Option<wgpu::Texture> {
+    let descriptor = crate::pool::texture_descriptor(desc, label, false);
+    // What the SAFETY argument below relies on: a plain 2D texture of one sample, of one
+    // of the engine's storage formats, with exactly the pool's uses.
+    debug_assert_eq!(
+        descriptor.usage,
+        wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::STORAGE_BINDING
+            | wgpu::TextureUsages::COPY_SRC
+            | wgpu::TextureUsages::COPY_DST
+    );
+    debug_assert!(
+        warpgraph_graph::StorageFormat::ALL
+            .iter()
+            .any(|f| crate::pool::wgpu_format(*f) == descriptor.format)
+    );
+    debug_assert_eq!(descriptor.dimension, wgpu::TextureDimension::D2);
+    debug_assert_eq!(descriptor.sample_count, 1);
+    debug_assert!(descriptor.view_formats.is_empty());
     #[cfg(any(windows, all(unix, not(target_vendor = "apple"))))]
     {
         use wgpu::hal::api::{Gles, Vulkan};
-        let uses = backend_uses(adapter, descriptor);
-        // SAFETY: each call makes the texture on this device's own backend device, from a
-        // descriptor derived from `descriptor` alone (`backend_uses` gives the uses wgpu
-        // itself would ask the backend for), and wraps it as uninitialised. wgpu's remaining
-        // requirement, that the texture be initialised, is what it relies on for its zeros;
-        // the engine relies on none (the module's comment).
+        let uses = backend_uses(adapter, &descriptor);
+        // SAFETY: relies on three things. (1) Each call makes the texture on this device's
+        // own backend device, from the pool's descriptor alone (asserted above), with the
+        // backend uses wgpu itself would ask for (`backend_uses` follows wgpu-core's
+        // `map_texture_usage`), so wgpu's barriers match the texture. (2) It is wrapped as
+        // uninitialised, wgpu's one remaining requirement being that the texture be
+        // initialised, which it needs for its zeros alone. (3) Nothing reads its texels
+        // before a pass writes them: the pool makes such textures only for standard kinds
+        // (checked by the tests with `nan` textures) and kinds that declare
+        // `writes_before_reads`; every other kind gets zeros.
         unsafe {
-            wrap::<Vulkan>(device, descriptor, uses)
-                .or_else(|| wrap::<Gles>(device, descriptor, uses))
+            wrap::<Vulkan>(device, &descriptor, uses)
+                .or_else(|| wrap::<Gles>(device, &descriptor, uses))
         }
     }
     #[cfg(not(any(windows, all(unix, not(target_vendor = "apple")))))]

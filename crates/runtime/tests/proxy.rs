@@ -229,3 +229,22 @@ fn asking_the_proxy_for_a_port_it_holds_runs_nothing() {
         .collect();
     assert!(ran.is_empty(), "{ran:?}");
 }
+
+#[test]
+fn a_proxy_request_to_an_engine_without_one_is_the_callers_mistake() {
+    let mut engine = flow_warp();
+    let error = engine
+        .evaluate(&Request {
+            read: vec![port("compose.output")],
+            proxy: true,
+            ..Request::default()
+        })
+        .unwrap_err();
+    // It was a GPU error: exit code 1 on the command line, `GpuError` in Python.
+    assert!(
+        matches!(error, warpgraph_runtime::EngineError::Request(_)),
+        "{error:?}"
+    );
+    assert!(error.is_callers_fault());
+    assert!(error.to_string().contains("set_proxy"), "{error}");
+}

@@ -504,3 +504,134 @@ fn a_binding_number_the_shared_sampler_takes_is_refused_at_its_line() {
         "{errors:?}"
     );
 }
+
+/// A kind that reads its temporary without ever writing it: what it outputs is what the
+/// temporary held when the node got it.
+fn peek_ron(writes_before_reads: bool) -> String {
+    format!(
+        r#"(
+    name: "peek",
+    category: "Test",
+    inputs: [(name: "input", type: Color)],
+    outputs: [(name: "output", type: Color, size: Like("input"))],
+    temporaries: [(name: "scratch", type: Color, size: Like("input"))],
+    passes: [(shader: "peek.wgsl")],
+    writes_before_reads: {writes_before_reads},
+)"#
+    )
+}
+
+const PEEK_WGSL: &str = r#"
+@group(0) @binding(0) var input: texture_2d<f32>;
+@group(0) @binding(1) var scratch: texture_2d<f32>;
+@group(0) @binding(2) var output: texture_storage_2d<rgba32float, write>;
+
+@compute @workgroup_size(8, 8)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    let size = textureDimensions(output);
+    if id.x >= size.x || id.y >= size.y {
+        return;
+    }
+    let p = vec2<i32>(id.xy);
+    textureStore(output, p, textureLoad(scratch, p, 0) + 0.0 * textureLoad(input, p, 0));
+}
+"#;
+
+/// What `peek` outputs after a chain of user kinds (`add_one`, which does not declare
+/// `writes_before_reads`, so that wgpu makes its textures and can clear them) gave the pool
+/// their textures back, holding 1.7 to 3.7; and whether its temporary was one of them.
+fn peek_after_others(writes_before_reads: bool) -> (ImageData, bool) {
+    let dir = folder(
+        &format!("peek-{writes_before_reads}"),
+        &[
+            ("peek.ron", &peek_ron(writes_before_reads)),
+            ("peek.wgsl", PEEK_WGSL),
+            ("add_one.ron", ADD_ONE_RON),
+            ("add_one.wgsl", ADD_ONE_WGSL),
+        ],
+    );
+    let library = library_with(&dir);
+    assert!(library.errors().is_empty(), "{:?}", library.errors());
+    let mut engine = Engine::new(shared_gpu(), library);
+    engine.set_edit_sites(warpgraph_runtime::EditSites::None);
+    let grey = ImageData::from_fn(40, 24, 4, |_, _| [0.7, 0.7, 0.7, 1.0]);
+    let chain = r#"(version: 1,
+        nodes: [(id: "in", kind: "image_input"), (id: "a", kind: "add_one"),
+                (id: "b", kind: "add_one"), (id: "c", kind: "add_one"), (id: "d", kind: "add_one")],
+        edges: [(from: "in.image", to: "a.input"), (from: "a.output", to: "b.input"),
+                (from: "b.output", to: "c.input"), (from: "c.output", to: "d.input")])"#;
+    engine.set_graph(
+        Graph::from_ron(chain, Path::new("t.ron")).unwrap(),
+        Path::new("."),
+    );
+    engine.set_image("in", grey.clone());
+    let d: PortRef = "d.output".parse().unwrap();
+    engine
+        .evaluate(&Request {
+            read: vec![d],
+            ..Request::default()
+        })
+        .unwrap();
+    let peek = r#"(version: 1,
+        nodes: [(id: "in", kind: "image_input"), (id: "p", kind: "peek")],
+        edges: [(from: "in.image", to: "p.input")])"#;
+    engine.set_graph(
+        Graph::from_ron(peek, Path::new("t.ron")).unwrap(),
+        Path::new("."),
+    );
+    engine.set_image("in", grey);
+    let reused_before = engine.pool_stats().reused;
+    let port: PortRef = "p.output".parse().unwrap();
+    let mut report = engine
+        .evaluate(&Request {
+            read: vec![port.clone()],
+            ..Request::default()
+        })
+        .unwrap();
+    let reused = engine.pool_stats().reused > reused_before;
+    (report.images.remove(&port).unwrap(), reused)
+}
+
+#[test]
+fn a_user_kind_finds_zeros_in_textures_it_did_not_write() {
+    // Its temporary is another node's texture handed back to the pool; before, it read
+    // that node's values there (or, in a new texture, whatever the memory held).
+    let (out, reused) = peek_after_others(false);
+    assert!(out.pixels.iter().all(|v| *v == 0.0), "{out:?}");
+    if shared_gpu().clears_textures() {
+        assert!(reused, "the texture was reused, cleared");
+    }
+    // A kind that declares it writes before it reads is handed the texture as it is: the
+    // earlier values show through, which is what the clearing prevents.
+    let (out, reused) = peek_after_others(true);
+    assert!(reused);
+    assert!(
+        out.pixels
+            .iter()
+            .any(|v| [1.7, 2.7, 3.7].iter().any(|e| (*v - e).abs() < 1e-4)),
+        "{:?}",
+        &out.pixels[..8]
+    );
+}
+
+#[test]
+fn the_standard_kinds_are_known_as_such_and_a_users_are_not() {
+    // The standard kinds are trusted to write before they read; a misjudged one got
+    // zeroed textures cleared after its upload (an image input's pixels lost).
+    let (paths, _) = LibraryPaths::lookup(&[]);
+    let standard = NodeLibrary::load(&paths);
+    for name in ["image_input", "gaussian_blur", "compose"] {
+        let kind = standard.kind(name).unwrap();
+        assert!(
+            standard.is_standard(kind),
+            "{name}: {}",
+            kind.origin.display()
+        );
+    }
+    let dir = folder(
+        "standard",
+        &[("add_one.ron", ADD_ONE_RON), ("add_one.wgsl", ADD_ONE_WGSL)],
+    );
+    let library = library_with(&dir);
+    assert!(!library.is_standard(library.kind("add_one").unwrap()));
+}

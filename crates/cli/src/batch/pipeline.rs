@@ -692,6 +692,12 @@ fn write_all(shared: &Shared, rx: Receiver<Evaluated>) -> Result<(), String> {
                 match (file, &spec.target) {
                     // Folders were made (and probed) before any work.
                     (Some(path), _) => {
+                        if let Some(why) = image_io::non_finite_warning(image) {
+                            shared.progress.warn(&format!(
+                                "warning: {}: {}: {why}",
+                                work.item.label, spec.origin
+                            ));
+                        }
                         image_io::save_image(path, image, *ty, spec.options)
                             .map_err(|e| format!("{}: {e}", spec.origin))?;
                         written.push(path.display().to_string());

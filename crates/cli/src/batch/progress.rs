@@ -123,6 +123,14 @@ impl Progress {
         }
     }
 
+    /// A warning, unless `-q`: a line that does not tear the bar.
+    pub fn warn(&self, text: &str) {
+        match &self.bar {
+            Some(bar) => bar.suspend(|| crate::say::warning_line(format_args!("{text}"))),
+            None => crate::say::warning_line(format_args!("{text}")),
+        }
+    }
+
     pub fn start(&self, index: usize, label: &str) {
         match self.mode {
             Mode::Json => self.json(serde_json::json!({

@@ -16,7 +16,23 @@ The engine stays alive inside the ``Graph``: its nodes' outputs stay on the GPU 
 runs. ``warpgraph.dask`` maps a collection of files over a Dask cluster.
 """
 
-from ._warpgraph import (
+import os as _os
+import tempfile as _tempfile
+
+# Mesa's Vulkan drivers look for a Wayland display when they start and print an "error:"
+# line (twice: once per instance) when XDG_RUNTIME_DIR is unset, as on headless servers and
+# in CI. As the command line does, a private folder stands in, set before the native module
+# can create a device; a value the user set is kept.
+if "XDG_RUNTIME_DIR" not in _os.environ and _os.name == "posix":
+    _runtime_dir = _os.path.join(_tempfile.gettempdir(), f"warpgraph-runtime-dir-{_os.getuid()}")
+    try:
+        _os.makedirs(_runtime_dir, mode=0o700, exist_ok=True)
+        _os.chmod(_runtime_dir, 0o700)
+        _os.environ["XDG_RUNTIME_DIR"] = _runtime_dir
+    except OSError:
+        pass
+
+from ._warpgraph import (  # noqa: E402
     Adapter,
     Error,
     GpuError,

@@ -319,6 +319,9 @@ def process(
     """
     if errors not in ("raise", "return"):
         raise warpgraph.UsageError(f"errors: {errors!r}: expected 'raise' or 'return'")
+    # Checked here, as write_image would on each worker after the item's GPU work.
+    if bits not in (8, 16):
+        raise warpgraph.UsageError(f"bits: {bits!r}: expected 8 or 16")
     work = plan(files, outputs, inputs, input)
     # The graph, its parameters and its outputs checked here, once, without a GPU: a job
     # that cannot run fails before anything is submitted, not once per item.

@@ -356,6 +356,9 @@ pub struct Engine {
     freed_now: Vec<PortRef>,
     images: HashMap<String, ImageSlot>,
     pool: TexturePool,
+    /// Reused textures taken for a node that must find zeros in them, cleared in the
+    /// recording before its passes.
+    to_clear: Vec<Arc<GpuTexture>>,
     pipelines: HashMap<PipelineKey, Arc<Pipeline>>,
     defaults: HashMap<(StorageFormat, [u64; 4]), Arc<GpuTexture>>,
     /// The buffer the evaluations' uniform blocks are written into, with its capacity.
@@ -457,6 +460,7 @@ impl Engine {
             proxy_images: HashMap::new(),
             images: HashMap::new(),
             pool,
+            to_clear: Vec::new(),
             pipelines: HashMap::new(),
             defaults: HashMap::new(),
             uniform_buffer: None,

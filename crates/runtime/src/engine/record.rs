@@ -16,7 +16,7 @@ use super::uniforms::{PassInfoValues, params_block, pass_info_block, push_unifor
 use super::{Engine, EngineError, NodeRun, PassRun, Report, Request};
 use crate::gpu::NewTextures;
 use crate::library::{BindingRole, KindProgram, PassProgram, resolve_params};
-use crate::pool::{GpuTexture, TextureDesc, full_chain_levels};
+use crate::pool::{Contents, GpuTexture, TextureDesc, full_chain_levels};
 
 /// Which view of a texture a binding uses.
 #[derive(Clone, Copy)]
@@ -163,6 +163,8 @@ impl Engine {
             self.ensure_timestamps(spans as u32 * 2);
         }
         let mut timestamps_used: u32 = 0;
+        // Left by an evaluation that failed half-way: those textures went back to the pool.
+        self.to_clear.clear();
         let deadline = self.deadline_from_now();
         let device = self.gpu.device.clone();
         // The nodes recorded since the last submission, and the part submitted last, not yet
@@ -258,6 +260,13 @@ impl Engine {
                             dispatches = dispatches.len(),
                             "recorded"
                         );
+                        // Reused textures a user's kind must find zeroed, before its passes.
+                        for texture in std::mem::take(&mut self.to_clear) {
+                            encoder.clear_texture(
+                                &texture.texture,
+                                &wgpu::ImageSubresourceRange::default(),
+                            );
+                        }
                         let uniform_buffer = self.stage_uniforms(&mut uniforms, first_uniform);
                         let spans = self.record_dispatches(
                             &mut encoder,
@@ -731,8 +740,22 @@ impl Engine {
         node: &str,
     ) -> Result<Arc<GpuTexture>, EngineError> {
         self.demand.entry(node.to_string()).or_default().push(desc);
-        self.pool
-            .acquire(&self.gpu, desc, label)
+        // A kind of a user's own may read what no pass wrote: it gets zeros, not what the
+        // memory or the texture's last user left, unless it says it writes first.
+        // (Host kinds write whole textures: an upload, a copy.)
+        let wanted = match self.kind_of(node) {
+            Some(kind)
+                if kind.host.is_none()
+                    && !kind.writes_before_reads
+                    && !self.library.is_standard(&kind) =>
+            {
+                Contents::Zeros
+            }
+            _ => Contents::Any,
+        };
+        let acquired = self
+            .pool
+            .acquire(&self.gpu, desc, label, wanted)
             .map_err(|over| EngineError::TooMuchMemory {
                 needed_mb: (over.allocated + over.needed).div_ceil(1 << 20),
                 budget_mb: over.budget >> 20,
@@ -743,7 +766,11 @@ impl Engine {
                     desc.format,
                     over.needed.div_ceil(1 << 20)
                 ),
-            })
+            })?;
+        if acquired.to_clear {
+            self.to_clear.push(acquired.texture.clone());
+        }
+        Ok(acquired.texture)
     }
 
     /// A 1x1 texture holding an unconnected optional input's default value.

@@ -518,6 +518,21 @@ fn jpeg_is_complete(bytes: &[u8]) -> bool {
     end >= 2 && bytes[end - 1] == 0xD9 && bytes[..end - 1].ends_with(&[0xFF])
 }
 
+/// A warning for an output holding NaN or infinite values, which finite inputs can produce
+/// (values near the limits of 32-bit floats overflow in a node); `None` when all are finite.
+pub fn non_finite_warning(image: &ImageData) -> Option<String> {
+    let nan = image.pixels.iter().filter(|v| v.is_nan()).count();
+    let inf = image.pixels.iter().filter(|v| v.is_infinite()).count();
+    (nan + inf > 0).then(|| {
+        format!(
+            "{} of its {} values are not finite ({nan} NaN, {inf} infinite): values too large \
+             for 32-bit floats overflowed in the graph",
+            nan + inf,
+            image.pixels.len()
+        )
+    })
+}
+
 /// Counts NaN and infinite values and applies `policy` to them.
 pub fn apply_non_finite_policy(
     image: &mut ImageData,
