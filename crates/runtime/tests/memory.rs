@@ -583,3 +583,41 @@ fn a_batch_engine_keeps_only_what_the_nodes_it_names_read() {
     read(&mut engine, &["b59.output"]);
     assert_eq!(held_blurs(&engine, 60), [29, 59]);
 }
+
+#[test]
+fn a_refusal_says_what_the_graph_needs_whatever_the_budget() {
+    let under = |budget: u64| {
+        let mut engine = flow_warp_engine();
+        engine.set_edit_sites(warpgraph_runtime::EditSites::None);
+        engine.set_param_text("analysis_scale", "8").unwrap();
+        engine.set_pool_budget(PoolBudget {
+            device_bytes: budget,
+            ..PoolBudget::default()
+        });
+        engine.evaluate(&request_of("compose.output"))
+    };
+    let needed_under = |budget: u64| match under(budget) {
+        Err(EngineError::TooMuchMemory { needed_mb, .. }) => needed_mb,
+        other => panic!("under {budget} bytes: {other:?}"),
+    };
+    let needed = needed_under(1 << 20);
+    let mib = 1u64 << 20;
+    // Before, the figure was what was held when the budget ran out: smaller under a
+    // smaller budget.
+    for fraction in [0.3, 0.6, 0.9] {
+        let budget = (needed as f64 * fraction * mib as f64) as u64;
+        assert_eq!(needed_under(budget), needed, "under {fraction} of it");
+    }
+    // And it is what the evaluation takes, as the pool counts the textures it actually
+    // makes: it runs within that budget, and not within 3 % less.
+    // (Measured: 29 MiB estimated, 28.83 MiB the smallest budget it runs in.)
+    under(needed * mib).unwrap();
+    assert!(under((needed as f64 * 0.97 * mib as f64) as u64).is_err());
+}
+
+fn request_of(port_text: &str) -> Request {
+    Request {
+        read: vec![port(port_text)],
+        ..Request::default()
+    }
+}

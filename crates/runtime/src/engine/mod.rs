@@ -23,6 +23,7 @@ use crate::image_io::{ImageData, ImageError, LoadOptions};
 use crate::library::{LibraryError, NodeLibrary};
 use crate::pool::{GpuTexture, TextureDesc, TexturePool};
 
+mod estimate;
 mod history;
 mod pipelines;
 mod progress;
@@ -249,7 +250,8 @@ pub enum EngineError {
         "the graph needs about {needed_mb} MB of GPU memory, more than this adapter's budget of {budget_mb} MB ({detail})"
     )]
     TooMuchMemory {
-        /// What all textures would take with the new one, in MiB (2^20 bytes), rounded up.
+        /// What the evaluation's textures hold at their peak with no budget, in MiB (2^20
+        /// bytes), rounded up: the same whatever the budget.
         needed_mb: u64,
         /// The budget, in MiB, rounded down.
         budget_mb: u64,
@@ -1324,6 +1326,25 @@ impl Engine {
             }
             return Err(error);
         }
+        // A refusal says what the graph needs, not what was held when the budget ran out
+        // (which depends on the budget).
+        let recorded = match recorded {
+            Err(EngineError::TooMuchMemory {
+                needed_mb,
+                budget_mb,
+                detail,
+            }) => {
+                let peak_mb = self
+                    .texture_peak(&effective, &plan, &transient)
+                    .div_ceil(1 << 20);
+                Err(EngineError::TooMuchMemory {
+                    needed_mb: needed_mb.max(peak_mb),
+                    budget_mb,
+                    detail,
+                })
+            }
+            other => other,
+        };
         let (mut report, readbacks, timestamp_count, sinks) = match recorded {
             Ok(r) => r,
             Err(error) => {

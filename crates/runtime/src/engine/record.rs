@@ -825,6 +825,74 @@ impl Engine {
         texture
     }
 
+    /// The size, format and levels of texture `spec` (an output or a temporary) of node
+    /// `id`, whose `Like` rules read the sizes of the node's other textures from `size_of`.
+    pub(super) fn texture_desc(
+        &self,
+        id: &str,
+        spec: &warpgraph_graph::TextureSpec,
+        params: &BTreeMap<String, ParamValue>,
+        size_of: impl Fn(&str) -> Option<(u32, u32)>,
+    ) -> Result<TextureDesc, EngineError> {
+        let number = |num: &Num| -> f64 {
+            num.value(|name| params.get(name).and_then(ParamValue::as_f64).unwrap_or(0.0))
+        };
+        let max = self.gpu.device.limits().max_texture_dimension_2d;
+        let size_err = |message: String| EngineError::Size {
+            node: id.to_string(),
+            texture: spec.name.clone(),
+            message,
+        };
+        let (w, h) = match spec
+            .size
+            .as_ref()
+            .expect("shader textures have a size rule")
+        {
+            SizeRule::Like(other) => size_of(other).expect("checked by the manifest"),
+            SizeRule::Scaled {
+                like: other,
+                factor,
+            } => {
+                let (w, h) = size_of(other).expect("checked by the manifest");
+                let f = number(factor);
+                if !(f.is_finite() && f > 0.0) {
+                    return Err(size_err(format!("the scale factor {f} must be positive")));
+                }
+                (
+                    ((w as f64 * f).round() as u32).max(1),
+                    ((h as f64 * f).round() as u32).max(1),
+                )
+            }
+            SizeRule::Fixed { width, height } => {
+                let (w, h) = (number(width).round(), number(height).round());
+                if w < 1.0 || h < 1.0 {
+                    return Err(size_err(format!("the size {w}x{h} must be at least 1x1")));
+                }
+                (w.min(u32::MAX as f64) as u32, h.min(u32::MAX as f64) as u32)
+            }
+        };
+        if w > max || h > max {
+            return Err(size_err(format!(
+                "{w}x{h} exceeds this adapter's limit of {max} pixels a side"
+            )));
+        }
+        let full = full_chain_levels(w, h);
+        let levels = match &spec.levels {
+            Levels::Single => 1,
+            Levels::Count(n) => (number(n).round().max(1.0) as u32).min(full),
+            Levels::Full => full,
+        };
+        Ok(TextureDesc {
+            width: w,
+            height: h,
+            format: self
+                .gpu
+                .formats
+                .stored(spec.ty.storage_format().expect("checked by the manifest")),
+            levels,
+        })
+    }
+
     /// Allocates a node's outputs and temporaries and plans its dispatches; uniform data is
     /// appended to `uniforms`.
     #[allow(clippy::too_many_arguments)]
@@ -866,7 +934,6 @@ impl Engine {
             num.value(|name| params.get(name).and_then(ParamValue::as_f64).unwrap_or(0.0))
         };
         self.drop_stale_outputs(id, kind);
-        let max = self.gpu.device.limits().max_texture_dimension_2d;
         let mut temporaries = Vec::new();
         for (is_output, spec) in kind
             .outputs
@@ -874,60 +941,9 @@ impl Engine {
             .map(|s| (true, s))
             .chain(kind.temporaries.iter().map(|s| (false, s)))
         {
-            let size_err = |message: String| EngineError::Size {
-                node: id.to_string(),
-                texture: spec.name.clone(),
-                message,
-            };
-            let like = |name: &str| textures.get(name).map(|t| (t.desc.width, t.desc.height));
-            let (w, h) = match spec
-                .size
-                .as_ref()
-                .expect("shader textures have a size rule")
-            {
-                SizeRule::Like(other) => like(other).expect("checked by the manifest"),
-                SizeRule::Scaled {
-                    like: other,
-                    factor,
-                } => {
-                    let (w, h) = like(other).expect("checked by the manifest");
-                    let f = number(factor);
-                    if !(f.is_finite() && f > 0.0) {
-                        return Err(size_err(format!("the scale factor {f} must be positive")));
-                    }
-                    (
-                        ((w as f64 * f).round() as u32).max(1),
-                        ((h as f64 * f).round() as u32).max(1),
-                    )
-                }
-                SizeRule::Fixed { width, height } => {
-                    let (w, h) = (number(width).round(), number(height).round());
-                    if w < 1.0 || h < 1.0 {
-                        return Err(size_err(format!("the size {w}x{h} must be at least 1x1")));
-                    }
-                    (w.min(u32::MAX as f64) as u32, h.min(u32::MAX as f64) as u32)
-                }
-            };
-            if w > max || h > max {
-                return Err(size_err(format!(
-                    "{w}x{h} exceeds this adapter's limit of {max} pixels a side"
-                )));
-            }
-            let full = full_chain_levels(w, h);
-            let levels = match &spec.levels {
-                Levels::Single => 1,
-                Levels::Count(n) => (number(n).round().max(1.0) as u32).min(full),
-                Levels::Full => full,
-            };
-            let desc = TextureDesc {
-                width: w,
-                height: h,
-                format: self
-                    .gpu
-                    .formats
-                    .stored(spec.ty.storage_format().expect("checked by the manifest")),
-                levels,
-            };
+            let desc = self.texture_desc(id, spec, params, |name| {
+                textures.get(name).map(|t| (t.desc.width, t.desc.height))
+            })?;
             let texture = if is_output {
                 self.output_texture(id, &spec.name, desc)?
             } else {
@@ -955,14 +971,7 @@ impl Engine {
                 let tex = textures[chain].clone();
                 // (level written, level read): up the pyramid from level 1, or down it from
                 // the level below the coarsest.
-                let levels: Vec<(u32, u32)> = if pass.coarse_to_fine {
-                    (0..tex.desc.levels.saturating_sub(1))
-                        .rev()
-                        .map(|l| (l, l + 1))
-                        .collect()
-                } else {
-                    (1..tex.desc.levels).map(|l| (l, l - 1)).collect()
-                };
+                let levels = pyramid_steps(pass, tex.desc.levels);
                 for (level, read_level) in levels {
                     // Where the level is written: in place, or into a texture of its own that
                     // is then copied into place.
@@ -970,13 +979,7 @@ impl Engine {
                         let scratch = match level_targets.get(&(index, level)) {
                             Some(t) => t.clone(),
                             None => {
-                                let (width, height) = tex.desc.level_size(level);
-                                let desc = TextureDesc {
-                                    width,
-                                    height,
-                                    format: tex.desc.format,
-                                    levels: 1,
-                                };
+                                let desc = pyramid_level_desc(&tex.desc, level);
                                 let t =
                                     self.acquire(desc, &format!("{id} pyramid level {level}"), id)?;
                                 temporaries.push(t.clone());
@@ -1013,14 +1016,7 @@ impl Engine {
                     if pass.separable {
                         // Along x into a scratch texture of the coarse width and the fine
                         // height, then along y from it into the level.
-                        let (width, _) = tex.desc.level_size(level);
-                        let (_, height) = tex.desc.level_size(read_level);
-                        let desc = TextureDesc {
-                            width,
-                            height,
-                            format: tex.desc.format,
-                            levels: 1,
-                        };
+                        let desc = pyramid_rows_desc(&tex.desc, level, read_level);
                         let rows = self.acquire(desc, &format!("{id} pyramid rows {level}"), id)?;
                         temporaries.push(rows.clone());
                         let scratch = (rows.clone(), View::Level(0));
@@ -1175,9 +1171,50 @@ impl Engine {
     }
 }
 
+/// (level written, level read) of each step of a pyramid pass over `levels` levels: up the
+/// pyramid from level 1, or down it from the level below the coarsest.
+pub(super) fn pyramid_steps(pass: &PassProgram, levels: u32) -> Vec<(u32, u32)> {
+    if pass.coarse_to_fine {
+        (0..levels.saturating_sub(1))
+            .rev()
+            .map(|l| (l, l + 1))
+            .collect()
+    } else {
+        (1..levels).map(|l| (l, l - 1)).collect()
+    }
+}
+
+/// The texture a pyramid level is written into before its copy into the chain `chain`
+/// ([`crate::GpuContext::mip_chains_by_copy`]).
+pub(super) fn pyramid_level_desc(chain: &TextureDesc, level: u32) -> TextureDesc {
+    let (width, height) = chain.level_size(level);
+    TextureDesc {
+        width,
+        height,
+        format: chain.format,
+        levels: 1,
+    }
+}
+
+/// The scratch of a separable pyramid step: the coarse level's width, the fine level's
+/// height.
+pub(super) fn pyramid_rows_desc(chain: &TextureDesc, level: u32, read_level: u32) -> TextureDesc {
+    let (width, _) = chain.level_size(level);
+    let (_, height) = chain.level_size(read_level);
+    TextureDesc {
+        width,
+        height,
+        format: chain.format,
+        levels: 1,
+    }
+}
+
 /// The order a node's passes run in, each with the round of its group (0 outside one):
 /// every pass once, in order, except a group's passes, which run as a block `repeat` times.
-fn pass_schedule(passes: &[PassProgram], number: impl Fn(&Num) -> f64) -> Vec<(usize, u32)> {
+pub(super) fn pass_schedule(
+    passes: &[PassProgram],
+    number: impl Fn(&Num) -> f64,
+) -> Vec<(usize, u32)> {
     let mut order = Vec::new();
     let mut first = 0;
     while first < passes.len() {
