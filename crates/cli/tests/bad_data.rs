@@ -463,15 +463,14 @@ fn a_report_that_cannot_be_written_fails_but_a_closed_pipe_does_not() {
         .unwrap();
     let o = warpgraph().arg("nodes").stdout(full).output().unwrap();
     assert_exit(&o, 1, "cannot write to standard output");
-    // A reader that stops after one line: a quiet end, as `| head` expects.
+    // A reader that went away before the first line (the read end closed at once, so the
+    // first write fails with a broken pipe): a quiet end, as `| head` expects.
     let mut child = warpgraph()
         .arg("nodes")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let mut first = [0u8; 16];
-    std::io::Read::read_exact(child.stdout.as_mut().unwrap(), &mut first).unwrap();
     drop(child.stdout.take());
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
