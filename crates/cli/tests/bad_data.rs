@@ -583,3 +583,78 @@ fn finite_inputs_that_overflow_in_the_graph_are_written_with_a_warning() {
     assert_eq!(quiet.status.code(), Some(0));
     assert!(quiet.stderr.is_empty(), "{}", text(&quiet.stderr));
 }
+
+/// Peak resident memory of a run of the binary, in bytes, read from /proc while it runs
+/// (the kernel's high-water mark: a late reading can only be lower), and its output.
+#[cfg(target_os = "linux")]
+fn peak_resident(dir: &Path, args: &[&str]) -> (u64, Output) {
+    let child = warpgraph()
+        .current_dir(dir)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status = format!("/proc/{}/status", child.id());
+    let (done_tx, done_rx) = std::sync::mpsc::channel();
+    let watcher = std::thread::spawn(move || {
+        let mut peak = 0;
+        while done_rx.try_recv().is_err() {
+            if let Ok(text) = std::fs::read_to_string(&status)
+                && let Some(kb) = text
+                    .lines()
+                    .find_map(|l| l.strip_prefix("VmHWM:"))
+                    .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+            {
+                peak = kb * 1024;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        peak
+    });
+    let output = child.wait_with_output().unwrap();
+    done_tx.send(()).unwrap();
+    (watcher.join().unwrap(), output)
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn on_a_cpu_adapter_the_process_holds_about_what_the_pool_counts() {
+    // flow_warp at 8 times the photograph's resolution: about 1 GB of textures at their
+    // peak. Textures the pool let go stayed alive in the part being recorded; the process
+    // then held 1.45 GB on lavapipe for 1.05 GB counted (7.39 GB for 4.18 GB at scale 16).
+    if !text(&warpgraph().arg("info").output().unwrap().stdout).contains("Cpu") {
+        eprintln!("skipped: not a CPU adapter, whose textures are not this process's memory");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (resident, o) = peak_resident(
+        dir.path(),
+        &[
+            "run",
+            "flow_warp",
+            "--set",
+            "analysis_scale=8",
+            "--output",
+            "result=r.png",
+            "--stats",
+        ],
+    );
+    assert_exit(&o, 0, "");
+    let out = text(&o.stdout);
+    let counted_mb: f64 = out
+        .lines()
+        .find(|l| l.starts_with("GPU memory:"))
+        .and_then(|l| l.rsplit("at most ").next())
+        .and_then(|rest| rest.split(" MB at once").next())
+        .and_then(|mb| mb.parse().ok())
+        .unwrap_or_else(|| panic!("no peak in:\n{out}"));
+    let resident_mb = resident as f64 / 1e6;
+    // The driver and the binary take about 100 MB besides (measured: 1131 MB resident for
+    // 1048 MB counted through Vulkan, 1689 for 1376 through OpenGL).
+    assert!(
+        resident_mb <= counted_mb * 1.2 + 120.0,
+        "{resident_mb:.0} MB resident for {counted_mb:.0} MB counted"
+    );
+}

@@ -261,6 +261,7 @@ pub struct TexturePool {
     created: u64,
     reused: u64,
     evicted: u64,
+    evicted_bytes: u64,
 }
 
 impl std::fmt::Debug for TexturePool {
@@ -458,9 +459,18 @@ impl TexturePool {
 
     fn evict_oldest(&mut self) {
         if let Some(i) = (0..self.free.len()).min_by_key(|&i| self.free[i].released) {
-            self.free.remove(i);
+            let gone = self.free.remove(i);
             self.evicted += 1;
+            self.evicted_bytes += gone.texture.desc.bytes();
         }
+    }
+
+    /// Bytes of the free textures dropped to make room or to keep the free part within its
+    /// cap, since the pool was made. Dropped in the middle of a recording, such a texture
+    /// still lives until the commands recorded with it are done: the recording ends its
+    /// part once these reach [`PoolBudget::part_bytes`], so that the memory really goes.
+    pub fn evicted_bytes(&self) -> u64 {
+        self.evicted_bytes
     }
 
     /// The free bytes kept now: the budget's cap, and no more than what is in use.

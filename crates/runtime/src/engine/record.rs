@@ -175,6 +175,8 @@ impl Engine {
         let mut part: Vec<String> = Vec::new();
         // Bytes of the staging buffers the part holds, freed with it.
         let mut part_staging: u64 = 0;
+        // The pool's count of dropped bytes when the part began.
+        let mut part_evicted_from = self.pool.evicted_bytes();
         let mut in_flight: Option<(wgpu::SubmissionIndex, Vec<String>)> = None;
         // Time spent submitting and waiting for the GPU between parts, which is not
         // recording.
@@ -295,9 +297,15 @@ impl Engine {
                 part.push(planned.id.clone());
             }
             // A part ends after each node when watched (so that the counts are true and a
-            // cancel stops at this boundary), else when ending it frees enough.
+            // cancel stops at this boundary), else when ending it frees enough: its free
+            // textures and staging, and the textures the pool dropped meanwhile, which the
+            // part's commands keep alive until they are done. (Before those were counted,
+            // `flow_warp` at analysis scale 16 on a CPU adapter held 3.2 GB beyond the
+            // pool's count, 7.39 GB resident for a 4.18 GB peak.)
+            let evicted_meanwhile = self.pool.evicted_bytes() - part_evicted_from;
             let part_ends = progress.is_some()
-                || self.pool.free_bytes() + part_staging >= self.pool.budget().part_bytes;
+                || self.pool.free_bytes() + part_staging + evicted_meanwhile
+                    >= self.pool.budget().part_bytes;
             if part_ends && !part.is_empty() {
                 let finished = std::mem::replace(
                     &mut encoder,
@@ -312,6 +320,7 @@ impl Engine {
                 waited_ms += submitting.elapsed().as_secs_f64() * 1e3;
                 let submitted = (submission, std::mem::take(&mut part));
                 part_staging = 0;
+                part_evicted_from = self.pool.evicted_bytes();
                 // On a CPU adapter the part is waited for at once: its work runs on the
                 // same cores (lavapipe runs it inside the submit call), and the textures
                 // it frees leave the process's memory only once it is done, rather than
