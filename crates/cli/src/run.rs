@@ -139,7 +139,8 @@ fn evaluate_runs(
             proxy: false,
         };
         let report = engine.evaluate(&request)?;
-        write_targets(engine, &ports, targets)?;
+        let more_values = sweep.is_some_and(|(_, values)| index + 1 < values.len());
+        write_targets(engine, &ports, targets, more_values)?;
         if args.stats {
             print_stats(engine, &report);
         }
@@ -354,16 +355,19 @@ fn parse_sweep(
 /// Reads the evaluated `ports` back one at a time, writing each one's files before the next
 /// is read: one output at a time is held on the CPU, however many the graph has. Each read
 /// asks for the ports still to be written, so that (when no edit is expected) those written
-/// already leave the GPU.
+/// already leave the GPU; when a sweep's next value follows (`sweeping`), it asks for them
+/// all, so that what that value's evaluation reads again stays.
 fn write_targets(
     engine: &mut Engine,
     ports: &[PortRef],
     targets: &[Target],
+    sweeping: bool,
 ) -> Result<(), CliError> {
     for (index, port) in ports.iter().enumerate() {
+        let asked = if sweeping { ports } else { &ports[index..] };
         // Evaluated already: this runs nothing, it reads the port back.
         let mut report = engine.evaluate(&Request {
-            ports: ports[index..].to_vec(),
+            ports: asked.to_vec(),
             read: vec![port.clone()],
             ..Request::default()
         })?;

@@ -744,3 +744,29 @@ fn stats_say_how_many_pipelines_the_pipeline_cache_held() {
         "one file for the adapter: {cache_files:?}"
     );
 }
+
+#[test]
+fn a_sweep_of_flow_warp_alpha_reruns_only_the_warp_and_what_follows_it() {
+    // The README's first command. Each graph output is read back on its own; a read of
+    // one (the flow, say) let go of what the next value's warp reads again, and the second
+    // value re-ran seven nodes, the scale space included.
+    let dir = scratch("sweep-alpha");
+    let o = warpgraph()
+        .current_dir(&dir)
+        .args(["run", "flow_warp", "--sweep", "alpha=-1,1", "--stats"])
+        .output()
+        .unwrap();
+    assert_exit(&o, 0);
+    let out = stdout(&o);
+    let second = out
+        .split("alpha = 1")
+        .nth(1)
+        .expect("the second value's report");
+    let ran: Vec<&str> = second
+        .lines()
+        .filter_map(|l| l.strip_prefix("  "))
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|id| *id != "node")
+        .collect();
+    assert_eq!(ran, ["warp", "warp_smoothing", "compose"], "{second}");
+}
