@@ -12,7 +12,6 @@
 
 use std::borrow::Cow;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
-use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -382,9 +381,13 @@ pub fn group_kind(
         }
     }
 
-    let mut hasher = std::collections::hash_map::DefaultHasher::new();
-    graph.to_ron().unwrap_or_default().hash(&mut hasher);
-    def.folder.hash(&mut hasher);
+    let text = graph.to_ron().unwrap_or_default();
+    let folder = def
+        .folder
+        .as_ref()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let revision = crate::revision::revision([text.as_bytes(), folder.as_bytes()]);
     Ok(NodeKind {
         name: name.to_string(),
         category: CATEGORY.to_string(),
@@ -403,7 +406,7 @@ pub fn group_kind(
             expanded_nodes,
             ..def
         })),
-        revision: hasher.finish(),
+        revision,
     })
 }
 

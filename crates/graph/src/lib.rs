@@ -13,6 +13,7 @@ pub mod lifetime;
 pub mod param;
 pub mod plan;
 pub mod proxy;
+pub mod revision;
 mod ron_util;
 pub mod types;
 pub mod validate;

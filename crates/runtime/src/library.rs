@@ -2,9 +2,7 @@
 //! validated and checked against its manifest. A kind whose shaders do not match its
 //! manifest is refused with the file, line and port at fault; the others stay usable.
 
-use std::collections::hash_map::DefaultHasher;
 use std::collections::{BTreeMap, HashMap};
-use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -293,10 +291,11 @@ impl NodeLibrary {
                 };
                 match build_program(&kind, paths, &mut shaders) {
                     Ok((program, shader_texts)) => {
-                        let mut h = DefaultHasher::new();
-                        text.hash(&mut h);
-                        shader_texts.hash(&mut h);
-                        kind.revision = h.finish();
+                        // Stored in batch journals: the same in every build.
+                        kind.revision = warpgraph_graph::revision::revision(
+                            std::iter::once(text.as_bytes())
+                                .chain(shader_texts.iter().map(String::as_bytes)),
+                        );
                         let name = kind.name.clone();
                         if let Some(old) = library.catalog.insert(kind) {
                             library.overrides.push((

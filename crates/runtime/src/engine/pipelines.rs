@@ -50,13 +50,19 @@ impl Engine {
     }
 
     fn keep_pipeline(&mut self, key: PipelineKey, pipeline: Arc<Pipeline>) {
-        // The pipeline cache file lists what it holds by this key.
-        let mut hasher = std::collections::hash_map::DefaultHasher::new();
-        std::hash::Hash::hash(&key, &mut hasher);
-        std::hash::Hash::hash(&self.gpu.uniform_level_reads, &mut hasher);
-        std::hash::Hash::hash(&self.gpu.hardware_bilinear, &mut hasher);
+        // The pipeline cache file lists what it holds by this key: the same in every build.
+        let (kind, revision, pass) = &key;
+        let flags = [
+            u8::from(self.gpu.uniform_level_reads),
+            u8::from(self.gpu.hardware_bilinear),
+        ];
         self.pipeline_store
-            .created(std::hash::Hasher::finish(&hasher));
+            .created(warpgraph_graph::revision::revision([
+                kind.as_bytes(),
+                &revision.to_le_bytes()[..],
+                &(*pass as u64).to_le_bytes()[..],
+                &flags[..],
+            ]));
         self.pipelines.insert(key, pipeline);
     }
 
