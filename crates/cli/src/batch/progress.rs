@@ -117,17 +117,18 @@ impl Progress {
 
     /// A line on standard error that does not tear the bar.
     pub fn note(&self, text: &str) {
-        match &self.bar {
-            Some(bar) => bar.suspend(|| say_err!("{text}")),
-            None => say_err!("{text}"),
-        }
+        self.above_bar(|| say_err!("{text}"));
     }
 
     /// A warning, unless `-q`: a line that does not tear the bar.
     pub fn warn(&self, text: &str) {
+        self.above_bar(|| crate::say::warning_line(format_args!("{text}")));
+    }
+
+    fn above_bar(&self, print: impl FnOnce()) {
         match &self.bar {
-            Some(bar) => bar.suspend(|| crate::say::warning_line(format_args!("{text}"))),
-            None => crate::say::warning_line(format_args!("{text}")),
+            Some(bar) => bar.suspend(print),
+            None => print(),
         }
     }
 

@@ -13,7 +13,9 @@ use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 use warpgraph_graph::{Graph, HostKind, ParamValue, Plan, PortRef};
 
 use super::Engine;
-use super::record::{pass_schedule, pyramid_level_desc, pyramid_rows_desc, pyramid_steps};
+use super::record::{
+    last_use, pass_schedule, plan_positions, pyramid_level_desc, pyramid_rows_desc, pyramid_steps,
+};
 use crate::library::{BindingRole, KindProgram, resolve_params};
 use crate::pool::TextureDesc;
 
@@ -27,12 +29,7 @@ impl Engine {
         plan: &Plan,
         transient: &BTreeSet<PortRef>,
     ) -> u64 {
-        let position: HashMap<&str, usize> = plan
-            .run
-            .iter()
-            .enumerate()
-            .map(|(i, p)| (p.id.as_str(), i))
-            .collect();
+        let position = plan_positions(plan);
         // What the nodes that do not run hold, each texture once (an identity node's
         // output is its input's texture).
         let mut descs: HashMap<PortRef, TextureDesc> = HashMap::new();
@@ -52,14 +49,7 @@ impl Engine {
         // After which node each transient output goes: its last reader in the plan.
         let mut goes_after: HashMap<usize, Vec<PortRef>> = HashMap::new();
         for port in transient {
-            let last = graph
-                .edges
-                .iter()
-                .filter(|e| e.from == *port)
-                .filter_map(|e| position.get(e.to.node.as_str()).copied())
-                .chain(position.get(port.node.as_str()).copied())
-                .max();
-            if let Some(last) = last {
+            if let Some(last) = last_use(graph, &position, port) {
                 goes_after.entry(last).or_default().push(port.clone());
             }
         }
@@ -113,8 +103,12 @@ impl Engine {
         let mut scratch: Vec<TextureDesc> = Vec::new();
         match kind.host {
             Some(HostKind::ImageInput) => {
-                let output = &kind.outputs.first()?.name;
-                made.push((output.clone(), self.input_desc(id, output)?));
+                let output = kind.outputs.first()?;
+                let format = output.ty.storage_format()?;
+                made.push((
+                    output.name.clone(),
+                    self.input_desc(id, &output.name, format)?,
+                ));
             }
             Some(HostKind::Previous) => {
                 let output = &kind.outputs.first()?.name;
@@ -169,36 +163,32 @@ impl Engine {
         Some((made, scratch))
     }
 
-    /// The texture an image-input node's image takes: the one it has, else its image's.
-    fn input_desc(&self, id: &str, port: &str) -> Option<TextureDesc> {
+    /// The texture an image-input node's image takes: the one it has, else its image's (in
+    /// `format`, the port's).
+    fn input_desc(
+        &self,
+        id: &str,
+        port: &str,
+        format: warpgraph_graph::StorageFormat,
+    ) -> Option<TextureDesc> {
         if let Some(texture) = self.outputs.get(id).and_then(|o| o.get(port)) {
             return Some(texture.desc);
         }
-        let node = self.graph_node_kind(id)?;
-        let ty = node.outputs.first()?.ty.storage_format()?;
-        let slot = self
-            .images
-            .get(warpgraph_graph::proxy::full_id(id).unwrap_or(id))?;
-        let image = slot
-            .provided
-            .clone()
-            .or_else(|| slot.decoded.as_ref().map(|(_, image, _)| image.clone()))?;
         if warpgraph_graph::proxy::full_id(id).is_some() {
             // A proxy's image is reduced; its size is known once it ran.
             return None;
         }
+        let slot = self.images.get(id)?;
+        let image = slot
+            .provided
+            .clone()
+            .or_else(|| slot.decoded.as_ref().map(|(_, image, _)| image.clone()))?;
         Some(TextureDesc {
             width: image.width,
             height: image.height,
-            format: self.gpu.formats.stored(ty),
+            format: self.gpu.formats.stored(format),
             levels: 1,
         })
-    }
-
-    fn graph_node_kind(&self, id: &str) -> Option<&std::sync::Arc<warpgraph_graph::NodeKind>> {
-        let flat = self.flat();
-        let kind = flat.node(id)?.kind.clone();
-        self.library.kind(&kind)
     }
 
     /// The textures a node's passes take beside its outputs and temporaries, as the

@@ -628,12 +628,7 @@ impl Engine {
         plan: &warpgraph_graph::Plan,
         transient: &BTreeSet<PortRef>,
     ) -> HashMap<usize, Vec<PortRef>> {
-        let position: HashMap<&str, usize> = plan
-            .run
-            .iter()
-            .enumerate()
-            .map(|(i, p)| (p.id.as_str(), i))
-            .collect();
+        let position = plan_positions(plan);
         let mut after: HashMap<usize, Vec<PortRef>> = HashMap::new();
         let mut now = Vec::new();
         for port in transient {
@@ -645,14 +640,7 @@ impl Engine {
             if writer.is_none() && !held {
                 continue;
             }
-            let last = graph
-                .edges
-                .iter()
-                .filter(|e| e.from == *port)
-                .filter_map(|e| position.get(e.to.node.as_str()).copied())
-                .chain(writer)
-                .max();
-            match last {
+            match last_use(graph, &position, port) {
                 Some(i) => after.entry(i).or_default().push(port.clone()),
                 None => now.push(port.clone()),
             }
@@ -1178,6 +1166,30 @@ impl Engine {
                 entries: &entries,
             })
     }
+}
+
+/// Each planned node's index in the plan.
+pub(super) fn plan_positions(plan: &warpgraph_graph::Plan) -> HashMap<&str, usize> {
+    plan.run
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (p.id.as_str(), i))
+        .collect()
+}
+
+/// The index of the last planned node that writes or reads `port`, if one does.
+pub(super) fn last_use(
+    graph: &Graph,
+    position: &HashMap<&str, usize>,
+    port: &PortRef,
+) -> Option<usize> {
+    graph
+        .edges
+        .iter()
+        .filter(|e| e.from == *port)
+        .filter_map(|e| position.get(e.to.node.as_str()).copied())
+        .chain(position.get(port.node.as_str()).copied())
+        .max()
 }
 
 /// (level written, level read) of each step of a pyramid pass over `levels` levels: up the
